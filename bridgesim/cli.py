@@ -1,0 +1,111 @@
+"""``bridgesim`` command line."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from . import parameters as P
+from .config import ScenarioError, Scenario, load_scenario, realisation_seeds
+
+
+def _load(path: str | None, overrides: dict | None = None) -> Scenario:
+    if path is None:
+        from .config import scenario_from_dict
+
+        return scenario_from_dict(overrides or {}, source="defaults")
+    return load_scenario(path, overrides)
+
+
+def crossing_summary(n_vehicles: int, frames) -> dict:
+    """First and last front-bumper positions, mean deck speed and deck occupancy per step.
+
+    Reduced from a stream of traffic frames into arrays indexed by vehicle id.
+    """
+    first_x = np.full(n_vehicles, np.nan)
+    last_x = np.full(n_vehicles, np.nan)
+    speed_sum = np.zeros(n_vehicles)
+    speed_n = np.zeros(n_vehicles)
+    on_deck = []
+    for f in frames:
+        ids = f.vehicle_id
+        new = np.isnan(first_x[ids])
+        first_x[ids[new]] = f.x[new]
+        last_x[ids] = f.x
+        deck = (f.x >= 0) & (f.x <= P.DECK_LENGTH_M)
+        np.add.at(speed_sum, ids[deck], f.speed[deck])
+        np.add.at(speed_n, ids[deck], 1)
+        on_deck.append(int(deck.sum()))
+    return {"first_x": first_x, "last_x": last_x, "mean_speed": speed_sum / np.maximum(speed_n, 1),
+            "seen": ~np.isnan(first_x), "on_deck": np.array(on_deck)}
+
+
+def cmd_traffic(args) -> int:
+    from .traffic import TrafficSession
+
+    overrides = {}
+    if args.duration is not None:
+        overrides["duration_s"] = args.duration
+    if args.wind is not None:
+        overrides.setdefault("wind", {})["mean_speed_ms"] = args.wind
+    scenario = _load(args.scenario, overrides)
+    seeds = realisation_seeds(scenario.seed, args.realisation)
+    wind_seq, traffic_seq = seeds.spawn(2)
+    U = scenario.wind.resolve_mean_speed(np.random.default_rng(wind_seq))
+    limit = scenario.wind.speed_limit_kmh(U)
+    session = TrafficSession.from_scenario(scenario, limit, traffic_seq)
+    t0 = time.perf_counter()
+    with session:
+        summary = crossing_summary(len(session.demand), session.run())
+    wall = time.perf_counter() - t0
+    demand = session.demand
+    L = P.DECK_LENGTH_M
+    east = demand.direction == 0
+    # the front bumper passed the exit end of the deck inside the recorded window
+    crossed = np.where(east, (summary["first_x"] < L) & (summary["last_x"] >= L),
+                       (summary["first_x"] > 0) & (summary["last_x"] <= 0))
+    print(f"bridgesim traffic: {scenario.name}, realisation {args.realisation}, mean wind {U:.2f} m/s "
+          f"-> speed limit {limit:.0f} km/h; {scenario.duration_s:.0f} s after {scenario.traffic.warmup_s:.0f} s warm-up")
+    print(f"demand {scenario.traffic.hourly_volume():.0f} veh/h two-way; SUMO wall time {wall:.2f} s "
+          f"(real-time factor {scenario.duration_s / wall:.0f})")
+    print(f"vehicles on the deck: mean {summary['on_deck'].mean():.1f}, max {summary['on_deck'].max()}")
+    print("vehicles whose front passed the deck's exit end in the window:")
+    print(f"{'class':>15} {'eastbound':>10} {'westbound':>10} {'mean speed on deck [km/h]':>27}")
+    for k, name in enumerate(P.VEHICLE_CLASSES):
+        sel = crossed & (demand.vclass == k)
+        n_e, n_w = int((sel & east).sum()), int((sel & ~east).sum())
+        v = summary["mean_speed"][sel]
+        vtxt = f"{3.6 * v.mean():.1f}" if v.size else "-"
+        print(f"{name:>15} {n_e:>10} {n_w:>10} {vtxt:>27}")
+    print(f"{'all':>15} {int((crossed & east).sum()):>10} {int((crossed & ~east).sum()):>10}")
+    s = session.stats
+    print(f"collisions {s.collisions}, teleports {s.teleports}, emergency brakings (incl. warm-up) "
+          f"{s.emergency_brakings}, largest insertion backlog {s.backlog_max}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="bridgesim", description="Suspension bridge under wind and traffic")
+    sub = ap.add_subparsers(dest="command", required=True)
+    tr = sub.add_parser("traffic", help="run SUMO traffic alone and print what crossed the deck")
+    tr.add_argument("scenario", nargs="?", help="scenario TOML (default: built-in defaults)")
+    tr.add_argument("--duration", type=float, help="recorded duration [s]")
+    tr.add_argument("--wind", type=float, help="mean wind speed [m/s] (sets the speed limit)")
+    tr.add_argument("--realisation", type=int, default=0)
+    tr.set_defaults(func=cmd_traffic)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,266 @@
+"""Scenario files: TOML in, validated objects out.
+
+A scenario file has a top level (name, seed, durations) and one table per physical part.
+Every default comes from :mod:`bridgesim.parameters`, so a scenario that says nothing
+runs the reference study; any figure can be overridden by name. Validation is done with
+pydantic (chosen over hand-written checks because it reports every bad key with its path
+and the allowed range in one pass) and every model forbids unknown keys, so a typo is an
+error, not a silently ignored setting.
+
+Example::
+
+    name = "case3"
+    seed = 7
+    duration_s = 600.0
+
+    [wind]
+    speed_range = [20.0, 25.0]
+
+    [traffic]
+    daily_volume = 56000
+"""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from . import parameters as P
+
+
+class ScenarioError(ValueError):
+    """A scenario file or value that cannot be run; the message names the problem."""
+
+
+class BridgeClosedError(ScenarioError):
+    """The mean wind speed is above the closure speed: no traffic runs."""
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
+
+
+class ClassShares(_Section):
+    """Share of each vehicle class in the demand [-]; must sum to 1."""
+
+    car: Probability = P.CLASS_SHARES["car"]
+    van: Probability = P.CLASS_SHARES["van"]
+    bus: Probability = P.CLASS_SHARES["bus"]
+    truck_unloaded: Probability = P.CLASS_SHARES["truck_unloaded"]
+    truck_loaded: Probability = P.CLASS_SHARES["truck_loaded"]
+
+    @model_validator(mode="after")
+    def _sums_to_one(self):
+        total = sum(self.as_array())
+        if abs(total - 1.0) > 1e-6:
+            raise ValueError(f"class shares must sum to 1, they sum to {total:.6f}")
+        return self
+
+    def as_array(self) -> np.ndarray:
+        return np.array([getattr(self, c) for c in P.VEHICLE_CLASSES])
+
+
+class SlowLaneProbability(_Section):
+    """Probability that a vehicle of each class departs in the slow (right) lane [-]."""
+
+    car: Probability = P.SLOW_LANE_DEPART_PROBABILITY["car"]
+    van: Probability = P.SLOW_LANE_DEPART_PROBABILITY["van"]
+    bus: Probability = P.SLOW_LANE_DEPART_PROBABILITY["bus"]
+    truck_unloaded: Probability = P.SLOW_LANE_DEPART_PROBABILITY["truck_unloaded"]
+    truck_loaded: Probability = P.SLOW_LANE_DEPART_PROBABILITY["truck_loaded"]
+
+    def as_array(self) -> np.ndarray:
+        return np.array([getattr(self, c) for c in P.VEHICLE_CLASSES])
+
+
+class TrafficConfig(_Section):
+    """Demand and SUMO settings (greatbelt.md section 4; sumo-notes.md)."""
+
+    enabled: bool = True
+    daily_volume: Annotated[float, Field(ge=0.0, le=300_000.0)] = P.DAILY_VOLUME_VEH
+    eastbound_share: Probability = P.EASTBOUND_SHARE
+    profile: Literal["flat", "weekday"] = "flat"
+    hour: Annotated[int, Field(ge=0, le=23)] = 12
+    composition: ClassShares = ClassShares()
+    slow_lane_departure: SlowLaneProbability = SlowLaneProbability()
+    dt_s: Annotated[float, Field(gt=0.0, le=1.0)] = P.DT_TRAFFIC_S
+    lane_change_duration_s: Annotated[float, Field(ge=0.0, le=10.0)] = P.LANE_CHANGE_DURATION_S
+    warmup_s: Annotated[float, Field(ge=0.0, le=7200.0)] = P.TRAFFIC_WARMUP_S
+    entry_margin_m: Annotated[float, Field(ge=0.0, le=P.MAX_ENTRY_MARGIN_M)] = P.ENTRY_MARGIN_M
+    security: Annotated[float, Field(ge=0.0, le=1.0)] = P.WIEDEMANN["security"]
+    estimation: Annotated[float, Field(ge=0.0, le=1.0)] = P.WIEDEMANN["estimation"]
+
+    @model_validator(mode="after")
+    def _lane_change_spans_steps(self):
+        if 0.0 < self.lane_change_duration_s < self.dt_s:
+            raise ValueError(
+                f"lane_change_duration_s ({self.lane_change_duration_s} s) is shorter than one "
+                f"traffic step dt_s ({self.dt_s} s): lateral positions would jump a lane width"
+            )
+        return self
+
+    def hourly_volume(self) -> float:
+        """Two-way flow in the simulated hour [veh/h]."""
+        return self.daily_volume * P.HOURLY_PROFILES[self.profile][self.hour]
+
+
+class SpeedRule(_Section):
+    """One row of the wind rule: for lower <= U < upper the limit is limit_kmh."""
+
+    lower_ms: Annotated[float, Field(ge=0.0)]
+    upper_ms: Annotated[float, Field(gt=0.0)]
+    limit_kmh: Annotated[float, Field(gt=0.0, le=200.0)]
+
+
+def _default_rules() -> tuple[SpeedRule, ...]:
+    return tuple(SpeedRule(lower_ms=lo, upper_ms=hi, limit_kmh=v) for lo, hi, v in P.WIND_SPEED_RULES)
+
+
+class WindConfig(_Section):
+    """Mean wind and the traffic rule it implies.
+
+    Give either ``mean_speed_ms`` (fixed) or ``speed_range_ms`` (the mean wind of each
+    realisation is drawn uniformly from it with the realisation's seed).
+    """
+
+    enabled: bool = True
+    mean_speed_ms: Annotated[float, Field(ge=0.0, le=100.0)] | None = None
+    speed_range_ms: tuple[float, float] | None = (20.0, 25.0)
+    closure_speed_ms: Annotated[float, Field(gt=0.0)] = P.CLOSURE_WIND_SPEED_MS
+    speed_rules: tuple[SpeedRule, ...] = Field(default_factory=_default_rules)
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.speed_range_ms is not None:
+            lo, hi = self.speed_range_ms
+            if not (0.0 <= lo <= hi):
+                raise ValueError(f"speed_range_ms must be [low, high] with 0 <= low <= high, got {list(self.speed_range_ms)}")
+        rules = sorted(self.speed_rules, key=lambda r: r.lower_ms)
+        for a, b in zip(rules, rules[1:]):
+            if abs(a.upper_ms - b.lower_ms) > 1e-9:
+                raise ValueError(f"speed_rules leave a gap or overlap between {a.upper_ms} and {b.lower_ms} m/s")
+        for r in rules:
+            if r.upper_ms <= r.lower_ms:
+                raise ValueError(f"speed rule with upper_ms {r.upper_ms} <= lower_ms {r.lower_ms}")
+        return self
+
+    def resolve_mean_speed(self, rng: np.random.Generator | None = None) -> float:
+        """The mean wind speed of one realisation [m/s]."""
+        if self.mean_speed_ms is not None:
+            return float(self.mean_speed_ms)
+        if self.speed_range_ms is None:
+            raise ScenarioError("wind: give mean_speed_ms or speed_range_ms")
+        lo, hi = self.speed_range_ms
+        if rng is None:
+            return 0.5 * (lo + hi)
+        return float(rng.uniform(lo, hi))
+
+    def check_open(self, mean_speed_ms: float) -> None:
+        """Raise :class:`BridgeClosedError` for a mean wind above closure."""
+        if mean_speed_ms > self.closure_speed_ms:
+            raise BridgeClosedError(
+                f"bridge closed: mean wind {mean_speed_ms:.2f} m/s is above the closure speed "
+                f"{self.closure_speed_ms:.2f} m/s; no traffic is allowed on the deck "
+                "(lower wind.mean_speed_ms / wind.speed_range_ms, or run scenario W only)"
+            )
+
+    def speed_limit_kmh(self, mean_speed_ms: float) -> float:
+        """Deck speed limit for a mean wind speed, from the rule table [km/h]."""
+        self.check_open(mean_speed_ms)
+        for rule in self.speed_rules:
+            if rule.lower_ms <= mean_speed_ms < rule.upper_ms or (
+                mean_speed_ms == rule.upper_ms == self.closure_speed_ms
+            ):
+                return rule.limit_kmh
+        raise ScenarioError(f"wind.speed_rules has no row for a mean wind of {mean_speed_ms} m/s")
+
+
+class Scenario(_Section):
+    """A complete, validated scenario."""
+
+    name: str = "scenario"
+    case: Annotated[int, Field(ge=0, le=99)] = 0
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
+    duration_s: Annotated[float, Field(gt=0.0, le=86_400.0)] = 600.0
+    traffic: TrafficConfig = TrafficConfig()
+    wind: WindConfig = WindConfig()
+
+    @model_validator(mode="after")
+    def _wind_range_open(self):
+        if self.traffic.enabled and self.traffic.daily_volume > 0:
+            if self.wind.mean_speed_ms is not None:
+                self.wind.check_open(self.wind.mean_speed_ms)
+            elif self.wind.speed_range_ms is not None and self.wind.speed_range_ms[1] > self.wind.closure_speed_ms:
+                raise BridgeClosedError(
+                    f"bridge closed: wind.speed_range_ms reaches {self.wind.speed_range_ms[1]} m/s, above "
+                    f"the closure speed {self.wind.closure_speed_ms} m/s"
+                )
+        return self
+
+
+def _format_errors(err: ValidationError, source: str) -> str:
+    lines = [f"{source}: invalid scenario ({err.error_count()} problem(s))"]
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"])
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            lines.append(f"  {loc}: unknown key")
+        elif not loc or e["type"] == "value_error":
+            lines.append(f"  {loc + ': ' if loc else ''}{msg}")
+        else:
+            got = e.get("input")
+            got = "" if isinstance(got, dict) else f" (got {got!r})"
+            lines.append(f"  {loc}: {msg}{got}")
+    return "\n".join(lines)
+
+
+def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
+    """Validate a plain dict into a :class:`Scenario`; errors name every bad key."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        closed = [e for e in err.errors() if "bridge closed" in str(e.get("msg", ""))]
+        message = _format_errors(err, source)
+        raise (BridgeClosedError if closed else ScenarioError)(message) from None
+
+
+def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
+    """Read and validate a TOML scenario file, with optional overrides merged on top."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: scenario file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    if overrides:
+        data = merge(data, overrides)
+    return scenario_from_dict(data, source=str(path))
+
+
+def merge(base: dict, extra: dict) -> dict:
+    """Recursive dict merge, ``extra`` winning."""
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def realisation_seeds(seed: int, realisation: int) -> np.random.SeedSequence:
+    """The seed tree of one realisation: one integer fixes wind, road, traffic, vehicles."""
+    return np.random.SeedSequence([int(seed), int(realisation)])
+
+
+__all__ = [
+    "Scenario", "TrafficConfig", "WindConfig", "ScenarioError", "BridgeClosedError",
+    "load_scenario", "scenario_from_dict", "merge", "realisation_seeds",
+]

@@ -1,0 +1,148 @@
+"""Every default figure bridgesim uses, in one place, with its source.
+
+Grades follow the project's reference sheet:
+
+* ``[P]`` primary or operator source,
+* ``[S]`` secondary source (encyclopaedia, news, contractor),
+* ``[B]`` the IABSE TG3.1 bridge-aerodynamics benchmark (Great Belt section),
+* ``[A]`` an assumption made here for a missing figure, with the reasoning.
+
+Modules take their defaults from here; the scenario schema (:mod:`bridgesim.config`)
+exposes each one so a TOML file can override it. Nothing else in the package should
+carry a physical literal that is not derived from these.
+"""
+from __future__ import annotations
+
+# ---------------------------------------------------------------------------
+# Bridge geometry (Great Belt East Bridge)
+# ---------------------------------------------------------------------------
+#: Side, main, side span lengths [m]. [P] Larsen 1993, J. Wind Eng. Ind. Aerodyn. 48.
+SPANS_M = (535.0, 1624.0, 535.0)
+#: Length of the continuous suspended deck between anchor blocks [m]. Derived from SPANS_M.
+DECK_LENGTH_M = sum(SPANS_M)
+#: Midspan position from the west anchorage [m].
+MIDSPAN_X_M = SPANS_M[0] + SPANS_M[1] / 2.0
+
+# ---------------------------------------------------------------------------
+# Road network around the deck (sumo_net/*.xml must agree; tests check it)
+# ---------------------------------------------------------------------------
+#: Length of the SUMO "bridge" edge beyond each anchorage [m]. [A] chosen so that a
+#: vehicle's full length (<= 16.5 m) plus any entry margin up to
+#: MAX_ENTRY_MARGIN_M is on one edge while it can load the deck.
+NETWORK_WINDOW_MARGIN_M = 200.0
+#: Largest entry/exit margin a scenario may ask for [m]. [A] window margin less a
+#: longest-vehicle length and a safety allowance for the 0.1 m junction lanes.
+MAX_ENTRY_MARGIN_M = 150.0
+#: Approach road length from the departure point to the window node [m]. [A] >= 1.5 km
+#: so that inserted traffic reaches car-following equilibrium before the deck.
+APPROACH_LENGTH_M = 1600.0
+#: Exit road length after the window node [m]. [A] see sumo_net/greatbelt.nod.xml.
+EXIT_LENGTH_M = 300.0
+#: Lane width [m]. [A] 3.75 m motorway lanes (greatbelt.md section 4).
+LANE_WIDTH_M = 3.75
+#: Median width between the carriageways [m]. [A]
+MEDIAN_WIDTH_M = 2.0
+#: Lateral offset y of each lane centre from the deck centreline [m], indexed
+#: [direction][SUMO lane index]; direction 0 = eastbound (+x), 1 = westbound (-x).
+#: SUMO lane 0 is the slow (right) lane. +y is downwind (north for the default wind from
+#: the south). Eastbound keeps right = south = windward. [A] from the lane and median
+#: widths above.
+LANE_CENTRE_Y_M = (
+    (-(MEDIAN_WIDTH_M / 2 + 1.5 * LANE_WIDTH_M), -(MEDIAN_WIDTH_M / 2 + 0.5 * LANE_WIDTH_M)),
+    (+(MEDIAN_WIDTH_M / 2 + 1.5 * LANE_WIDTH_M), +(MEDIAN_WIDTH_M / 2 + 0.5 * LANE_WIDTH_M)),
+)
+
+# ---------------------------------------------------------------------------
+# Traffic demand
+# ---------------------------------------------------------------------------
+#: Vehicle classes, in the order used for the integer class index everywhere.
+VEHICLE_CLASSES = ("car", "van", "bus", "truck_unloaded", "truck_loaded")
+#: Study volume, both directions [veh/day]. Study; [P] operator record 56,291 (31 Jul 2021).
+DAILY_VOLUME_VEH = 56_000.0
+#: Share of the daily volume travelling eastbound [-]. [A] symmetric over a day.
+EASTBOUND_SHARE = 0.5
+#: Class composition [-]. [A] operator 2019: passenger 88.4 %, lorries 11.3 %, buses 0.37 %;
+#: passenger split into cars and vans, lorries 40/60 unloaded/loaded (greatbelt.md s. 4).
+CLASS_SHARES = {
+    "car": 0.800,
+    "van": 0.084,
+    "bus": 0.004,
+    "truck_unloaded": 0.045,
+    "truck_loaded": 0.067,
+}
+#: Hourly profiles: fraction of the daily volume in each hour 0..23.
+#: "flat" is the average hour. "weekday" [A]: a two-peak commuter shape in percent of the
+#: day whose morning and afternoon peak hours each carry 7.5 % (sumo-notes.md: a weekday
+#: profile with a 7.5 % peak hour).
+_WEEKDAY_PERCENT = (
+    0.6, 0.4, 0.3, 0.3, 0.6, 1.6, 4.5, 7.5, 7.0, 6.6, 6.2, 6.4,
+    6.2, 6.2, 5.8, 6.6, 7.5, 7.2, 5.4, 4.2, 3.2, 2.6, 1.9, 1.2,
+)
+HOURLY_PROFILES = {
+    "flat": tuple(1.0 / 24.0 for _ in range(24)),
+    "weekday": tuple(v / sum(_WEEKDAY_PERCENT) for v in _WEEKDAY_PERCENT),
+}
+#: Probability of departing in the slow (right) lane, by class [-]. [A] heavy vehicles
+#: keep right; light vehicles use both lanes; SUMO's lane-change model redistributes them
+#: on the 1.8 km before the deck anyway.
+SLOW_LANE_DEPART_PROBABILITY = {
+    "car": 0.55, "van": 0.65, "bus": 0.9, "truck_unloaded": 0.95, "truck_loaded": 0.95,
+}
+#: Speed-limit rule by mean wind speed: (lower U [m/s], upper U [m/s], limit [km/h]).
+#: Study (operator's regime); above the last upper bound the bridge closes [P].
+WIND_SPEED_RULES = ((0.0, 15.0, 110.0), (15.0, 20.0, 90.0), (20.0, 25.0, 70.0))
+#: Mean wind speed above which the bridge is closed to traffic [m/s]. [P] operator.
+CLOSURE_WIND_SPEED_MS = 25.0
+
+# ---------------------------------------------------------------------------
+# SUMO vehicle types (car-following, geometry, speed caps)
+# ---------------------------------------------------------------------------
+#: Wiedemann model parameters shared by all classes. SUMO defaults: security 0.5 and
+#: estimation 0.5 give a net standstill gap of 2.0 m, equal to W74's ax = 2.0 m (SUMO
+#: source; PTV manual). minGap = 0 because SUMO adds minGap on top of the model's own
+#: standstill distance (open SUMO issue; sumo-notes.md).
+WIEDEMANN = {"security": 0.5, "estimation": 0.5, "minGap": 0.0}
+#: Per-class SUMO type data: length [m] (greatbelt.md s. 5), speed cap [km/h]
+#: (Danish motorway rules [A]: lorries 80, buses 100; light vehicles uncapped below the
+#: limit), acceleration / deceleration / emergency deceleration [m/s^2] (SUMO vClass
+#: defaults: passenger 2.6/4.5/9, delivery 2.6/4.5/9, bus 1.2/4/7, trailer 1.0/4/7), the SUMO
+#: vClass and the speed-factor distribution normc(mean, sd, min, max) [A] (SUMO's default
+#: passenger deviation 0.1; heavy vehicles less dispersed, 0.05).
+VEHICLE_TYPES = {
+    "car": dict(length=4.5, max_speed_kmh=200.0, accel=2.6, decel=4.5, emergency_decel=9.0,
+                vclass="passenger", speed_factor=(1.0, 0.1, 0.8, 1.2)),
+    "van": dict(length=6.0, max_speed_kmh=200.0, accel=2.6, decel=4.5, emergency_decel=9.0,
+                vclass="delivery", speed_factor=(1.0, 0.1, 0.8, 1.2)),
+    "bus": dict(length=12.0, max_speed_kmh=100.0, accel=1.2, decel=4.0, emergency_decel=7.0,
+                vclass="bus", speed_factor=(1.0, 0.05, 0.9, 1.1)),
+    "truck_unloaded": dict(length=16.5, max_speed_kmh=80.0, accel=1.0, decel=4.0,
+                           emergency_decel=7.0, vclass="trailer",
+                           speed_factor=(1.0, 0.05, 0.9, 1.1)),
+    "truck_loaded": dict(length=16.5, max_speed_kmh=80.0, accel=1.0, decel=4.0,
+                         emergency_decel=7.0, vclass="trailer",
+                         speed_factor=(1.0, 0.05, 0.9, 1.1)),
+}
+#: SUMO traffic step [s]. [A] 0.1 s, the step the libsumo measurements were made at.
+DT_TRAFFIC_S = 0.1
+#: Duration of a lane change [s]; with it lateral positions move continuously.
+#: [A] sumo-notes.md suggests 3 s.
+LANE_CHANGE_DURATION_S = 3.0
+#: Traffic warm-up before t = 0 [s]. [A] long enough for the first vehicles to cross the
+#: 1.8 km approach and the 2.7 km deck at 70 km/h (4.5 km / 19.4 m/s = 232 s) with margin.
+TRAFFIC_WARMUP_S = 300.0
+#: Margin before and after the deck inside which vehicles are reported [m]. [A]
+ENTRY_MARGIN_M = 100.0
+
+# ---------------------------------------------------------------------------
+# Physical constants
+# ---------------------------------------------------------------------------
+#: Standard gravity [m/s^2].
+GRAVITY = 9.80665
+
+
+def kmh_to_ms(speed_kmh: float) -> float:
+    """Convert km/h to m/s."""
+    return speed_kmh / 3.6
+
+
+__all__ = [name for name in dir() if name.isupper()] + ["kmh_to_ms"]

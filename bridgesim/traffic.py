@@ -1,0 +1,442 @@
+"""Microscopic traffic on the deck: SUMO network, demand, and a libsumo session.
+
+The road is one carriageway per direction, each in three SUMO edges: approach (1.6 km),
+bridge window (the 2694 m deck plus 200 m each side) and exit (1.6 km). Network
+coordinates are deck coordinates (netconvert keeps them with
+``--offset.disable-normalization``): x is measured from the west anchorage for both
+directions, so a vehicle's front-bumper x is read directly from ``vehicle.getPosition``.
+
+Every step :meth:`TrafficSession.step` returns a :class:`TrafficFrame`, a struct of numpy
+arrays with the vehicles any part of which lies within the deck plus the entry margin.
+Vehicles whose front has left the deck while their rear is still on it are included
+because the window edge extends past the anchorages.
+
+Access pattern (measured, ``benchmarks/bench_traffic.py``; sumo-notes.md): with libsumo in
+process, ``edge.getLastStepVehicleIDs`` plus plain getters beat variable and context
+subscriptions, so that is what :meth:`TrafficSession.step` uses.
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import os
+import subprocess
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import parameters as P
+from .config import Scenario, TrafficConfig
+
+#: Folder with the plain-XML network sources (repository layout, editable install).
+SUMO_NET_DIR = Path(__file__).resolve().parent.parent / "sumo_net"
+NETWORK_SOURCES = ("greatbelt.nod.xml", "greatbelt.edg.xml", "greatbelt.typ.xml")
+#: Edge sequence of each direction; index 0 eastbound (+x), 1 westbound (-x).
+ROUTES = (
+    ("east_approach", "east_bridge", "east_exit"),
+    ("west_approach", "west_bridge", "west_exit"),
+)
+BRIDGE_EDGES = (ROUTES[0][1], ROUTES[1][1])
+#: netconvert options: keep input coordinates (deck x), no U-turns, and 4 decimals so
+#: that lane centres at -5.625 / -1.875 m are not rounded to the default 2.
+NETCONVERT_OPTIONS = (
+    "--offset.disable-normalization", "true",
+    "--no-turnarounds", "true",
+    "--precision", "4",
+)
+DIRECTION_SIGN = np.array([1.0, -1.0])
+#: Network y of the lane centres is the deck y shifted by half the median towards the
+#: centreline (netconvert lays each carriageway's lanes against the centreline).
+_NET_TO_DECK_Y = np.array([-P.MEDIAN_WIDTH_M / 2, +P.MEDIAN_WIDTH_M / 2])
+
+CLASS_LENGTH_M = np.array([P.VEHICLE_TYPES[c]["length"] for c in P.VEHICLE_CLASSES])
+
+
+def _sumo_binary(name: str) -> str:
+    import sumolib  # ships with eclipse-sumo
+
+    return sumolib.checkBinary(name)
+
+
+def import_libsumo():
+    """Import libsumo without its Arrow version notice.
+
+    The SUMO wheels carry a private, renamed copy of Arrow for SUMO's own Parquet output;
+    libsumo's ``__init__`` prints a notice when the installed pyarrow's version differs.
+    bridgesim pins pyarrow to the same minor release (pyproject.toml), so the notice does
+    not appear; should a user's environment differ anyway, exactly that two-line notice is
+    captured here and anything else libsumo prints is passed through.
+    """
+    import sys
+
+    if "libsumo" in sys.modules:
+        return sys.modules["libsumo"]
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        import libsumo
+    kept = [
+        line for line in buffer.getvalue().splitlines()
+        if not (line.startswith("Warning! pyarrow is installed with version")
+                or line.startswith(" Try to uninstall pyarrow or install a matching pyarrow"))
+    ]
+    if kept:
+        print("\n".join(kept))
+    return libsumo
+
+
+# ---------------------------------------------------------------------------
+# Network build
+# ---------------------------------------------------------------------------
+def _sources_digest(source_dir: Path) -> str:
+    digest = hashlib.sha256()
+    for name in NETWORK_SOURCES:
+        digest.update(name.encode())
+        digest.update((source_dir / name).read_bytes())
+    import sumolib
+
+    digest.update(str(getattr(sumolib, "__version__", "")).encode())
+    digest.update(" ".join(NETCONVERT_OPTIONS).encode())
+    return digest.hexdigest()
+
+
+def build_network(source_dir: Path | None = None, out_dir: Path | None = None, force: bool = False) -> Path:
+    """Build ``greatbelt.net.xml`` with netconvert when it is missing or stale.
+
+    Staleness is judged by a SHA-256 of the sources and the SUMO version, stored beside
+    the network. netconvert's timestamped header comment is stripped so that two builds
+    of the same sources are byte-identical. The file is written under a temporary name
+    and renamed, so concurrent builders never see half a network.
+
+    Returns
+    -------
+    Path of the network file.
+    """
+    source_dir = Path(source_dir or SUMO_NET_DIR)
+    out_dir = Path(out_dir or source_dir / "build")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    net = out_dir / "greatbelt.net.xml"
+    stamp = out_dir / "greatbelt.net.sha256"
+    digest = _sources_digest(source_dir)
+    if not force and net.is_file() and stamp.is_file() and stamp.read_text().strip() == digest:
+        return net
+    with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
+        raw = Path(tmp) / "raw.net.xml"
+        cmd = [
+            _sumo_binary("netconvert"),
+            "--node-files", str(source_dir / "greatbelt.nod.xml"),
+            "--edge-files", str(source_dir / "greatbelt.edg.xml"),
+            "--type-files", str(source_dir / "greatbelt.typ.xml"),
+            *NETCONVERT_OPTIONS,
+            "--output-file", str(raw),
+        ]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"netconvert failed ({proc.returncode}):\n{proc.stderr}")
+        text = raw.read_text()
+        start = text.find("<!-- generated on")
+        if start >= 0:
+            end = text.find("-->", start)
+            text = text[:start] + text[end + 3:].lstrip("\n")
+        final = Path(tmp) / "final.net.xml"
+        final.write_text(text)
+        os.replace(final, net)
+    stamp.write_text(digest + "\n")
+    return net
+
+
+# ---------------------------------------------------------------------------
+# Vehicle types and demand
+# ---------------------------------------------------------------------------
+def vtypes_xml(traffic: TrafficConfig) -> str:
+    """SUMO additional file with one vType per class, Wiedemann car following for all."""
+    root = ET.Element("additional")
+    for name in P.VEHICLE_CLASSES:
+        t = P.VEHICLE_TYPES[name]
+        mean, sd, lo, hi = t["speed_factor"]
+        ET.SubElement(root, "vType", {
+            "id": name,
+            "vClass": t["vclass"],
+            "length": f"{t['length']}",
+            "minGap": f"{P.WIEDEMANN['minGap']}",
+            "maxSpeed": f"{P.kmh_to_ms(t['max_speed_kmh']):.6f}",
+            "accel": f"{t['accel']}",
+            "decel": f"{t['decel']}",
+            "emergencyDecel": f"{t['emergency_decel']}",
+            "speedFactor": f"normc({mean},{sd},{lo},{hi})",
+            "carFollowModel": "Wiedemann",
+            "security": f"{traffic.security}",
+            "estimation": f"{traffic.estimation}",
+        })
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+@dataclass(frozen=True)
+class Demand:
+    """Vehicles to insert, sorted by departure time; vehicle id = row index."""
+
+    depart_s: np.ndarray      # departure time on the SUMO clock [s]
+    direction: np.ndarray     # 0 eastbound, 1 westbound
+    vclass: np.ndarray        # index into parameters.VEHICLE_CLASSES
+    depart_lane: np.ndarray   # 0 slow (right), 1 fast
+
+    def __len__(self) -> int:
+        return len(self.depart_s)
+
+
+def generate_demand(traffic: TrafficConfig, horizon_s: float, rng: np.random.Generator) -> Demand:
+    """Poisson arrivals per direction over ``[0, horizon_s)`` on the SUMO clock.
+
+    The two-way flow is ``daily_volume * profile[hour]`` veh/h; each direction gets its
+    share; each arrival draws its class from the composition and its departure lane from
+    the class's slow-lane probability.
+    """
+    flow_vps = traffic.hourly_volume() / 3600.0
+    shares = (traffic.eastbound_share, 1.0 - traffic.eastbound_share)
+    parts = []
+    for direction, share in enumerate(shares):
+        rate = flow_vps * share
+        if rate <= 0:
+            continue
+        n_expected = rate * horizon_s
+        n_draw = int(n_expected + 10 * np.sqrt(n_expected) + 20)
+        times = np.cumsum(rng.exponential(1.0 / rate, size=n_draw))
+        while times[-1] < horizon_s:  # vanishingly rare, but never truncate the process
+            times = np.concatenate([times, times[-1] + np.cumsum(rng.exponential(1.0 / rate, size=n_draw))])
+        times = times[times < horizon_s]
+        parts.append((times, np.full(times.size, direction, dtype=np.int8)))
+    if not parts:
+        empty = np.zeros(0)
+        return Demand(empty, empty.astype(np.int8), empty.astype(np.int8), empty.astype(np.int8))
+    depart = np.concatenate([p[0] for p in parts])
+    direction = np.concatenate([p[1] for p in parts])
+    order = np.argsort(depart, kind="stable")
+    depart, direction = depart[order], direction[order]
+    shares_by_class = traffic.composition.as_array()
+    vclass = rng.choice(len(P.VEHICLE_CLASSES), size=depart.size, p=shares_by_class).astype(np.int8)
+    slow = traffic.slow_lane_departure.as_array()[vclass]
+    depart_lane = (rng.random(depart.size) >= slow).astype(np.int8)
+    return Demand(depart, direction, vclass, depart_lane)
+
+
+def routes_xml(demand: Demand) -> str:
+    """SUMO route file: two routes and one vehicle element per arrival."""
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<routes>"]
+    for d, edges in enumerate(ROUTES):
+        lines.append(f'    <route id="r{d}" edges="{" ".join(edges)}"/>')
+    names = P.VEHICLE_CLASSES
+    for i in range(len(demand)):
+        lines.append(
+            f'    <vehicle id="{i}" type="{names[demand.vclass[i]]}" route="r{demand.direction[i]}" '
+            f'depart="{demand.depart_s[i]:.3f}" departLane="{demand.depart_lane[i]}" '
+            'departSpeed="desired" departPos="base"/>'
+        )
+    lines.append("</routes>")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------
+# Session
+# ---------------------------------------------------------------------------
+@dataclass
+class TrafficFrame:
+    """Vehicles near the deck at one traffic step (struct of arrays, one row a vehicle).
+
+    ``x`` is the front bumper in deck coordinates; the vehicle extends ``length`` behind
+    it along its direction of travel (``-x`` of the front for eastbound, ``+x`` for
+    westbound). ``y`` is the lateral offset of the vehicle centreline on the deck (+y
+    downwind), continuous through lane changes.
+    """
+
+    t: float
+    vehicle_id: np.ndarray
+    vclass: np.ndarray
+    direction: np.ndarray
+    lane: np.ndarray
+    y: np.ndarray
+    x: np.ndarray
+    speed: np.ndarray
+    accel: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.vehicle_id)
+
+
+@dataclass
+class TrafficStats:
+    """Counters SUMO reports while the session runs."""
+
+    collisions: int = 0
+    teleports: int = 0
+    emergency_stops: int = 0
+    emergency_brakings: int = 0
+    departed: int = 0
+    arrived: int = 0
+    backlog_max: int = 0
+    steps: int = 0
+    vehicles_in_window_sum: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+class TrafficSession:
+    """One libsumo simulation of the Great Belt carriageways.
+
+    Parameters
+    ----------
+    traffic : TrafficConfig
+        Demand and SUMO settings.
+    speed_limit_kmh : float
+        Speed limit on every edge, set at run time (from the wind rule).
+    duration_s : float
+        Recorded duration after the warm-up [s]; demand is generated for warm-up plus
+        duration plus the time to clear the approach.
+    seed : int
+        SUMO's seed; the demand is drawn from ``demand_rng``.
+    demand_rng : numpy.random.Generator
+        Stream for arrivals, classes and departure lanes.
+    run_dir : Path, optional
+        Where the per-run SUMO files go (a temporary folder by default).
+
+    Time ``t`` of the frames is 0 at the end of the warm-up. Only one session may be open
+    per process (libsumo is a singleton): opening a second raises.
+    """
+
+    _open_in_process = False
+
+    def __init__(self, traffic: TrafficConfig, speed_limit_kmh: float, duration_s: float,
+                 seed: int, demand_rng: np.random.Generator, run_dir: Path | None = None):
+        self.traffic = traffic
+        self.speed_limit_ms = P.kmh_to_ms(speed_limit_kmh)
+        self.duration_s = float(duration_s)
+        self.seed = int(seed) % (2**31 - 1)
+        self.margin = traffic.entry_margin_m
+        horizon = traffic.warmup_s + self.duration_s + 60.0
+        self.demand = generate_demand(traffic, horizon, demand_rng)
+        self._tmp = None
+        if run_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="bridgesim-sumo-")
+            run_dir = Path(self._tmp.name)
+        self.run_dir = Path(run_dir)
+        self.stats = TrafficStats()
+        self.sumo = None
+        self.t = -traffic.warmup_s
+        self._length = CLASS_LENGTH_M[self.demand.vclass] if len(self.demand) else np.zeros(0)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, speed_limit_kmh: float, seed_sequence: np.random.SeedSequence,
+                      run_dir: Path | None = None) -> "TrafficSession":
+        demand_seq, sumo_seq = seed_sequence.spawn(2)
+        sumo_seed = int(sumo_seq.generate_state(1)[0])
+        return cls(scenario.traffic, speed_limit_kmh, scenario.duration_s, sumo_seed,
+                   np.random.default_rng(demand_seq), run_dir)
+
+    # -- lifecycle ---------------------------------------------------------
+    def start(self) -> "TrafficSession":
+        if TrafficSession._open_in_process:
+            raise RuntimeError("a TrafficSession is already open in this process (libsumo is one per process)")
+        net = build_network()
+        vtypes = self.run_dir / "vtypes.add.xml"
+        vtypes.write_text(vtypes_xml(self.traffic))
+        routes = self.run_dir / "demand.rou.xml"
+        routes.write_text(routes_xml(self.demand))
+        self.sumo = import_libsumo()
+        dt = self.traffic.dt_s
+        args = [
+            _sumo_binary("sumo"),
+            "--net-file", str(net),
+            "--route-files", str(routes),
+            "--additional-files", str(vtypes),
+            "--step-length", f"{dt}",
+            "--seed", str(self.seed),
+            "--begin", "0",
+            "--lanechange.duration", f"{self.traffic.lane_change_duration_s}",
+            "--no-step-log", "true",
+            "--duration-log.disable", "true",
+            "--collision.action", "warn",
+            "--message-log", str(self.run_dir / "sumo-messages.log"),
+            "--error-log", str(self.run_dir / "sumo-errors.log"),
+            "--no-warnings", "false",
+        ]
+        self.sumo.start(args)
+        TrafficSession._open_in_process = True
+        for edges in ROUTES:
+            for edge in edges:
+                self.sumo.edge.setMaxSpeed(edge, self.speed_limit_ms)
+        n_warm = int(round(self.traffic.warmup_s / dt))
+        for _ in range(n_warm):
+            self._advance()
+        self.t = 0.0
+        self.stats = TrafficStats()  # counters cover the recorded window only
+        return self
+
+    def close(self) -> None:
+        if self.sumo is not None and TrafficSession._open_in_process:
+            self.sumo.close()
+            TrafficSession._open_in_process = False
+            log = self.run_dir / "sumo-errors.log"
+            if log.is_file():
+                # SUMO reports emergency braking only as warnings; count them for the run record
+                self.stats.emergency_brakings = log.read_text().count("performs emergency braking")
+        self.sumo = None
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    def __enter__(self) -> "TrafficSession":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- stepping ----------------------------------------------------------
+    def _advance(self) -> None:
+        sim = self.sumo.simulation
+        self.sumo.simulationStep()
+        self.stats.collisions += sim.getCollidingVehiclesNumber()
+        self.stats.teleports += sim.getStartingTeleportNumber()
+        self.stats.emergency_stops += sim.getEmergencyStoppingVehiclesNumber()
+        self.stats.departed += sim.getDepartedNumber()
+        self.stats.arrived += sim.getArrivedNumber()
+        self.stats.backlog_max = max(self.stats.backlog_max, sim.getPendingVehicles().__len__())
+        self.stats.steps += 1
+
+    def step(self) -> TrafficFrame:
+        """Advance one traffic step and return the vehicles in the window."""
+        self._advance()
+        self.t = round(self.t + self.traffic.dt_s, 9)
+        return self.frame()
+
+    def frame(self) -> TrafficFrame:
+        """The vehicles in the deck window at the current step."""
+        v = self.sumo.vehicle
+        get_ids = self.sumo.edge.getLastStepVehicleIDs
+        ids = get_ids(BRIDGE_EDGES[0]) + get_ids(BRIDGE_EDGES[1])
+        n = len(ids)
+        vid = np.fromiter((int(i) for i in ids), dtype=np.int64, count=n)
+        pos = np.array([v.getPosition(i) for i in ids], dtype=np.float64).reshape(n, 2)
+        speed = np.fromiter((v.getSpeed(i) for i in ids), dtype=np.float64, count=n)
+        accel = np.fromiter((v.getAcceleration(i) for i in ids), dtype=np.float64, count=n)
+        lane = np.fromiter((v.getLaneIndex(i) for i in ids), dtype=np.int8, count=n)
+        direction = self.demand.direction[vid]
+        x = pos[:, 0]
+        rear = x - DIRECTION_SIGN[direction] * self._length[vid]
+        lo, hi = -self.margin, P.DECK_LENGTH_M + self.margin
+        inside = (np.maximum(x, rear) >= lo) & (np.minimum(x, rear) <= hi)
+        y = pos[:, 1] + _NET_TO_DECK_Y[direction]
+        self.stats.vehicles_in_window_sum += int(inside.sum())
+        return TrafficFrame(
+            t=self.t, vehicle_id=vid[inside], vclass=self.demand.vclass[vid[inside]],
+            direction=direction[inside], lane=lane[inside], y=y[inside], x=x[inside],
+            speed=speed[inside], accel=accel[inside],
+        )
+
+    def run(self, duration_s: float | None = None):
+        """Yield frames until ``duration_s`` (default: the session's duration)."""
+        n = int(round((self.duration_s if duration_s is None else duration_s) / self.traffic.dt_s))
+        for _ in range(n):
+            yield self.step()
+

@@ -1,0 +1,74 @@
+"""Scenario validation: bad input is refused before any work starts, naming the problem."""
+from __future__ import annotations
+
+import pytest
+
+from bridgesim.config import (
+    BridgeClosedError, Scenario, ScenarioError, load_scenario, scenario_from_dict,
+)
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    return p
+
+
+def test_defaults_are_the_reference_study():
+    s = Scenario()
+    assert s.traffic.daily_volume == 56_000
+    assert sum(s.traffic.composition.as_array()) == pytest.approx(1.0)
+    assert s.wind.speed_limit_kmh(12.0) == 110
+    assert s.wind.speed_limit_kmh(17.5) == 90
+    assert s.wind.speed_limit_kmh(22.0) == 70
+    assert s.wind.speed_limit_kmh(25.0) == 70  # the closure speed itself is still open
+
+
+def test_toml_round_trip_with_overrides(tmp_path):
+    p = _write(tmp_path, 'name = "x"\nseed = 3\n[traffic]\ndaily_volume = 30000\n[wind]\nmean_speed_ms = 12.0\nspeed_range_ms = [10.0, 15.0]\n')
+    s = load_scenario(p, overrides={"traffic": {"profile": "weekday"}})
+    assert (s.name, s.seed, s.traffic.daily_volume, s.traffic.profile) == ("x", 3, 30000, "weekday")
+    assert s.wind.resolve_mean_speed() == 12.0
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("[traffic]\ndaily_volumee = 1\n", "traffic.daily_volumee: unknown key"),
+    ("[traffic]\ndaily_volume = 'many'\n", "traffic.daily_volume"),
+    ("[traffic]\ndaily_volume = -5\n", "greater than or equal to 0"),
+    ("[traffic]\nhour = 24\n", "traffic.hour"),
+    ("[traffic.composition]\ncar = 0.5\n", "sum to 1"),
+    ("[traffic]\ndt_s = 0.1\nlane_change_duration_s = 0.05\n", "lane_change_duration_s"),
+    ("[traffic]\nentry_margin_m = 500\n", "traffic.entry_margin_m"),
+    ("[traffic]\nprofile = 'sunday'\n", "traffic.profile"),
+    ("[wind]\nspeed_range_ms = [15.0, 10.0]\n", "speed_range_ms"),
+    ("sed = 1\n", "sed: unknown key"),
+    ("this is = not toml", "not valid TOML"),
+])
+def test_bad_scenarios_are_rejected_with_the_key_named(tmp_path, text, needle):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_write(tmp_path, text))
+    assert needle in str(info.value)
+
+
+def test_wind_above_closure_is_refused_as_bridge_closed(tmp_path):
+    with pytest.raises(BridgeClosedError, match="bridge closed"):
+        load_scenario(_write(tmp_path, "[wind]\nmean_speed_ms = 26.0\n"))
+    with pytest.raises(BridgeClosedError, match="bridge closed"):
+        scenario_from_dict({"wind": {"speed_range_ms": [20.0, 30.0]}})
+    with pytest.raises(BridgeClosedError, match="bridge closed"):
+        Scenario().wind.speed_limit_kmh(25.5)
+    # with traffic switched off, strong wind is a legitimate wind-only scenario
+    s = scenario_from_dict({"wind": {"mean_speed_ms": 40.0}, "traffic": {"enabled": False}})
+    assert s.wind.mean_speed_ms == 40.0
+
+
+def test_missing_file_is_named(tmp_path):
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_every_problem_is_reported_at_once(tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_write(tmp_path, "[traffic]\nhour = 30\nfoo = 1\n[wind]\nbar = 2\n"))
+    msg = str(info.value)
+    assert "3 problem(s)" in msg and "traffic.hour" in msg and "traffic.foo" in msg and "wind.bar" in msg
