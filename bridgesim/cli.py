@@ -9,6 +9,7 @@ import numpy as np
 
 from . import parameters as P
 from .config import ScenarioError, Scenario, load_scenario, realisation_seeds
+from .modal import ModalModelError
 
 
 def _load(path: str | None, overrides: dict | None = None) -> Scenario:
@@ -86,6 +87,54 @@ def cmd_traffic(args) -> int:
     return 0
 
 
+def cmd_modes(args) -> int:
+    import json
+
+    from . import greatbelt, modal
+
+    model = modal.load(args.file, renormalise=args.renormalise) if args.file else greatbelt.build(n_modes=args.n_modes)
+    rows = model.table()
+    if args.format == "json":
+        print(json.dumps(rows, indent=1))
+    else:
+        source = args.file or "Great Belt East Bridge, bridgesim deck-and-cable FE model"
+        print(f"{model.n_modes} modes of {source}")
+        print(f"{'mode':>4} {'f_hz':>9} {'period_s':>9} {'kind':>10} {'symmetry':>14} {'damping':>8}")
+        for r in rows:
+            print(f"{r['mode']:>4} {r['f_hz']:9.4f} {1 / r['f_hz']:9.2f} {r['kind']:>10} {r['symmetry']:>14} {r['zeta']:8.4f}")
+    if args.save:
+        modal.save(model, args.save)
+        print(f"saved {args.save}", file=sys.stderr)
+    if args.png:
+        plot_modes(model, args.png, args.png_modes)
+        print(f"wrote {args.png}", file=sys.stderr)
+    return 0
+
+
+def plot_modes(model, path, n_modes: int = 8) -> None:
+    """PNG of the first mode shapes, one panel per mode, the dominant component drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = min(n_modes, model.n_modes)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 1.6 * n), sharex=True, constrained_layout=True)
+    axes = np.atleast_1d(axes)
+    xs = np.linspace(model.x[0], model.x[-1], 1200)
+    h, p, a = model.shapes(xs)
+    for j, ax in enumerate(axes):
+        comp = {"vertical": (h, "h"), "lateral": (p, "p"), "torsional": (a, "alpha")}[model.kind[j]]
+        ax.plot(xs, comp[0][:, j], lw=1.2)
+        ax.axhline(0, color="0.6", lw=0.5)
+        ax.set_ylabel(f"{comp[1]} [1/sqrt(kg)]" if comp[1] != "alpha" else "alpha", fontsize=7)
+        ax.set_title(f"mode {j + 1}: {model.f_hz[j]:.4f} Hz, {model.kind[j]}, {model.symmetry[j]}", fontsize=8, loc="left")
+        ax.tick_params(labelsize=7)
+    axes[-1].set_xlabel("x from the west anchorage [m]")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bridgesim", description="Suspension bridge under wind and traffic")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -95,6 +144,15 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--wind", type=float, help="mean wind speed [m/s] (sets the speed limit)")
     tr.add_argument("--realisation", type=int, default=0)
     tr.set_defaults(func=cmd_traffic)
+    mo = sub.add_parser("modes", help="modal table of the bridge (default model or a modal file)")
+    mo.add_argument("--file", help="modal file (.parquet or .csv) instead of the default model")
+    mo.add_argument("--renormalise", action="store_true", help="rescale imported modes to unit modal mass")
+    mo.add_argument("--n-modes", type=int, default=P.N_MODES)
+    mo.add_argument("--format", choices=("table", "json"), default="table")
+    mo.add_argument("--save", help="write the model to this .parquet or .csv file")
+    mo.add_argument("--png", help="write a PNG of the first mode shapes")
+    mo.add_argument("--png-modes", type=int, default=8, help="how many modes the PNG shows")
+    mo.set_defaults(func=cmd_modes)
     return ap
 
 
@@ -102,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ScenarioError as err:
+    except (ScenarioError, ModalModelError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 

@@ -13,6 +13,8 @@ carry a physical literal that is not derived from these.
 """
 from __future__ import annotations
 
+import math
+
 # ---------------------------------------------------------------------------
 # Bridge geometry (Great Belt East Bridge)
 # ---------------------------------------------------------------------------
@@ -132,6 +134,41 @@ LANE_CHANGE_DURATION_S = 3.0
 TRAFFIC_WARMUP_S = 300.0
 #: Margin before and after the deck inside which vehicles are reported [m]. [A]
 ENTRY_MARGIN_M = 100.0
+
+# ---------------------------------------------------------------------------
+# Bridge structure (default modal model, bridgesim.greatbelt)
+# ---------------------------------------------------------------------------
+#: Main-span cable sag [m]: sag/span = 1/9. [P] Larsen 1993.
+CABLE_SAG_M = SPANS_M[1] / 9.0
+#: Mass per unit length of the whole suspended structure (deck + cables + hangers) [kg/m]. [B]
+MASS_PER_LENGTH = 22_740.0
+#: Mass moment of inertia per unit length [kg m^2/m]. [B]
+INERTIA_PER_LENGTH = 2.47e6
+#: Steel area of one main cable [m^2]: 18,648 wires of 5 mm. [S] wire count; area [A].
+CABLE_AREA_M2 = 18_648 * math.pi * 0.005**2 / 4
+#: Young's modulus of parallel-wire cable steel [Pa]. [A] 195-200 GPa; upper value.
+CABLE_MODULUS_PA = 200e9
+#: Density of cable steel [kg/m^3], for the share of the mass that is cable. [A] steel.
+CABLE_STEEL_DENSITY = 7850.0
+#: Transverse distance between the two cable planes [m]. [A]
+CABLE_SPACING_M = 27.0
+#: Height of the cable above the deck at midspan (shortest hanger) [m]. [A] cable low point
+#: about 73.6 m above sea (254 m pylon minus the 180.4 m sag), deck about 70 m.
+CABLE_MIDSPAN_CLEARANCE_M = 3.6
+#: Height of the cable above the deck at the anchor blocks [m]. [A]
+CABLE_ANCHOR_CLEARANCE_M = 3.0
+#: Shortest hanger length used for the lateral hanger stiffness [m]. [A] guards the
+#: pendulum stiffness m g / l against the near-zero hangers at midspan.
+MIN_HANGER_LENGTH_M = 2.0
+#: Structural damping ratio, every mode [-]. Study (the benchmark [B] uses 0.3 %).
+STRUCTURAL_DAMPING = 0.005
+#: Calibration targets [Hz]: first symmetric vertical, torsional, lateral. [B]
+TARGET_FREQUENCIES_HZ = {"vertical": 0.100, "torsional": 0.278, "lateral": 0.052}
+#: Number of modes kept by default. Study.
+N_MODES = 30
+#: Beam elements per span (side, main, side) of the default FE mesh. [A] ~12.2 m, half the
+#: ~24.5 m hanger spacing (212 hangers); converged to < 1e-5 in the first 10 frequencies.
+ELEMENTS_PER_SPAN = (44, 132, 44)
 
 # ---------------------------------------------------------------------------
 # Physical constants

@@ -1,0 +1,370 @@
+"""Modal model of a bridge deck: frequencies, damping and mass-normalised mode shapes.
+
+A :class:`ModalModel` is what the coupled solver sees of the structure. It holds, at deck
+stations ``x`` (one row per station), the vertical ``h``, lateral ``p`` and torsional
+``alpha`` components of every mode, with the slopes ``dh/dx`` and ``dp/dx`` when they are
+known (they are the rotational degrees of freedom of the Hermite beam elements that
+:mod:`bridgesim.greatbelt` uses). Between stations, ``h`` and ``p`` are interpolated with
+the same cubic Hermite polynomials as the beam elements and ``alpha`` linearly, as the
+torsion elements; so interpolating a model bridgesim built reproduces its finite-element
+field exactly. For an imported model without slopes, slopes are taken from a not-a-knot
+cubic spline through the station values.
+
+Normalisation (DESIGN.md section 3): for every mode j,
+``integral (m h_j^2 + m p_j^2 + I alpha_j^2) dx = 1`` with this interpolation, so the modal
+mass matrix is the identity.
+
+File format (:func:`save` / :func:`load`): one row per station, columns ``x`` [m], ``m``
+[kg/m], ``I`` [kg m^2/m], then per mode NN (01, 02, ...) ``h_NN``, ``p_NN``, ``a_NN`` and
+optionally ``dh_NN``, ``dp_NN``; units of a mass-normalised shape (m/sqrt(kg) for h and p,
+rad/sqrt(kg m^2) for alpha). Per-mode data (``f_hz``, ``zeta``, and optional ``kind``,
+``symmetry``) go in the Parquet file's key-value metadata under ``bridgesim.modes`` (JSON),
+or, for CSV, in a sidecar file ``<stem>.modes.csv`` with columns mode, f_hz, zeta[, kind,
+symmetry].
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+#: Gauss-Legendre points per interval used for the modal-mass integral; 4 points integrate
+#: the degree-6 product of two cubic Hermite shapes exactly.
+_GAUSS_POINTS = 4
+MODE_KINDS = ("vertical", "lateral", "torsional")
+
+
+class ModalModelError(ValueError):
+    """A modal model or modal file that cannot be used; the message names the problem."""
+
+
+def hermite_basis(xi: np.ndarray, length: np.ndarray):
+    """Cubic Hermite shape functions and x-derivatives on an interval of ``length``.
+
+    Returns (N, dN) each of shape (4, ...) for the values (w0, theta0, w1, theta1).
+    """
+    xi, length = np.broadcast_arrays(np.asarray(xi, dtype=float), np.asarray(length, dtype=float))
+    xi2, xi3 = xi * xi, xi * xi * xi
+    n = np.array([1 - 3 * xi2 + 2 * xi3, (xi - 2 * xi2 + xi3) * length, 3 * xi2 - 2 * xi3, (xi3 - xi2) * length])
+    dn = np.array([(-6 * xi + 6 * xi2) / length, 1 - 4 * xi + 3 * xi2, (6 * xi - 6 * xi2) / length, 3 * xi2 - 2 * xi])
+    return n, dn
+
+
+@dataclass
+class ModalModel:
+    """Modes of the deck at stations.
+
+    Parameters
+    ----------
+    x : (Ns,) station positions along the deck [m], strictly increasing.
+    f_hz : (Nm,) natural frequencies [Hz], positive.
+    zeta : (Nm,) damping ratios [-].
+    h, p, alpha : (Ns, Nm) mass-normalised vertical, lateral, torsional shape values.
+    m : (Ns,) mass per unit length [kg/m]; I : (Ns,) mass moment of inertia [kg m^2/m].
+    dh, dp : (Ns, Nm) or None, slopes of h and p [1/sqrt(kg)].
+    kind, symmetry : per-mode labels (computed when not given).
+    meta : free-form provenance (source, parameters).
+    """
+
+    x: np.ndarray
+    f_hz: np.ndarray
+    zeta: np.ndarray
+    h: np.ndarray
+    p: np.ndarray
+    alpha: np.ndarray
+    m: np.ndarray
+    I: np.ndarray
+    dh: np.ndarray | None = None
+    dp: np.ndarray | None = None
+    kind: tuple = ()
+    symmetry: tuple = ()
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.x = np.asarray(self.x, dtype=float)
+        ns = self.x.size
+        self.f_hz = np.atleast_1d(np.asarray(self.f_hz, dtype=float))
+        nm = self.f_hz.size
+        self.zeta = np.broadcast_to(np.asarray(self.zeta, dtype=float), (nm,)).copy()
+        self.m = np.broadcast_to(np.asarray(self.m, dtype=float), (ns,)).copy()
+        self.I = np.broadcast_to(np.asarray(self.I, dtype=float), (ns,)).copy()
+        for name in ("h", "p", "alpha", "dh", "dp"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            value = np.asarray(value, dtype=float).reshape(ns, -1) if np.size(value) else np.zeros((ns, nm))
+            if value.shape != (ns, nm):
+                raise ModalModelError(f"{name} has shape {value.shape}, expected (stations, modes) = {(ns, nm)}")
+            setattr(self, name, value)
+        self._validate()
+        if self.dh is None:
+            self.dh = _spline_slopes(self.x, self.h)
+        if self.dp is None:
+            self.dp = _spline_slopes(self.x, self.p)
+        if not self.kind:
+            self.kind = tuple(self.classify_kind())
+        if not self.symmetry:
+            self.symmetry = tuple(self.classify_symmetry())
+
+    # -- checks -------------------------------------------------------------------------
+    def _validate(self):
+        if self.x.ndim != 1 or self.x.size < 2:
+            raise ModalModelError("x must hold at least two stations")
+        if not np.all(np.diff(self.x) > 0):
+            bad = int(np.flatnonzero(np.diff(self.x) <= 0)[0])
+            raise ModalModelError(f"stations must be strictly increasing: x[{bad}]={self.x[bad]} >= x[{bad + 1}]={self.x[bad + 1]}")
+        for name in ("x", "f_hz", "zeta", "h", "p", "alpha", "m", "I"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ModalModelError(f"{name} contains non-finite values")
+        if np.any(self.f_hz <= 0):
+            raise ModalModelError(f"natural frequencies must be positive, got min {self.f_hz.min()} Hz")
+        if np.any(self.zeta < 0) or np.any(self.zeta >= 1):
+            raise ModalModelError("damping ratios must lie in [0, 1)")
+        if np.any(self.m <= 0) or np.any(self.I <= 0):
+            raise ModalModelError("mass m and inertia I per unit length must be positive")
+
+    @property
+    def n_modes(self) -> int:
+        return self.f_hz.size
+
+    @property
+    def omega(self) -> np.ndarray:
+        return 2 * np.pi * self.f_hz
+
+    # -- interpolation ------------------------------------------------------------------
+    def _locate(self, xq):
+        xq = np.asarray(xq, dtype=float)
+        if np.any(xq < self.x[0] - 1e-9) or np.any(xq > self.x[-1] + 1e-9):
+            raise ModalModelError(f"x outside the stations [{self.x[0]}, {self.x[-1]}]")
+        k = np.clip(np.searchsorted(self.x, xq, side="right") - 1, 0, self.x.size - 2)
+        length = self.x[k + 1] - self.x[k]
+        xi = (xq - self.x[k]) / length
+        return k, xi, length
+
+    def _hermite(self, values, slopes, xq, derivative=False):
+        k, xi, length = self._locate(xq)
+        n, dn = hermite_basis(xi, length)
+        b = dn if derivative else n
+        return (b[0][:, None] * values[k] + b[1][:, None] * slopes[k]
+                + b[2][:, None] * values[k + 1] + b[3][:, None] * slopes[k + 1])
+
+    def _linear(self, values, xq, derivative=False):
+        k, xi, length = self._locate(xq)
+        if derivative:
+            return (values[k + 1] - values[k]) / length[:, None]
+        return (1 - xi)[:, None] * values[k] + xi[:, None] * values[k + 1]
+
+    def shapes(self, xq):
+        """Mode shapes (h, p, alpha) at positions ``xq``, each (len(xq), Nm)."""
+        xq = np.atleast_1d(xq)
+        return self._hermite(self.h, self.dh, xq), self._hermite(self.p, self.dp, xq), self._linear(self.alpha, xq)
+
+    def slopes(self, xq):
+        """x-derivatives (dh/dx, dp/dx, dalpha/dx) at ``xq``, each (len(xq), Nm)."""
+        xq = np.atleast_1d(xq)
+        return (self._hermite(self.h, self.dh, xq, True), self._hermite(self.p, self.dp, xq, True),
+                self._linear(self.alpha, xq, True))
+
+    def deck_vertical(self, xq, yq, q):
+        """Vertical motion of deck points (x, y) for modal coordinates ``q``: h - y*alpha.
+
+        ``q`` is (Nm,) or (Nm, Nt); returns (len(xq),) or (len(xq), Nt).
+        """
+        h, _, a = self.shapes(xq)
+        yq = np.asarray(yq, dtype=float).reshape(-1, *([1] * (np.ndim(q) > 1)))
+        return h @ q - yq * (a @ q)
+
+    # -- integrals ----------------------------------------------------------------------
+    def _quadrature(self):
+        g, w = np.polynomial.legendre.leggauss(_GAUSS_POINTS)
+        length = np.diff(self.x)
+        xq = (self.x[:-1, None] + 0.5 * (g[None, :] + 1) * length[:, None]).ravel()
+        wq = (0.5 * w[None, :] * length[:, None]).ravel()
+        return xq, wq
+
+    def modal_mass_matrix(self) -> np.ndarray:
+        """Integral of m h h^T + m p p^T + I alpha alpha^T along the deck (identity if normalised).
+
+        m and I are interpolated linearly between stations.
+        """
+        xq, wq = self._quadrature()
+        h, p, a = self.shapes(xq)
+        m = np.interp(xq, self.x, self.m)[:, None] * wq[:, None]
+        inertia = np.interp(xq, self.x, self.I)[:, None] * wq[:, None]
+        return h.T @ (m * h) + p.T @ (m * p) + a.T @ (inertia * a)
+
+    def check_normalisation(self, tol: float = 1e-6) -> float:
+        """Largest deviation of the modal mass matrix from identity; raises above ``tol``."""
+        dev = float(np.max(np.abs(self.modal_mass_matrix() - np.eye(self.n_modes))))
+        if dev > tol:
+            raise ModalModelError(
+                f"mode shapes are not mass-normalised: modal mass matrix deviates from identity by {dev:.3g} "
+                f"(tolerance {tol:g}); load with renormalise=True to rescale each mode"
+            )
+        return dev
+
+    def renormalised(self) -> "ModalModel":
+        """A copy with each mode scaled to unit modal mass."""
+        scale = 1.0 / np.sqrt(np.diag(self.modal_mass_matrix()))
+        return replace(self, h=self.h * scale, p=self.p * scale, alpha=self.alpha * scale,
+                       dh=self.dh * scale, dp=self.dp * scale)
+
+    def energy_fractions(self) -> np.ndarray:
+        """(Nm, 3) share of each mode's modal mass in h, p and alpha."""
+        xq, wq = self._quadrature()
+        h, p, a = self.shapes(xq)
+        m = np.interp(xq, self.x, self.m) * wq
+        inertia = np.interp(xq, self.x, self.I) * wq
+        e = np.stack([m @ h**2, m @ p**2, inertia @ a**2], axis=1)
+        return e / e.sum(axis=1, keepdims=True)
+
+    def classify_kind(self) -> list[str]:
+        return [MODE_KINDS[i] for i in np.argmax(self.energy_fractions(), axis=1)]
+
+    def classify_symmetry(self, centre: float | None = None) -> list[str]:
+        """symmetric / antisymmetric about ``centre`` (default: the middle of the stations)."""
+        centre = 0.5 * (self.x[0] + self.x[-1]) if centre is None else centre
+        xs = np.linspace(self.x[0], self.x[-1], 401)
+        xm = np.clip(2 * centre - xs, self.x[0], self.x[-1])
+        out = []
+        a, b = self.shapes(xs), self.shapes(xm)
+        for j in range(self.n_modes):
+            va = np.concatenate([c[:, j] for c in a])
+            vb = np.concatenate([c[:, j] for c in b])
+            out.append("symmetric" if np.linalg.norm(va - vb) < np.linalg.norm(va + vb) else "antisymmetric")
+        return out
+
+    def table(self) -> list[dict]:
+        """One dict per mode: mode, f_hz, kind, symmetry, zeta."""
+        return [dict(mode=j + 1, f_hz=float(self.f_hz[j]), kind=self.kind[j], symmetry=self.symmetry[j],
+                     zeta=float(self.zeta[j])) for j in range(self.n_modes)]
+
+    def subset(self, n_modes: int) -> "ModalModel":
+        """The first ``n_modes`` modes."""
+        s = slice(0, n_modes)
+        return ModalModel(self.x, self.f_hz[s], self.zeta[s], self.h[:, s], self.p[:, s], self.alpha[:, s],
+                          self.m, self.I, self.dh[:, s], self.dp[:, s], self.kind[s], self.symmetry[s], dict(self.meta))
+
+
+def _spline_slopes(x, values):
+    from scipy.interpolate import CubicSpline
+
+    if x.size < 4:
+        return np.gradient(values, x, axis=0)
+    return CubicSpline(x, values, axis=0, bc_type="not-a-knot")(x, 1)
+
+
+# ---------------------------------------------------------------------------------------
+# I/O
+# ---------------------------------------------------------------------------------------
+def _columns(model: ModalModel) -> dict:
+    cols = {"x": model.x, "m": model.m, "I": model.I}
+    for j in range(model.n_modes):
+        tag = f"{j + 1:02d}"
+        cols[f"h_{tag}"] = model.h[:, j]
+        cols[f"dh_{tag}"] = model.dh[:, j]
+        cols[f"p_{tag}"] = model.p[:, j]
+        cols[f"dp_{tag}"] = model.dp[:, j]
+        cols[f"a_{tag}"] = model.alpha[:, j]
+    return cols
+
+
+def save(model: ModalModel, path: str | Path) -> Path:
+    """Write a modal model to Parquet (``.parquet``) or CSV (``.csv`` plus sidecar)."""
+    import pandas as pd
+
+    path = Path(path)
+    frame = pd.DataFrame(_columns(model))
+    modes = pd.DataFrame(model.table())
+    if path.suffix == ".csv":
+        frame.to_csv(path, index=False, float_format="%.17g")
+        modes.to_csv(path.with_suffix(".modes.csv"), index=False, float_format="%.17g")
+        return path
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta[b"bridgesim.modes"] = json.dumps(model.table()).encode()
+    meta[b"bridgesim.meta"] = json.dumps(model.meta, default=str).encode()
+    pq.write_table(table.replace_schema_metadata(meta), path)
+    return path
+
+
+def load(path: str | Path, renormalise: bool = False, tol: float = 1e-6) -> ModalModel:
+    """Read a modal model written by :func:`save` or by any FE program in the same layout.
+
+    Validates: required columns, matching mode columns, monotone stations, finite values,
+    positive frequencies, unit modal mass (to ``tol``; or rescale with ``renormalise``).
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise ModalModelError(f"{path}: modal file not found")
+    meta = {}
+    if path.suffix == ".csv":
+        frame = pd.read_csv(path)
+        side = path.with_suffix(".modes.csv")
+        if not side.is_file():
+            raise ModalModelError(f"{path}: the per-mode sidecar {side.name} (mode, f_hz, zeta) is missing")
+        modes = pd.read_csv(side).to_dict("records")
+    elif path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path)
+        except Exception as err:  # pyarrow raises several types for a damaged file
+            raise ModalModelError(f"{path}: not a readable Parquet file ({err})") from None
+        kv = table.schema.metadata or {}
+        if b"bridgesim.modes" not in kv:
+            raise ModalModelError(f"{path}: no 'bridgesim.modes' metadata with the per-mode f_hz and zeta")
+        modes = json.loads(kv[b"bridgesim.modes"])
+        meta = json.loads(kv.get(b"bridgesim.meta", b"{}"))
+        frame = table.to_pandas()
+    else:
+        raise ModalModelError(f"{path}: unknown modal file type {path.suffix!r} (use .parquet or .csv)")
+    for col in ("x", "m", "I"):
+        if col not in frame:
+            raise ModalModelError(f"{path}: missing column {col!r}")
+    nm = len(modes)
+    if nm == 0:
+        raise ModalModelError(f"{path}: no modes listed")
+    for rec in modes:
+        for key in ("f_hz", "zeta"):
+            if key not in rec:
+                raise ModalModelError(f"{path}: per-mode table lacks {key!r}")
+
+    def block(prefix, required=True):
+        names = [f"{prefix}_{j + 1:02d}" for j in range(nm)]
+        missing = [n for n in names if n not in frame]
+        if missing:
+            if required:
+                raise ModalModelError(f"{path}: missing mode columns {missing[:4]}{'...' if len(missing) > 4 else ''}")
+            return None
+        return frame[names].to_numpy(dtype=float)
+
+    extra = sorted(c for c in frame.columns if c.split("_")[0] in ("h", "p", "a", "dh", "dp")
+                   and c.split("_")[-1].isdigit() and int(c.split("_")[-1]) > nm)
+    if extra:
+        raise ModalModelError(f"{path}: columns {extra[:4]} refer to modes beyond the {nm} listed")
+    try:
+        model = ModalModel(
+            x=frame["x"].to_numpy(float), f_hz=[r["f_hz"] for r in modes], zeta=[r["zeta"] for r in modes],
+            h=block("h"), p=block("p"), alpha=block("a"), m=frame["m"].to_numpy(float), I=frame["I"].to_numpy(float),
+            dh=block("dh", False), dp=block("dp", False),
+            kind=tuple(r["kind"] for r in modes) if all("kind" in r for r in modes) else (),
+            symmetry=tuple(r["symmetry"] for r in modes) if all("symmetry" in r for r in modes) else (),
+            meta=meta,
+        )
+    except ModalModelError as err:
+        raise ModalModelError(f"{path}: {err}") from None
+    if renormalise:
+        return model.renormalised()
+    try:
+        model.check_normalisation(tol)
+    except ModalModelError as err:
+        raise ModalModelError(f"{path}: {err}") from None
+    return model
