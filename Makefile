@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 OUT    ?= results
 
-.PHONY: setup network demo test smoke bench bench-traffic clean help
+.PHONY: setup network demo test smoke bench bench-traffic bench-wind clean help
 
 help:
 	@echo "make demo   - set up and run the main job on the default bridge"
@@ -32,7 +32,10 @@ test: $(STAMP)
 bench-traffic: $(STAMP)
 	$(PY) benchmarks/bench_traffic.py --access
 
-bench: bench-traffic
+bench-wind: $(STAMP)
+	$(PY) benchmarks/bench_wind.py
+
+bench: bench-traffic bench-wind
 
 clean:
 	rm -rf $(VENV) sumo_net/build $(OUT) .pytest_cache

@@ -181,6 +181,45 @@ class WindConfig(_Section):
         raise ScenarioError(f"wind.speed_rules has no row for a mean wind of {mean_speed_ms} m/s")
 
 
+PositiveFloat = Annotated[float, Field(gt=0.0)]
+
+
+class TurbulenceConfig(_Section):
+    """Turbulence along the deck (greatbelt.md section 3; bridgesim.turbulence)."""
+
+    intensity_u: Annotated[float, Field(ge=0.0, le=0.5)] = P.TURBULENCE_INTENSITY_U
+    intensity_ratio_v: Annotated[float, Field(ge=0.0, le=2.0)] = P.INTENSITY_RATIO_V
+    intensity_ratio_w: Annotated[float, Field(ge=0.0, le=2.0)] = P.INTENSITY_RATIO_W
+    length_scale_u: PositiveFloat = P.LENGTH_SCALE_U_M
+    length_scale_v: PositiveFloat = P.LENGTH_SCALE_V_M
+    length_scale_w: PositiveFloat = P.LENGTH_SCALE_W_M
+    decay_u: Annotated[float, Field(ge=0.0)] = P.DAVENPORT_DECAY["u"]
+    decay_v: Annotated[float, Field(ge=0.0)] = P.DAVENPORT_DECAY["v"]
+    decay_w: Annotated[float, Field(ge=0.0)] = P.DAVENPORT_DECAY["w"]
+    n_points: Annotated[int, Field(ge=2, le=5000)] = P.N_WIND_POINTS
+    dt_s: Annotated[float, Field(gt=0.0, le=1.0)] = P.DT_WIND_S
+    method: Literal["ar1", "cholesky"] = "ar1"
+
+    def parameters(self):
+        from .turbulence import TurbulenceParameters
+
+        return TurbulenceParameters(**{k: getattr(self, k) for k in TurbulenceParameters.__dataclass_fields__})
+
+
+class AeroConfig(_Section):
+    """Deck aerodynamics (greatbelt.md section 2; bridgesim.aero)."""
+
+    air_density: Annotated[float, Field(gt=0.5, lt=2.0)] = P.AIR_DENSITY
+    width_m: PositiveFloat = P.DECK_WIDTH_M
+    reference_offsets: tuple[float, float, float] = P.REFERENCE_POINT_OFFSETS
+    static_angle_deg: Annotated[float, Field(ge=-10.0, le=10.0)] = 0.0
+    coefficients_file: str | None = None
+    drag_reference_m: PositiveFloat | None = None
+    lift_reference_m: PositiveFloat | None = None
+    moment_reference_m: PositiveFloat | None = None
+    linearised: bool = False
+
+
 class Scenario(_Section):
     """A complete, validated scenario."""
 
@@ -190,6 +229,8 @@ class Scenario(_Section):
     duration_s: Annotated[float, Field(gt=0.0, le=86_400.0)] = 600.0
     traffic: TrafficConfig = TrafficConfig()
     wind: WindConfig = WindConfig()
+    turbulence: TurbulenceConfig = TurbulenceConfig()
+    aero: AeroConfig = AeroConfig()
 
     @model_validator(mode="after")
     def _wind_range_open(self):
@@ -261,6 +302,6 @@ def realisation_seeds(seed: int, realisation: int) -> np.random.SeedSequence:
 
 
 __all__ = [
-    "Scenario", "TrafficConfig", "WindConfig", "ScenarioError", "BridgeClosedError",
+    "Scenario", "TrafficConfig", "WindConfig", "TurbulenceConfig", "AeroConfig", "ScenarioError", "BridgeClosedError",
     "load_scenario", "scenario_from_dict", "merge", "realisation_seeds",
 ]

@@ -171,6 +171,54 @@ N_MODES = 30
 ELEMENTS_PER_SPAN = (44, 132, 44)
 
 # ---------------------------------------------------------------------------
+# Wind (bridgesim.turbulence)
+# ---------------------------------------------------------------------------
+#: Along-wind turbulence intensity I_u [-]. Study.
+TURBULENCE_INTENSITY_U = 0.10
+#: I_v / I_u and I_w / I_u [-]. [A] common ESDU / EN 1991-1-4 ratios.
+INTENSITY_RATIO_V = 0.75
+INTENSITY_RATIO_W = 0.5
+#: Along-wind integral length scale xL_u [m]. [A] EN 1991-1-4 over sea at 70 m.
+LENGTH_SCALE_U_M = 200.0
+#: xL_v = xL_u / 4, xL_w = xL_u / 12 [m]. [A]
+LENGTH_SCALE_V_M = LENGTH_SCALE_U_M / 4.0
+LENGTH_SCALE_W_M = LENGTH_SCALE_U_M / 12.0
+#: Davenport decay coefficients along the span for u, v, w [-]. [A] published examples.
+DAVENPORT_DECAY = {"u": 7.0, "v": 7.0, "w": 6.5}
+#: Deck height above the sea [m]. [A] (for reference; the spectra use the length scales).
+DECK_HEIGHT_M = 70.0
+#: Wind time step [s] and number of wind points along the deck. [A] 10 Hz resolves the
+#: structural modes (< 1 Hz) and the vehicles' wind-excited body modes are not modelled;
+#: 135 points is about 20 m spacing, a tenth of xL_u.
+DT_WIND_S = 0.1
+N_WIND_POINTS = 135
+
+# ---------------------------------------------------------------------------
+# Deck aerodynamics (bridgesim.aero)
+# ---------------------------------------------------------------------------
+#: Air density [kg/m^3]. [B] (EN 1991-1-4 uses 1.25).
+AIR_DENSITY = 1.22
+#: Deck width B, the reference length of all coefficients [m]. [S]
+DECK_WIDTH_M = 31.0
+#: Depth the source's drag coefficient refers to [m]. [B] (the deck itself is 4.3 m deep [S]).
+DRAG_REFERENCE_DEPTH_M = 4.0
+#: Static coefficients of the Great Belt box at alpha = 0 and slopes per radian. [B] IABSE
+#: TG3.1 benchmark. Drag per depth D (converted to per B in bridgesim.aero).
+GREATBELT_COEFFICIENTS = {
+    "C_D_per_depth": 0.5968, "dC_D_per_depth": 2.0925,
+    "C_L": 0.067, "dC_L": 4.37,
+    "C_M": 0.028, "dC_M": 1.17,
+}
+#: Range of the default (linear-fit) table [deg]: the linear fit is not extended beyond it.
+GREATBELT_TABLE_RANGE_DEG = 10.0
+#: Positions of the reference points of drag, lift and moment downstream of the shear
+#: centre, in deck widths (m_D, m_L, m_M) [-]. [A] 0: the plain quasi-steady model in which
+#: the rotation rate does not enter the angle of attack.
+REFERENCE_POINT_OFFSETS = (0.0, 0.0, 0.0)
+#: Static angle of attack of the deck [rad]. [A] horizontal deck, horizontal mean wind.
+STATIC_ANGLE_RAD = 0.0
+
+# ---------------------------------------------------------------------------
 # Physical constants
 # ---------------------------------------------------------------------------
 #: Standard gravity [m/s^2].

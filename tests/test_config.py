@@ -72,3 +72,13 @@ def test_every_problem_is_reported_at_once(tmp_path):
         load_scenario(_write(tmp_path, "[traffic]\nhour = 30\nfoo = 1\n[wind]\nbar = 2\n"))
     msg = str(info.value)
     assert "3 problem(s)" in msg and "traffic.hour" in msg and "traffic.foo" in msg and "wind.bar" in msg
+
+
+def test_turbulence_and_aero_sections_override_the_defaults():
+    s = scenario_from_dict({"turbulence": {"intensity_u": 0.12, "n_points": 60}, "aero": {"air_density": 1.25}})
+    assert s.turbulence.parameters().intensity_u == 0.12
+    assert s.turbulence.n_points == 60 and s.aero.air_density == 1.25
+    with pytest.raises(ScenarioError, match="turbulence.length_scale_u"):
+        scenario_from_dict({"turbulence": {"length_scale_u": 0}})
+    with pytest.raises(ScenarioError, match="aero.colour: unknown key"):
+        scenario_from_dict({"aero": {"colour": "red"}})

@@ -1,0 +1,240 @@
+"""Quasi-steady aerodynamic forces on the deck and their projection onto the modes.
+
+Per unit length at each wind point, with the reference point of force i located ``m_i B``
+downstream of the shear centre (DESIGN.md section 3)::
+
+    V_y   = U + u - p_dot                       relative horizontal velocity
+    V_z,i = w - h_dot + m_i B alpha_dot         relative vertical velocity (upward flow +)
+    phi_i = atan2(V_z,i, V_y),  U_r,i^2 = V_y^2 + V_z,i^2
+    alpha_e,i = alpha_s + alpha + phi_i
+    F_D = 1/2 rho U_r,D^2 B C_D(alpha_e,D)     along the relative flow
+    F_L = 1/2 rho U_r,L^2 B C_L(alpha_e,L)     normal to it, up +
+    F_M = 1/2 rho U_r,M^2 B^2 C_M(alpha_e,M)   nose-up +
+    D = F_D cos phi_D - F_L sin phi_L          (+y, downwind)
+    L = F_L cos phi_L + F_D sin phi_D          (+z)
+    M = F_M
+
+(Quasi-steady buffeting theory, e.g. Strommen, *Theory of Bridge Aerodynamics*, 2nd ed.,
+ch. 5; Oiseth, Ronnquist & Sigbjornsson 2011 for the non-linear time-domain form.)
+
+The linearised variant is the first-order Taylor expansion of the same forces about the
+mean state (no turbulence, no motion, coefficients at alpha_s)::
+
+    D = q B [C_D + 2 C_D (u - p_dot)/U + C_D' (alpha + phi_D) - C_L phi_L]
+    L = q B [C_L + 2 C_L (u - p_dot)/U + C_L' (alpha + phi_L) + C_D phi_D]
+    M = q B^2 [C_M + 2 C_M (u - p_dot)/U + C_M' (alpha + phi_M)],   phi_i = V_z,i / U
+
+with ``q = 1/2 rho U^2``; its heave damping is ``1/2 rho U B (C_L' + C_D)``.
+
+Coefficient tables C(alpha) are interpolated linearly and held at their end values
+outside the tabulated range (no extrapolated stall); :func:`angle_range_exceeded` tells a
+caller when that happened.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from . import parameters as P
+
+
+class AeroError(ValueError):
+    """A coefficient table or aerodynamic input that cannot be used."""
+
+
+@dataclass(frozen=True)
+class AeroCoefficients:
+    """Static coefficients per deck width B (moment per B^2) against angle of attack [rad]."""
+
+    alpha_rad: np.ndarray
+    C_D: np.ndarray
+    C_L: np.ndarray
+    C_M: np.ndarray
+    source: str = ""
+
+    def __post_init__(self):
+        a = np.asarray(self.alpha_rad, dtype=float)
+        for name in ("C_D", "C_L", "C_M"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != a.shape:
+                raise AeroError(f"{name} has {arr.size} values but alpha has {a.size}")
+            if not np.all(np.isfinite(arr)):
+                raise AeroError(f"{name} contains non-finite values")
+            object.__setattr__(self, name, arr)
+        if a.size < 2 or not np.all(np.diff(a) > 0):
+            raise AeroError("alpha must hold at least two strictly increasing angles")
+        object.__setattr__(self, "alpha_rad", a)
+
+    def at(self, alpha):
+        """(C_D, C_L, C_M) at angles ``alpha`` [rad]."""
+        return tuple(np.interp(alpha, self.alpha_rad, c) for c in (self.C_D, self.C_L, self.C_M))
+
+    def slopes(self, alpha, step=1e-6):
+        """(dC_D, dC_L, dC_M)/dalpha [1/rad] by central difference of the interpolant."""
+        hi, lo = self.at(np.asarray(alpha) + step), self.at(np.asarray(alpha) - step)
+        return tuple((a - b) / (2 * step) for a, b in zip(hi, lo))
+
+    @classmethod
+    def from_file(cls, path, width_m: float, drag_reference_m: float | None = None,
+                  lift_reference_m: float | None = None, moment_reference_m: float | None = None):
+        """Read a measured table (CSV or Parquet) with columns alpha_deg, C_D, C_L, C_M.
+
+        Each coefficient is given per its own reference length (drag per depth D is
+        common); they are converted to the deck width ``width_m`` (moment: per B^2).
+        """
+        import pandas as pd
+
+        path = Path(path)
+        if not path.is_file():
+            raise AeroError(f"{path}: coefficient file not found")
+        frame = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+        missing = [c for c in ("alpha_deg", "C_D", "C_L", "C_M") if c not in frame]
+        if missing:
+            raise AeroError(f"{path}: missing columns {missing}")
+        frame = frame.sort_values("alpha_deg")
+        d = (drag_reference_m or width_m) / width_m
+        lift = (lift_reference_m or width_m) / width_m
+        mom = ((moment_reference_m or width_m) / width_m) ** 2
+        try:
+            return cls(np.radians(frame["alpha_deg"].to_numpy(float)), frame["C_D"].to_numpy(float) * d,
+                       frame["C_L"].to_numpy(float) * lift, frame["C_M"].to_numpy(float) * mom, source=str(path))
+        except AeroError as err:
+            raise AeroError(f"{path}: {err}") from None
+
+
+def greatbelt_linear(width_m: float = P.DECK_WIDTH_M, depth_m: float = P.DRAG_REFERENCE_DEPTH_M,
+                     range_deg: float = P.GREATBELT_TABLE_RANGE_DEG) -> AeroCoefficients:
+    """The default table: the benchmark's values and slopes at 0 deg, as a LINEAR FIT.
+
+    [B] IABSE TG3.1 streamlined-box values for the Great Belt section. A measured
+    non-linear C(alpha) was not available; the fit is extended linearly over
+    +-``range_deg`` and held constant beyond (no invented stall).
+    """
+    c = P.GREATBELT_COEFFICIENTS
+    alpha = np.radians(np.linspace(-range_deg, range_deg, 41))
+    scale = depth_m / width_m
+    return AeroCoefficients(
+        alpha, (c["C_D_per_depth"] + c["dC_D_per_depth"] * alpha) * scale, c["C_L"] + c["dC_L"] * alpha,
+        c["C_M"] + c["dC_M"] * alpha,
+        source="Great Belt box, IABSE TG3.1 benchmark values at 0 deg, linear fit (not a measured table)")
+
+
+@dataclass(frozen=True)
+class AeroParameters:
+    """Air and section data for the quasi-steady forces."""
+
+    air_density: float = P.AIR_DENSITY
+    width_m: float = P.DECK_WIDTH_M
+    reference_offsets: tuple = P.REFERENCE_POINT_OFFSETS
+    static_angle_rad: float = P.STATIC_ANGLE_RAD
+
+
+@numba.njit(cache=True)
+def _interp(alpha, grid, values):
+    return np.interp(alpha, grid, values)
+
+
+@numba.njit(cache=True)
+def quasi_steady_forces(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_L, m_M, alpha_s,
+                        grid, cd, cl, cm, out_D, out_L, out_M):
+    """Non-linear quasi-steady drag, lift, moment per unit length at each point (in place).
+
+    All point arrays have one entry per wind point; ``grid`` is the table's angle [rad].
+    """
+    for k in range(u.size):
+        vy = U + u[k] - p_dot[k]
+        vz_d = w[k] - h_dot[k] + m_D * B * alpha_dot[k]
+        vz_l = w[k] - h_dot[k] + m_L * B * alpha_dot[k]
+        vz_m = w[k] - h_dot[k] + m_M * B * alpha_dot[k]
+        phi_d = np.arctan2(vz_d, vy)
+        phi_l = np.arctan2(vz_l, vy)
+        phi_m = np.arctan2(vz_m, vy)
+        q_d = 0.5 * rho * (vy * vy + vz_d * vz_d)
+        q_l = 0.5 * rho * (vy * vy + vz_l * vz_l)
+        q_m = 0.5 * rho * (vy * vy + vz_m * vz_m)
+        f_d = q_d * B * _interp(alpha_s + alpha[k] + phi_d, grid, cd)
+        f_l = q_l * B * _interp(alpha_s + alpha[k] + phi_l, grid, cl)
+        out_M[k] = q_m * B * B * _interp(alpha_s + alpha[k] + phi_m, grid, cm)
+        out_D[k] = f_d * np.cos(phi_d) - f_l * np.sin(phi_l)
+        out_L[k] = f_l * np.cos(phi_l) + f_d * np.sin(phi_d)
+
+
+@numba.njit(cache=True)
+def linearised_forces(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_L, m_M,
+                      c0, c1, out_D, out_L, out_M):
+    """First-order quasi-steady forces about the mean state (in place).
+
+    ``c0`` = (C_D, C_L, C_M) and ``c1`` = their slopes, at the static angle.
+    """
+    q = 0.5 * rho * U * U
+    for k in range(u.size):
+        du = 2.0 * (u[k] - p_dot[k]) / U
+        phi_d = (w[k] - h_dot[k] + m_D * B * alpha_dot[k]) / U
+        phi_l = (w[k] - h_dot[k] + m_L * B * alpha_dot[k]) / U
+        phi_m = (w[k] - h_dot[k] + m_M * B * alpha_dot[k]) / U
+        out_D[k] = q * B * (c0[0] * (1.0 + du) + c1[0] * (alpha[k] + phi_d) - c0[1] * phi_l)
+        out_L[k] = q * B * (c0[1] * (1.0 + du) + c1[1] * (alpha[k] + phi_l) + c0[0] * phi_d)
+        out_M[k] = q * B * B * (c0[2] * (1.0 + du) + c1[2] * (alpha[k] + phi_m))
+
+
+class DeckAerodynamics:
+    """Forces at a fixed set of wind points for given turbulence and deck motion."""
+
+    def __init__(self, table: AeroCoefficients | None = None, params: AeroParameters | None = None,
+                 linearised: bool = False):
+        self.table = table or greatbelt_linear()
+        self.params = params or AeroParameters()
+        self.linearised = linearised
+        a_s = self.params.static_angle_rad
+        self.c0 = np.array(self.table.at(a_s), dtype=float)
+        self.c1 = np.array(self.table.slopes(a_s), dtype=float)
+
+    def forces(self, U, u, w, h_dot, p_dot, alpha, alpha_dot):
+        """(D, L, M) per unit length at each point [N/m, N/m, N m/m]."""
+        arrays = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), np.shape(u)))
+                  for a in (u, w, h_dot, p_dot, alpha, alpha_dot)]
+        out = [np.empty(np.size(u)) for _ in range(3)]
+        flat = [a.ravel() for a in arrays]
+        pr = self.params
+        m_d, m_l, m_m = pr.reference_offsets
+        if self.linearised:
+            linearised_forces(float(U), *flat, pr.air_density, pr.width_m, m_d, m_l, m_m, self.c0, self.c1, *out)
+        else:
+            t = self.table
+            quasi_steady_forces(float(U), *flat, pr.air_density, pr.width_m, m_d, m_l, m_m, pr.static_angle_rad,
+                                t.alpha_rad, t.C_D, t.C_L, t.C_M, *out)
+        return tuple(o.reshape(np.shape(u)) for o in out)
+
+    def heave_damping(self, U) -> float:
+        """Linear-limit aerodynamic heave damping 1/2 rho U B (C_L' + C_D) [N s/m^2]."""
+        return 0.5 * self.params.air_density * U * self.params.width_m * (self.c1[1] + self.c0[0])
+
+    def angle_range_exceeded(self, U, u, w, h_dot, alpha) -> bool:
+        """True if an effective angle left the tabulated range (coefficients were held)."""
+        a = self.params.static_angle_rad + np.asarray(alpha) + np.arctan2(np.asarray(w) - h_dot, U + np.asarray(u))
+        return bool(np.any(a < self.table.alpha_rad[0]) or np.any(a > self.table.alpha_rad[-1]))
+
+
+def trapezoid_weights(x: np.ndarray) -> np.ndarray:
+    """Integration weights of the trapezoidal rule over points ``x`` (sorted) [m]."""
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        raise AeroError("need at least two wind points")
+    w = np.zeros_like(x)
+    dx = np.diff(x)
+    w[:-1] += dx / 2
+    w[1:] += dx / 2
+    return w
+
+
+def modal_forces(D, L, M, weights, phi_h, phi_p, phi_a):
+    """Generalised forces Q_j = sum_k w_k (L_k h_jk + D_k p_jk + M_k alpha_jk).
+
+    ``D, L, M`` are (Nw,) or (Nw, Nt); shapes are (Nw, Nm) at the wind points.
+    Returns (Nm,) or (Nm, Nt).
+    """
+    wD, wL, wM = (weights.reshape(-1, *([1] * (np.ndim(D) - 1))) * a for a in (D, L, M))
+    return phi_h.T @ wL + phi_p.T @ wD + phi_a.T @ wM

@@ -1,0 +1,230 @@
+"""Multi-point turbulence u, v, w along the deck by spectral representation.
+
+Spectra: von Karman (e.g. ESDU 85020; EN 1991-1-4 Annex B form)::
+
+    f S_u / sigma_u^2 = 4 n / (1 + 70.8 n^2)^(5/6)
+    f S_v,w / sigma^2 = 4 n (1 + 755.2 n^2) / (1 + 283.2 n^2)^(11/6),   n = f xL / U
+
+Coherence: Davenport's root-coherence ``exp(-C f |dx| / U)`` (Davenport 1961), or any
+user-supplied function of (f, x_i, x_j, U).
+
+Generation (Shinozuka & Deodatis 1991, with real coherence): at each frequency
+``f_k = k / T`` the cross-spectral matrix ``S_ij = sqrt(S_i S_j) gamma_ij`` is factored as
+``H H^T``; a point's Fourier coefficient is ``sqrt(2 df) sum_m H_im exp(i phi_mk)`` with
+independent uniform phases, and the record follows from one inverse real FFT per point.
+Records are periodic with period T and reproduce the target variance exactly in the mean.
+
+For exponential coherence along a line, ``gamma_ij = exp(-a |x_i - x_j|)`` is the
+correlation of a first-order Markov (AR(1)) process over the sorted points, so the
+Cholesky factor is known in closed form: ``z_0 = xi_0``,
+``z_i = rho_i z_(i-1) + sqrt(1 - rho_i^2) xi_i`` with ``rho_i = exp(-a (x_i - x_(i-1)))``
+— O(N) per frequency, equal or unequal spacing. The general path builds and factors the
+full matrix (chunked over frequencies to bound memory) and refuses a matrix that is not
+positive definite with the frequency named.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from . import parameters as P
+
+COMPONENTS = ("u", "v", "w")
+
+
+class TurbulenceError(ValueError):
+    """Turbulence inputs that cannot give a valid field; the message names the problem."""
+
+
+def von_karman(component: str, f, sigma: float, length_scale: float, mean_speed: float):
+    """One-sided von Karman auto-spectrum S(f) [m^2/s^2/Hz] of component u, v or w."""
+    f = np.asarray(f, dtype=float)
+    n = f * length_scale / mean_speed
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if component == "u":
+            reduced = 4 * n / (1 + 70.8 * n**2) ** (5 / 6)
+        elif component in ("v", "w"):
+            reduced = 4 * n * (1 + 755.2 * n**2) / (1 + 283.2 * n**2) ** (11 / 6)
+        else:
+            raise TurbulenceError(f"unknown component {component!r}")
+        out = sigma**2 * reduced / f
+    return np.where(f > 0, out, 0.0)
+
+
+def davenport(decay: float) -> Callable:
+    """Davenport root-coherence exp(-decay f |x_i - x_j| / U) as a coherence function."""
+    def coherence(f, xi, xj, mean_speed):
+        return np.exp(-decay * f * np.abs(xi - xj) / mean_speed)
+
+    coherence.decay = decay
+    return coherence
+
+
+@dataclass(frozen=True)
+class TurbulenceParameters:
+    """Turbulence description; defaults from :mod:`bridgesim.parameters` (graded there)."""
+
+    intensity_u: float = P.TURBULENCE_INTENSITY_U
+    intensity_ratio_v: float = P.INTENSITY_RATIO_V
+    intensity_ratio_w: float = P.INTENSITY_RATIO_W
+    length_scale_u: float = P.LENGTH_SCALE_U_M
+    length_scale_v: float = P.LENGTH_SCALE_V_M
+    length_scale_w: float = P.LENGTH_SCALE_W_M
+    decay_u: float = P.DAVENPORT_DECAY["u"]
+    decay_v: float = P.DAVENPORT_DECAY["v"]
+    decay_w: float = P.DAVENPORT_DECAY["w"]
+
+    def __post_init__(self):
+        for name, value in self.__dict__.items():
+            if not np.isfinite(value) or value < 0:
+                raise TurbulenceError(f"{name} must be finite and non-negative, got {value}")
+        for name in ("length_scale_u", "length_scale_v", "length_scale_w"):
+            if getattr(self, name) <= 0:
+                raise TurbulenceError(f"{name} must be positive")
+
+    def sigma(self, component: str, mean_speed: float) -> float:
+        ratio = {"u": 1.0, "v": self.intensity_ratio_v, "w": self.intensity_ratio_w}[component]
+        return self.intensity_u * ratio * mean_speed
+
+    def length_scale(self, component: str) -> float:
+        return getattr(self, f"length_scale_{component}")
+
+    def decay(self, component: str) -> float:
+        return getattr(self, f"decay_{component}")
+
+    def spectrum(self, component: str, f, mean_speed: float):
+        return von_karman(component, f, self.sigma(component, mean_speed), self.length_scale(component), mean_speed)
+
+
+@dataclass
+class WindField:
+    """Turbulence records at points along the deck, (points, samples) each [m/s]."""
+
+    x: np.ndarray
+    dt: float
+    mean_speed: float
+    u: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.dt * np.arange(self.u.shape[1])
+
+    def component(self, name: str) -> np.ndarray:
+        return getattr(self, name)
+
+
+def _frequencies(n_samples: int, dt: float):
+    if n_samples < 4 or n_samples % 2:
+        raise TurbulenceError(f"the record needs an even number of samples >= 4, got {n_samples}")
+    df = 1.0 / (n_samples * dt)
+    return df * np.arange(1, n_samples // 2), df  # 0 and Nyquist carry no energy
+
+
+def _ar1_coefficients(f, x_sorted, decay, mean_speed):
+    """Fourier coefficients' mixing weights: rho_i(f) for i >= 1, (Np-1, Nf)."""
+    gaps = np.diff(x_sorted)
+    return np.exp(-decay * f[None, :] * gaps[:, None] / mean_speed)
+
+
+def _records_ar1(x_sorted, f, df, spectrum, phases, decay, mean_speed, n_samples):
+    amplitude = np.sqrt(2 * spectrum * df)  # (Nf,), equal at every point (uniform U)
+    rho = _ar1_coefficients(f, x_sorted, decay, mean_speed)
+    out = np.empty((x_sorted.size, n_samples))
+    z = np.exp(1j * phases[0])
+    for i in range(x_sorted.size):
+        if i > 0:
+            r = rho[i - 1]
+            z = r * z + np.sqrt(1 - r * r) * np.exp(1j * phases[i])
+        out[i] = _to_time(amplitude * z, n_samples)
+    return out
+
+
+def _to_time(coefficients, n_samples):
+    """u(t_n) = Re sum_k c_k exp(2 pi i k n / N), k = 1..N/2-1, by one inverse real FFT."""
+    spec = np.zeros(n_samples // 2 + 1, dtype=complex)
+    spec[1:n_samples // 2] = coefficients
+    return np.fft.irfft(spec, n=n_samples) * (n_samples / 2)
+
+
+def _records_cholesky(x_sorted, f, df, spectra_fn, phases, coherence, mean_speed, n_samples, chunk=256):
+    n_pts = x_sorted.size
+    coef = np.empty((n_pts, f.size), dtype=complex)
+    xi = np.exp(1j * phases)
+    for start in range(0, f.size, chunk):
+        fs = f[start:start + chunk]
+        gamma = coherence(fs[:, None, None], x_sorted[None, :, None], x_sorted[None, None, :], mean_speed)
+        gamma = np.broadcast_to(gamma, (fs.size, n_pts, n_pts))
+        s_point = np.broadcast_to(spectra_fn(fs), (fs.size,))
+        cross = gamma * s_point[:, None, None]
+        try:
+            factor = np.linalg.cholesky(cross)
+        except np.linalg.LinAlgError:
+            for k in range(fs.size):
+                try:
+                    np.linalg.cholesky(cross[k])
+                except np.linalg.LinAlgError:
+                    eig = np.linalg.eigvalsh(gamma[k]).min()
+                    raise TurbulenceError(
+                        f"the coherence matrix at f = {fs[k]:.5g} Hz is not positive definite (smallest "
+                        f"eigenvalue {eig:.3g}): the coherence function is not a valid correlation for these "
+                        "points (coincident points, or a function that is not positive definite)") from None
+            raise
+        coef[:, start:start + chunk] = np.sqrt(2 * df) * np.einsum("kij,jk->ik", factor, xi[:, start:start + chunk])
+    return np.stack([_to_time(coef[i], n_samples) for i in range(n_pts)])
+
+
+def generate(x, mean_speed: float, duration_s: float, dt: float, rng: np.random.Generator,
+             params: TurbulenceParameters | None = None, method: str = "ar1",
+             coherence: dict | None = None, components=COMPONENTS) -> WindField:
+    """u, v, w records at deck points ``x`` [m] for a mean wind ``mean_speed`` [m/s].
+
+    Parameters
+    ----------
+    x : points along the deck [m], any order, unequal spacing allowed.
+    duration_s, dt : record length and time step [s]; ``duration_s / dt`` samples (even).
+    rng : source of the random phases (one (points, frequencies) array per component,
+        drawn in the order u, v, w over the points sorted by x).
+    method : ``"ar1"`` (closed-form factor, Davenport coherence only) or ``"cholesky"``.
+    coherence : optional {component: f(f, x_i, x_j, U)} overriding Davenport (forces the
+        Cholesky path for those components).
+    """
+    params = params or TurbulenceParameters()
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < 1 or not np.all(np.isfinite(x)):
+        raise TurbulenceError("x must be a non-empty 1-D array of finite positions")
+    if not (mean_speed > 0 and np.isfinite(mean_speed)):
+        raise TurbulenceError(f"mean wind speed must be positive, got {mean_speed}")
+    if method not in ("ar1", "cholesky"):
+        raise TurbulenceError(f"unknown method {method!r} (ar1 or cholesky)")
+    n_samples = int(round(duration_s / dt))
+    f, df = _frequencies(n_samples, dt)
+    order = np.argsort(x, kind="stable")
+    x_sorted = x[order]
+    coherence = coherence or {}
+    out = {}
+    for comp in COMPONENTS:
+        phases = rng.uniform(0.0, 2 * np.pi, size=(x.size, f.size))
+        if comp not in components:
+            out[comp] = np.zeros((x.size, n_samples))
+            continue
+        spectrum = params.spectrum(comp, f, mean_speed)
+        if comp in coherence or method == "cholesky":
+            coh = coherence.get(comp, davenport(params.decay(comp)))
+            rec = _records_cholesky(x_sorted, f, df, lambda fs: params.spectrum(comp, fs, mean_speed),
+                                    phases, coh, mean_speed, n_samples)
+        else:
+            rec = _records_ar1(x_sorted, f, df, spectrum, phases, params.decay(comp), mean_speed, n_samples)
+        unsorted = np.empty_like(rec)
+        unsorted[order] = rec
+        out[comp] = unsorted
+    return WindField(x=x, dt=dt, mean_speed=float(mean_speed), **out)
+
+
+def target_variance(params: TurbulenceParameters, component: str, mean_speed: float, n_samples: int, dt: float) -> float:
+    """Variance the discrete representation carries: sum of S(f_k) df over its frequencies."""
+    f, df = _frequencies(n_samples, dt)
+    return float(np.sum(params.spectrum(component, f, mean_speed)) * df)
