@@ -220,6 +220,56 @@ class AeroConfig(_Section):
     linearised: bool = False
 
 
+class RoadConfig(_Section):
+    """Road surface (greatbelt.md section 6; bridgesim.roughness)."""
+
+    enabled: bool = True
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = P.ROAD_CLASS
+    band_cycles_per_m: tuple[PositiveFloat, PositiveFloat] = P.ROAD_BAND
+    dx_m: Annotated[float, Field(gt=0.0, le=0.5)] = P.ROAD_DX_M
+    contact_length_m: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+
+    @model_validator(mode="after")
+    def _band(self):
+        lo, hi = self.band_cycles_per_m
+        if lo >= hi:
+            raise ValueError(f"band_cycles_per_m must be [low, high] with low < high, got {[lo, hi]}")
+        if hi >= 0.5 / self.dx_m:
+            raise ValueError(f"dx_m {self.dx_m} m cannot resolve {hi} cycles/m (Nyquist {0.5 / self.dx_m:g})")
+        return self
+
+
+VehicleClass = Literal["car", "van", "bus", "truck_unloaded", "truck_loaded"]
+
+
+class VehiclesConfig(_Section):
+    """Vehicle models (greatbelt.md section 5; bridgesim.vehicles).
+
+    ``overrides`` replaces parts of a class's reference parameter set, e.g.
+    ``[vehicles.overrides.car] length = 4.8``; the merged set is checked by building it.
+    """
+
+    unsprung_mass_rel_sd: Annotated[float, Field(ge=0.0, le=0.2)] = P.UNSPRUNG_MASS_REL_SD
+    suspension_rel_sd: Annotated[float, Field(ge=0.0, le=0.2)] = 0.0
+    overrides: dict[VehicleClass, dict] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _buildable(self):
+        from .vehicles import VehicleError, build
+
+        for name, extra in self.overrides.items():
+            try:
+                build(name, merge(P.VEHICLE_MODELS[name], extra))
+            except VehicleError as err:
+                raise ValueError(str(err)) from None
+            except (KeyError, TypeError) as err:
+                raise ValueError(f"vehicle {name!r}: malformed override ({err})") from None
+        return self
+
+    def parameters(self, name: str) -> dict:
+        return merge(P.VEHICLE_MODELS[name], self.overrides.get(name, {}))
+
+
 class Scenario(_Section):
     """A complete, validated scenario."""
 
@@ -231,6 +281,8 @@ class Scenario(_Section):
     wind: WindConfig = WindConfig()
     turbulence: TurbulenceConfig = TurbulenceConfig()
     aero: AeroConfig = AeroConfig()
+    road: RoadConfig = RoadConfig()
+    vehicles: VehiclesConfig = VehiclesConfig()
 
     @model_validator(mode="after")
     def _wind_range_open(self):
@@ -302,6 +354,6 @@ def realisation_seeds(seed: int, realisation: int) -> np.random.SeedSequence:
 
 
 __all__ = [
-    "Scenario", "TrafficConfig", "WindConfig", "TurbulenceConfig", "AeroConfig", "ScenarioError", "BridgeClosedError",
+    "Scenario", "TrafficConfig", "WindConfig", "TurbulenceConfig", "AeroConfig", "RoadConfig", "VehiclesConfig", "ScenarioError", "BridgeClosedError",
     "load_scenario", "scenario_from_dict", "merge", "realisation_seeds",
 ]

@@ -219,6 +219,74 @@ REFERENCE_POINT_OFFSETS = (0.0, 0.0, 0.0)
 STATIC_ANGLE_RAD = 0.0
 
 # ---------------------------------------------------------------------------
+# Vehicle dynamics (bridgesim.vehicles) [A] representative values, greatbelt.md s. 5:
+# body bounce 1-2 Hz, wheel hop 9-13 Hz, EU axle limits, suspension damping 20-30 %.
+# Per wheel station (left/right); twin tyres are one station with doubled stiffness.
+# Axle positions are distances behind the front bumper [m]; stiffness N/m, damping N s/m.
+# ---------------------------------------------------------------------------
+#: Tyre damping per wheel station [N s/m]. [A] small (reference: 0-1 kN s/m).
+TYRE_DAMPING = 500.0
+#: Static share of the weight on the front axle for the two-axle classes [-]. [A]
+FRONT_AXLE_SHARE = {"car": 0.55, "van": 0.50, "bus": 0.35}
+#: Distance of the tractor's centre of mass behind its front bumper [m]. [A] the value
+#: that puts the loaded and unloaded articulated trucks within 2 % of their steer and
+#: drive targets with one tractor (loaded alone would give 1.96 m, unloaded 2.11 m).
+TRACTOR_CG_BEHIND_FRONT_M = 2.03
+#: Static axle-group loads of the articulated trucks [kg]: steer, drive, tridem. [A]
+TRUCK_AXLE_TARGETS_KG = {
+    "truck_loaded": (7_000.0, 11_000.0, 21_600.0),
+    "truck_unloaded": (6_000.0, 5_500.0, 3_700.0),
+}
+_CAR_AXLES = [
+    dict(x=0.9, k_s=25e3, c_s=1.5e3, m_u=40.0, k_t=200e3, track=1.55),
+    dict(x=3.5, k_s=22e3, c_s=1.5e3, m_u=40.0, k_t=200e3, track=1.55),
+]
+_VAN_AXLES = [
+    dict(x=0.9, k_s=45e3, c_s=3.0e3, m_u=60.0, k_t=300e3, track=1.70),
+    dict(x=4.2, k_s=60e3, c_s=3.0e3, m_u=60.0, k_t=300e3, track=1.70),
+]
+_BUS_AXLES = [
+    dict(x=2.7, k_s=250e3, c_s=15e3, m_u=300.0, k_t=900e3, track=2.0),
+    dict(x=8.7, k_s=450e3, c_s=15e3, m_u=500.0, k_t=1800e3, track=2.0),
+]
+_TRUCK_AXLES = [  # body 0 tractor, body 1 semitrailer
+    dict(x=1.4, k_s=150e3, c_s=8e3, m_u=300.0, k_t=900e3, track=2.0, body=0, group="steer"),
+    dict(x=5.2, k_s=500e3, c_s=25e3, m_u=500.0, k_t=1800e3, track=2.0, body=0, group="drive"),
+    dict(x=12.1, k_s=400e3, c_s=16e3, m_u=350.0, k_t=900e3, track=2.0, body=1, group="tridem"),
+    dict(x=13.4, k_s=400e3, c_s=16e3, m_u=350.0, k_t=900e3, track=2.0, body=1, group="tridem"),
+    dict(x=14.7, k_s=400e3, c_s=16e3, m_u=350.0, k_t=900e3, track=2.0, body=1, group="tridem"),
+]
+#: Vehicle parameter sets by class. Bodies: sprung mass [kg], pitch and roll inertia
+#: [kg m^2]; the centre of mass is placed from the axle-load targets (bridgesim.vehicles).
+VEHICLE_MODELS = {
+    "car": dict(length=4.5, bodies=[dict(mass=1300.0, I_pitch=1800.0, I_roll=450.0)], axles=_CAR_AXLES),
+    "van": dict(length=6.0, bodies=[dict(mass=2600.0, I_pitch=5500.0, I_roll=1200.0)], axles=_VAN_AXLES),
+    "bus": dict(length=12.0, bodies=[dict(mass=12000.0, I_pitch=140e3, I_roll=25e3)], axles=_BUS_AXLES),
+    "truck_loaded": dict(length=16.5, kingpin=4.7, axles=_TRUCK_AXLES, bodies=[
+        dict(mass=6000.0, I_pitch=10e3, I_roll=3e3), dict(mass=30000.0, I_pitch=400e3, I_roll=40e3)]),
+    "truck_unloaded": dict(length=16.5, kingpin=4.7, axles=_TRUCK_AXLES, bodies=[
+        dict(mass=6000.0, I_pitch=10e3, I_roll=3e3), dict(mass=5500.0, I_pitch=80e3, I_roll=8e3)]),
+}
+#: Relative standard deviation of sampled unsprung masses (uniform) [-]. Study.
+UNSPRUNG_MASS_REL_SD = 0.05
+
+# ---------------------------------------------------------------------------
+# Road surface (bridgesim.roughness), ISO 8608
+# ---------------------------------------------------------------------------
+#: Reference spatial frequency n0 [cycles/m] and waviness w [-]. ISO 8608.
+ROAD_N0 = 0.1
+ROAD_WAVINESS = 2.0
+#: Geometric-mean displacement PSD G_d(n0) of classes A-H [m^3]. ISO 8608 (some public
+#: codes wrongly use the class upper limits).
+ROAD_CLASS_LEVELS = {c: 16e-6 * 4.0**k for k, c in enumerate("ABCDEFGH")}
+#: Road class of the study ("well maintained"). Study.
+ROAD_CLASS = "B"
+#: Spatial-frequency band of the synthesis [cycles/m]. greatbelt.md section 6.
+ROAD_BAND = (0.011, 2.83)
+#: Profile sampling interval along x [m]. [A] Nyquist 10 cycles/m, well above the band.
+ROAD_DX_M = 0.05
+
+# ---------------------------------------------------------------------------
 # Physical constants
 # ---------------------------------------------------------------------------
 #: Standard gravity [m/s^2].

@@ -82,3 +82,16 @@ def test_turbulence_and_aero_sections_override_the_defaults():
         scenario_from_dict({"turbulence": {"length_scale_u": 0}})
     with pytest.raises(ScenarioError, match="aero.colour: unknown key"):
         scenario_from_dict({"aero": {"colour": "red"}})
+
+
+def test_road_and_vehicle_sections():
+    s = scenario_from_dict({"road": {"road_class": "C"}, "vehicles": {"overrides": {"car": {"length": 4.8}}}})
+    assert s.road.road_class == "C" and s.vehicles.parameters("car")["length"] == 4.8
+    with pytest.raises(ScenarioError, match="road.road_class"):
+        scenario_from_dict({"road": {"road_class": "Z"}})
+    with pytest.raises(ScenarioError, match="cannot resolve"):
+        scenario_from_dict({"road": {"dx_m": 0.3}})
+    with pytest.raises(ScenarioError, match="outside the vehicle"):
+        scenario_from_dict({"vehicles": {"overrides": {"car": {"length": 3.0}}}})
+    with pytest.raises(ScenarioError, match="vehicles.overrides.lorry"):
+        scenario_from_dict({"vehicles": {"overrides": {"lorry": {}}}})

@@ -1,0 +1,202 @@
+"""Road surface roughness: ISO 8608 profiles on parallel tracks with transverse coherence.
+
+Displacement PSD (ISO 8608:2016), one-sided in spatial frequency n [cycles/m]::
+
+    G_d(n) = G_d(n0) (n / n0)^(-w),   n0 = 0.1 cycles/m, w = 2
+
+with the geometric-mean levels G_d(n0) of classes A-H (16e-6 * 4^k m^3). Over a band
+[n_min, n_max] the variance is ``G_d(n0) n0^2 (1/n_min - 1/n_max)`` (w = 2).
+
+Tracks: profiles are synthesised on a set of parallel lines y_j across the carriageways
+(default: the wheel lines of every class in every lane, ``lane centre +- track / 2``), by
+spectral representation like the wind (:mod:`bridgesim.turbulence`): at every spatial
+frequency the cross-spectral matrix ``G_d(n) gamma(n, |y_i - y_j|)`` is factored
+(Cholesky) and applied to independent random phases. Between lines the height is
+interpolated linearly in y (exact on the wheel lines; used while a vehicle changes lane).
+
+Transverse coherence is a pluggable function ``gamma(n, b)``; the default is the isotropic
+surface with w = 2: ``gamma = 2 pi n b K1(2 pi n b)`` (Dodds & Robson 1973; Kamash &
+Robson 1978).
+
+Height and slope along x are given on a regular grid (slope by spectral differentiation of
+the same Fourier series, exact for the band-limited profile) and read at any wheel (x, y)
+by :func:`road_at` (numba). Optional tyre-contact smoothing averages the profile over a
+contact length (moving average).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numba
+import numpy as np
+from scipy.special import k1
+
+from . import parameters as P
+
+
+class RoadError(ValueError):
+    """Road inputs that cannot give a valid surface."""
+
+
+def iso8608_psd(n, road_class: str = P.ROAD_CLASS, level: float | None = None,
+                n0: float = P.ROAD_N0, waviness: float = P.ROAD_WAVINESS):
+    """ISO 8608 displacement PSD G_d(n) [m^3] at spatial frequencies ``n`` [cycles/m]."""
+    if level is None:
+        if road_class not in P.ROAD_CLASS_LEVELS:
+            raise RoadError(f"unknown ISO 8608 class {road_class!r}; use one of A-H")
+        level = P.ROAD_CLASS_LEVELS[road_class]
+    n = np.asarray(n, dtype=float)
+    with np.errstate(divide="ignore"):
+        return np.where(n > 0, level * (n / n0) ** (-waviness), 0.0)
+
+
+def band_variance(level: float, band=P.ROAD_BAND, n0: float = P.ROAD_N0) -> float:
+    """Closed-form variance of a w = 2 profile over ``band`` [m^2]."""
+    return level * n0**2 * (1.0 / band[0] - 1.0 / band[1])
+
+
+def isotropic_coherence(n, b):
+    """Coherence of two tracks ``b`` [m] apart on an isotropic w = 2 surface: z K1(z), z = 2 pi n b."""
+    z = 2 * np.pi * np.asarray(n, dtype=float) * np.asarray(b, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        out = np.where(z > 0, z * k1(np.maximum(z, 1e-300)), 1.0)
+    return np.nan_to_num(out, nan=0.0)
+
+
+def default_track_lines(lane_centres=None, tracks=None) -> np.ndarray:
+    """Wheel lines ``lane centre +- track/2`` for every lane and class track width [m]."""
+    lane_centres = np.ravel(P.LANE_CENTRE_Y_M) if lane_centres is None else np.asarray(lane_centres)
+    if tracks is None:
+        tracks = sorted({a["track"] for m in P.VEHICLE_MODELS.values() for a in m["axles"]})
+    lines = {round(c + s * t / 2, 9) for c in lane_centres for t in tracks for s in (-1, 1)}
+    return np.array(sorted(lines))
+
+
+@dataclass
+class RoadSurface:
+    """Heights and slopes on a regular x grid for each track line (lines, samples)."""
+
+    x0: float
+    dx: float
+    y_lines: np.ndarray
+    height: np.ndarray
+    slope: np.ndarray
+    road_class: str = P.ROAD_CLASS
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.x0 + self.dx * np.arange(self.height.shape[1])
+
+    def at(self, x, y):
+        """(height, slope) at points (x, y) [m, -]."""
+        x = np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), np.broadcast(x, y).shape)).ravel()
+        y = np.ascontiguousarray(np.broadcast_to(np.asarray(y, dtype=float), x.shape)).ravel()
+        r, s = np.empty(x.size), np.empty(x.size)
+        road_at(x, y, self.x0, self.dx, self.y_lines, self.height, self.slope, r, s)
+        return r, s
+
+    @classmethod
+    def flat(cls, x0: float, x1: float, y_lines=None, dx: float = 1.0) -> "RoadSurface":
+        """A perfectly smooth road (heights and slopes zero)."""
+        y_lines = default_track_lines() if y_lines is None else np.asarray(y_lines, dtype=float)
+        n = int(np.ceil((x1 - x0) / dx)) + 1
+        z = np.zeros((y_lines.size, n))
+        return cls(x0, dx, y_lines, z, z.copy(), road_class="flat")
+
+
+@numba.njit(cache=True)
+def road_at(x, y, x0, dx, y_lines, height, slope, out_r, out_s):
+    """Bilinear read of height and slope at points (x, y) (in place); clamps at the edges."""
+    n_lines, n_x = height.shape
+    for k in range(x.size):
+        fx = (x[k] - x0) / dx
+        i = int(np.floor(fx))
+        if i < 0:
+            i, tx = 0, 0.0
+        elif i >= n_x - 1:
+            i, tx = n_x - 2, 1.0
+        else:
+            tx = fx - i
+        if n_lines == 1:
+            j, ty = 0, 0.0
+            j1 = 0
+        else:
+            j = np.searchsorted(y_lines, y[k]) - 1
+            if j < 0:
+                j, ty = 0, 0.0
+            elif j >= n_lines - 1:
+                j, ty = n_lines - 2, 1.0
+            else:
+                ty = (y[k] - y_lines[j]) / (y_lines[j + 1] - y_lines[j])
+            j1 = j + 1
+        r0 = height[j, i] * (1 - tx) + height[j, i + 1] * tx
+        r1 = height[j1, i] * (1 - tx) + height[j1, i + 1] * tx
+        s0 = slope[j, i] * (1 - tx) + slope[j, i + 1] * tx
+        s1 = slope[j1, i] * (1 - tx) + slope[j1, i + 1] * tx
+        out_r[k] = r0 * (1 - ty) + r1 * ty
+        out_s[k] = s0 * (1 - ty) + s1 * ty
+
+
+def generate(x0: float, x1: float, rng: np.random.Generator, road_class: str = P.ROAD_CLASS,
+             y_lines=None, dx: float = P.ROAD_DX_M, band=P.ROAD_BAND, level: float | None = None,
+             coherence: Callable = isotropic_coherence, contact_length_m: float = 0.0,
+             chunk: int = 4096) -> RoadSurface:
+    """Synthesise an ISO 8608 surface over [x0, x1] on track lines ``y_lines``.
+
+    Parameters
+    ----------
+    x0, x1 : extent along the deck [m] (the whole dynamic domain: deck plus approaches).
+    rng : source of the random phases (one (lines, frequencies) array).
+    road_class : ISO 8608 class A-H (or give ``level`` = G_d(n0) [m^3] directly).
+    y_lines : lateral positions of the track lines [m] (default: every wheel line).
+    dx : sampling interval [m]; its Nyquist frequency must exceed the band's upper end.
+    band : (n_min, n_max) [cycles/m]; no energy outside.
+    coherence : gamma(n, b) for tracks b apart; must give a positive definite matrix.
+    contact_length_m : if > 0, average the profile over this tyre-contact length.
+    """
+    if x1 <= x0:
+        raise RoadError("x1 must exceed x0")
+    if not (0 < band[0] < band[1]):
+        raise RoadError(f"band must be 0 < n_min < n_max, got {band}")
+    if band[1] >= 0.5 / dx:
+        raise RoadError(f"dx = {dx} m cannot resolve the band's upper end {band[1]} cycles/m (Nyquist {0.5 / dx})")
+    if level is None:
+        if road_class not in P.ROAD_CLASS_LEVELS:
+            raise RoadError(f"unknown ISO 8608 class {road_class!r}; use one of A-H")
+        level = P.ROAD_CLASS_LEVELS[road_class]
+    y_lines = default_track_lines() if y_lines is None else np.sort(np.asarray(y_lines, dtype=float))
+    if np.any(np.diff(y_lines) <= 0):
+        raise RoadError("track lines must be distinct")
+    n_samples = int(np.ceil((x1 - x0) / dx)) + 1
+    n_samples += n_samples % 2
+    dn = 1.0 / (n_samples * dx)
+    k = np.arange(1, n_samples // 2)
+    n = k * dn
+    phases = rng.uniform(0.0, 2 * np.pi, size=(y_lines.size, n.size))
+    in_band = (n >= band[0]) & (n <= band[1])
+    amp = np.where(in_band, np.sqrt(2 * iso8608_psd(n, level=level) * dn), 0.0)
+    coef = np.zeros((y_lines.size, n.size), dtype=complex)
+    b = np.abs(y_lines[:, None] - y_lines[None, :])
+    xi = np.exp(1j * phases)
+    idx = np.flatnonzero(in_band)
+    for start in range(0, idx.size, chunk):
+        sel = idx[start:start + chunk]
+        gamma = coherence(n[sel, None, None], b[None, :, :])
+        try:
+            factor = np.linalg.cholesky(gamma)
+        except np.linalg.LinAlgError:
+            raise RoadError("the transverse coherence matrix is not positive definite for these track lines") from None
+        coef[:, sel] = amp[sel] * np.einsum("kij,jk->ik", factor, xi[:, sel])
+    if contact_length_m > 0:
+        # moving average over the contact length: multiply by sinc(n L)
+        coef *= np.sinc(n * contact_length_m)[None, :]
+    height = np.empty((y_lines.size, n_samples))
+    slope = np.empty_like(height)
+    for j in range(y_lines.size):
+        spec = np.zeros(n_samples // 2 + 1, dtype=complex)
+        spec[1:n_samples // 2] = coef[j]
+        height[j] = np.fft.irfft(spec, n=n_samples) * (n_samples / 2)
+        spec[1:n_samples // 2] = coef[j] * (2j * np.pi * n)
+        slope[j] = np.fft.irfft(spec, n=n_samples) * (n_samples / 2)
+    return RoadSurface(x0=float(x0), dx=float(dx), y_lines=y_lines, height=height, slope=slope, road_class=road_class)

@@ -1,0 +1,336 @@
+"""Vehicle models: 3D multi-body, multi-wheel-station linear models of five classes.
+
+Each body has bounce ``z`` (up +), pitch ``theta`` (nose-up +) and roll ``phi`` (right-hand
+about the direction of travel: the left side rises for ``phi > 0``); each wheel station
+(left or right end of an axle) has one vertical DOF ``w``. A body point at ``xi`` forward
+of the body's centre of mass and ``eta`` to the left of its centreline moves vertically by
+``z + xi theta + eta phi``. Between that point and the wheel sit the suspension spring and
+damper (``k_s``, ``c_s``); between wheel and road the tyre (``k_t``, ``c_t``). Car, van and
+bus: one body, two axles, 7 DOF. Articulated truck: tractor and semitrailer joined at the
+kingpin with vertical and roll continuity (``z_2`` and ``phi_2`` eliminated), five axles:
+4 body DOF + 10 wheel DOF = 14 DOF.
+
+Equations (displacements from the unstretched springs, absolute)::
+
+    M u'' + C u' + K u = g_load + B_t (k_t r + c_t r')
+
+``g_load`` is gravity, ``r`` the road height under each wheel, ``B_t`` places each tyre force
+on its wheel DOF. Tyre contact force (compressive +): ``F = k_t (r - w) + c_t (r' - w')``;
+wheels stay in contact, a negative force is counted by the solver, not prevented.
+
+Parameters come from :data:`bridgesim.parameters.VEHICLE_MODELS` and can be overridden per
+class; each body's centre of mass is placed to meet the static axle-load targets.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import eigh
+from scipy.optimize import brentq
+
+from . import parameters as P
+
+
+class VehicleError(ValueError):
+    """Vehicle parameters that do not make a valid model; the message names the problem."""
+
+
+@dataclass
+class VehicleModel:
+    """A built vehicle: matrices, loads and wheel geometry (SI units).
+
+    Attributes
+    ----------
+    M, C, K : (n, n) mass, damping, stiffness in the model's DOFs.
+    gravity_load : (n,) generalised gravity forces [N].
+    wheel_dof : (nw,) index of each wheel station's DOF.
+    wheel_behind_front : (nw,) axle distance behind the front bumper [m].
+    wheel_left_offset : (nw,) lateral offset of the wheel, + to the left of travel [m].
+    k_t, c_t : (nw,) tyre stiffness [N/m] and damping [N s/m].
+    axle_of_wheel : (nw,) axle index; axle_group : group name per axle.
+    transform : (n_full, n) map to the unconstrained body + wheel coordinates.
+    dof_kind : (n_full,) 'z', 'theta', 'phi' or 'wheel' for each full coordinate.
+    """
+
+    name: str
+    length: float
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    gravity_load: np.ndarray
+    wheel_dof: np.ndarray
+    wheel_behind_front: np.ndarray
+    wheel_left_offset: np.ndarray
+    k_t: np.ndarray
+    c_t: np.ndarray
+    axle_of_wheel: np.ndarray
+    axle_group: tuple
+    transform: np.ndarray
+    dof_kind: tuple
+    full_mass: np.ndarray
+    params: dict = field(default_factory=dict)
+
+    @property
+    def n_dof(self) -> int:
+        return self.M.shape[0]
+
+    @property
+    def n_wheels(self) -> int:
+        return self.wheel_dof.size
+
+    @property
+    def mass_kg(self) -> float:
+        """Total mass, sprung and unsprung [kg]."""
+        return float(np.sum(self.full_mass[[k in ("z", "wheel") for k in self.dof_kind]]))
+
+    def tyre_input(self, r, r_dot):
+        """Generalised road forces B_t (k_t r + c_t r') for wheel heights ``r`` (nw,)."""
+        f = np.zeros(self.n_dof)
+        np.add.at(f, self.wheel_dof, self.k_t * r + self.c_t * r_dot)
+        return f
+
+    def static_state(self, road_heights=None) -> np.ndarray:
+        """Displacements in static equilibrium on road heights under each wheel (nw,) [m]."""
+        r = np.zeros(self.n_wheels) if road_heights is None else np.asarray(road_heights, dtype=float)
+        return np.linalg.solve(self.K, self.gravity_load + self.tyre_input(r, np.zeros_like(r)))
+
+    def contact_forces(self, u, u_dot, r, r_dot):
+        """Tyre forces (compressive +) per wheel station [N]."""
+        return self.k_t * (r - u[self.wheel_dof]) + self.c_t * (r_dot - u_dot[self.wheel_dof])
+
+    def static_axle_loads(self) -> np.ndarray:
+        """Static load of each axle on a flat road, as mass [kg]."""
+        u = self.static_state()
+        f = self.contact_forces(u, np.zeros_like(u), np.zeros(self.n_wheels), np.zeros(self.n_wheels))
+        return np.bincount(self.axle_of_wheel, weights=f) / P.GRAVITY
+
+    def group_loads(self) -> dict:
+        loads = self.static_axle_loads()
+        out: dict = {}
+        for g, value in zip(self.axle_group, loads):
+            out[g] = out.get(g, 0.0) + value
+        return out
+
+    def modes(self):
+        """Natural frequencies [Hz], mode shapes (n, n) and each mode's kind.
+
+        Kind: the coordinate type ('bounce', 'pitch', 'roll', 'wheel hop') holding the
+        largest share of the mode's kinetic energy in the unconstrained coordinates.
+        """
+        lam, vec = eigh(self.K, self.M)
+        f = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
+        full = self.transform @ vec
+        energy = self.full_mass[:, None] * full**2
+        names = {"z": "bounce", "theta": "pitch", "phi": "roll", "wheel": "wheel hop"}
+        kinds = []
+        for j in range(vec.shape[1]):
+            shares = {}
+            for k, e in zip(self.dof_kind, energy[:, j]):
+                shares[names[k]] = shares.get(names[k], 0.0) + e
+            kinds.append(max(shares, key=shares.get))
+        return f, vec, kinds
+
+    def with_unsprung_masses(self, per_axle) -> "VehicleModel":
+        """A copy with unsprung masses (kg per wheel station) set per axle."""
+        params = copy.deepcopy(self.params)
+        for axle, m in zip(params["axles"], per_axle):
+            axle["m_u"] = float(m)
+        return build(self.name, params, place_cg=False)
+
+
+# ---------------------------------------------------------------------------------------
+def _check(name: str, params: dict) -> None:
+    where = f"vehicle {name!r}"
+    length = params.get("length", 0.0)
+    if not length > 0:
+        raise VehicleError(f"{where}: length must be positive")
+    bodies, axles = params["bodies"], params["axles"]
+    if len(bodies) not in (1, 2):
+        raise VehicleError(f"{where}: one body, or two joined at a kingpin")
+    for b, body in enumerate(bodies):
+        for key in ("mass", "I_pitch", "I_roll"):
+            if not body.get(key, 0) > 0:
+                raise VehicleError(f"{where}: body {b} {key} must be positive, got {body.get(key)}")
+    if len(axles) < 2:
+        raise VehicleError(f"{where}: at least two axles")
+    for a, axle in enumerate(axles):
+        for key in ("m_u", "k_s", "k_t", "track"):
+            if not axle.get(key, 0) > 0:
+                raise VehicleError(f"{where}: axle {a} {key} must be positive, got {axle.get(key)}")
+        for key in ("c_s",):
+            if axle.get(key, 0) < 0:
+                raise VehicleError(f"{where}: axle {a} {key} must not be negative")
+        if not 0.0 <= axle["x"] <= length:
+            raise VehicleError(f"{where}: axle {a} at {axle['x']} m behind the front is outside the vehicle "
+                               f"(length {length} m)")
+        if axle.get("body", 0) >= len(bodies):
+            raise VehicleError(f"{where}: axle {a} refers to body {axle.get('body')} that does not exist")
+    if len(bodies) == 2:
+        k = params.get("kingpin")
+        if k is None or not 0 < k < length:
+            raise VehicleError(f"{where}: two bodies need a kingpin inside the vehicle")
+        for b in (0, 1):
+            if not any(ax.get("body", 0) == b for ax in axles):
+                raise VehicleError(f"{where}: body {b} has no axle")
+
+
+def _assemble(params: dict):
+    """Full (unconstrained) matrices and the constraint transform."""
+    bodies, axles = params["bodies"], params["axles"]
+    nb = len(bodies)
+    n_wheels = 2 * len(axles)
+    n_full = 3 * nb + n_wheels
+    K = np.zeros((n_full, n_full))
+    C = np.zeros((n_full, n_full))
+    mass = np.zeros(n_full)
+    kinds = []
+    for b, body in enumerate(bodies):
+        mass[3 * b:3 * b + 3] = body["mass"], body["I_pitch"], body["I_roll"]
+        kinds += ["z", "theta", "phi"]
+    kinds += ["wheel"] * n_wheels
+    wheel_dof, behind, left, kt, ct, axle_of = [], [], [], [], [], []
+    for a, axle in enumerate(axles):
+        b = axle.get("body", 0)
+        xi = bodies[b]["cg"] - axle["x"]  # forward of the body's centre of mass
+        for side in (+1, -1):  # left, right
+            eta = side * axle["track"] / 2
+            w = 3 * nb + len(wheel_dof)
+            arm = np.zeros(n_full)
+            arm[3 * b:3 * b + 3] = 1.0, xi, eta
+            arm[w] = -1.0
+            K += axle["k_s"] * np.outer(arm, arm)
+            C += axle["c_s"] * np.outer(arm, arm)
+            K[w, w] += axle["k_t"]
+            c_tyre = axle.get("c_t", P.TYRE_DAMPING)
+            C[w, w] += c_tyre
+            mass[w] = axle["m_u"]
+            wheel_dof.append(w)
+            behind.append(axle["x"])
+            left.append(eta)
+            kt.append(axle["k_t"])
+            ct.append(c_tyre)
+            axle_of.append(a)
+    T = np.eye(n_full)
+    keep = list(range(n_full))
+    if nb == 2:
+        # z2 = z1 + xi_k1 theta1 - xi_k2 theta2 ; phi2 = phi1  (kingpin continuity)
+        xk1 = bodies[0]["cg"] - params["kingpin"]
+        xk2 = bodies[1]["cg"] - params["kingpin"]
+        keep = [0, 1, 2, 4] + list(range(6, n_full))
+        T = np.zeros((n_full, len(keep)))
+        for col, dof in enumerate(keep):
+            T[dof, col] = 1.0
+        T[3, 0], T[3, 1], T[3, 3] = 1.0, xk1, -xk2
+        T[5, 2] = 1.0
+    g_full = -P.GRAVITY * mass * np.array([k in ("z", "wheel") for k in kinds])
+    Mr = T.T @ np.diag(mass) @ T
+    wheel_red = np.array([keep.index(w) for w in wheel_dof])  # wheels are never constrained
+    return dict(M=Mr, C=T.T @ C @ T, K=T.T @ K @ T, g=T.T @ g_full, T=T, mass=mass, kinds=tuple(kinds),
+                wheel_dof=wheel_red, behind=np.array(behind), left=np.array(left), kt=np.array(kt),
+                ct=np.array(ct), axle_of=np.array(axle_of))
+
+
+def _place_cg(name: str, params: dict) -> None:
+    """Put each body's centre of mass where the static axle-load targets are met."""
+    bodies, axles = params["bodies"], params["axles"]
+    if len(bodies) == 1:
+        share = P.FRONT_AXLE_SHARE.get(name, 0.5) if "front_share" not in params else params["front_share"]
+        x1, x2 = axles[0]["x"], axles[-1]["x"]
+        total = bodies[0]["mass"] + 2 * sum(a["m_u"] for a in axles)
+        front_sprung = share * total - 2 * axles[0]["m_u"]
+        bodies[0]["cg"] = x2 - front_sprung * (x2 - x1) / bodies[0]["mass"]
+        return
+    bodies[0]["cg"] = params.get("tractor_cg", P.TRACTOR_CG_BEHIND_FRONT_M)
+    target = params.get("tridem_target_kg", P.TRUCK_AXLE_TARGETS_KG.get(name, (0, 0, None))[2])
+    if target is None:
+        bodies[1]["cg"] = params.get("trailer_cg", 0.5 * (params["kingpin"] + axles[-1]["x"]))
+        return
+
+    def miss(cg):
+        bodies[1]["cg"] = cg
+        return build(name, params, place_cg=False).group_loads()["tridem"] - target
+
+    bodies[1]["cg"] = brentq(miss, params["kingpin"] + 1e-3, axles[-1]["x"] + 5.0, xtol=1e-10)
+
+
+def build(name: str, params: dict | None = None, place_cg: bool = True) -> VehicleModel:
+    """Build the model of vehicle class ``name`` (parameters default to the reference set)."""
+    if params is None:
+        if name not in P.VEHICLE_MODELS:
+            raise VehicleError(f"unknown vehicle class {name!r}; known: {sorted(P.VEHICLE_MODELS)}")
+        params = P.VEHICLE_MODELS[name]
+    params = copy.deepcopy(params)
+    _check(name, params)
+    if place_cg:
+        _place_cg(name, params)
+    for b, body in enumerate(params["bodies"]):
+        if "cg" not in body:
+            raise VehicleError(f"vehicle {name!r}: body {b} has no centre of mass position")
+    parts = _assemble(params)
+    for label, mat in (("mass", parts["M"]), ("stiffness", parts["K"])):
+        try:
+            np.linalg.cholesky(mat)
+        except np.linalg.LinAlgError:
+            raise VehicleError(f"vehicle {name!r}: the {label} matrix is not positive definite "
+                               "(a body or wheel without support, or a non-physical parameter)") from None
+    if np.min(np.linalg.eigvalsh(parts["C"])) < -1e-9 * np.abs(parts["C"]).max():
+        raise VehicleError(f"vehicle {name!r}: the damping matrix is not positive semi-definite")
+    groups = tuple(a.get("group", f"axle{i + 1}") for i, a in enumerate(params["axles"]))
+    return VehicleModel(
+        name=name, length=params["length"], M=parts["M"], C=parts["C"], K=parts["K"], gravity_load=parts["g"],
+        wheel_dof=parts["wheel_dof"], wheel_behind_front=parts["behind"], wheel_left_offset=parts["left"],
+        k_t=parts["kt"], c_t=parts["ct"], axle_of_wheel=parts["axle_of"], axle_group=groups,
+        transform=parts["T"], dof_kind=parts["kinds"], full_mass=parts["mass"], params=params,
+    )
+
+
+def default_fleet() -> dict:
+    """The reference model of every class, by name."""
+    return {name: build(name) for name in P.VEHICLE_CLASSES}
+
+
+def sample_unsprung_masses(model: VehicleModel, n: int, rng: np.random.Generator,
+                           rel_sd: float = P.UNSPRUNG_MASS_REL_SD) -> np.ndarray:
+    """(n, axles) unsprung masses, uniform with standard deviation ``rel_sd`` of the mean.
+
+    Uniform on mean (1 +- sqrt(3) rel_sd), as in the study.
+    """
+    mean = np.array([a["m_u"] for a in model.params["axles"]])
+    half = np.sqrt(3.0) * rel_sd
+    return mean * rng.uniform(1 - half, 1 + half, size=(n, mean.size))
+
+
+def sample_parameters(params: dict, rng: np.random.Generator, rel_sd: float,
+                      keys=("k_s", "c_s", "k_t")) -> dict:
+    """A copy of a parameter set with the axle ``keys`` varied the same way (uniform)."""
+    out = copy.deepcopy(params)
+    half = np.sqrt(3.0) * rel_sd
+    for axle in out["axles"]:
+        for key in keys:
+            axle[key] = float(axle[key] * rng.uniform(1 - half, 1 + half))
+    return out
+
+
+def newmark(M, C, K, force, u0, v0, dt):
+    """Average-acceleration Newmark for M u'' + C u' + K u = force[k] (k = 0..n-1).
+
+    Unconditionally stable, second order, no numerical damping (Newmark 1959).
+    Returns displacements and velocities, (n, dof) each.
+    """
+    force = np.asarray(force, dtype=float)
+    n = force.shape[0]
+    u = np.zeros((n, u0.size))
+    v = np.zeros_like(u)
+    u[0], v[0] = u0, v0
+    a = np.linalg.solve(M, force[0] - C @ v0 - K @ u0)
+    a0, a1 = 4.0 / dt**2, 2.0 / dt
+    k_eff = K + a0 * M + a1 * C
+    lu = np.linalg.inv(k_eff)
+    for k in range(1, n):
+        rhs = force[k] + M @ (a0 * u[k - 1] + 4.0 / dt * v[k - 1] + a) + C @ (a1 * u[k - 1] + v[k - 1])
+        u[k] = lu @ rhs
+        v[k] = a1 * (u[k] - u[k - 1]) - v[k - 1]
+        a = a0 * (u[k] - u[k - 1]) - 4.0 / dt * v[k - 1] - a
+    return u, v
