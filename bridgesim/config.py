@@ -270,23 +270,71 @@ class VehiclesConfig(_Section):
         return merge(P.VEHICLE_MODELS[name], self.overrides.get(name, {}))
 
 
+class BridgeConfig(_Section):
+    """The structure: the default Great Belt model or a modal file from an FE program."""
+
+    modal_file: str | None = None
+    renormalise: bool = False
+    n_modes: Annotated[int, Field(ge=1, le=200)] = P.N_MODES
+    damping_ratio: Annotated[float, Field(ge=0.0, lt=1.0)] | None = P.STRUCTURAL_DAMPING
+
+
+class SolverConfig(_Section):
+    """Coupled integration (bridgesim.coupling)."""
+
+    dt_s: Annotated[float, Field(gt=0.0, le=0.1)] = P.DT_STRUCTURE_S
+    tolerance: Annotated[float, Field(gt=0.0, le=1e-3)] = P.COUPLING_TOLERANCE
+    max_iterations: Annotated[int, Field(ge=1, le=1000)] = P.COUPLING_MAX_ITERATIONS
+    min_steps_per_period: Annotated[float, Field(ge=2.0, le=100.0)] = P.MIN_STEPS_PER_PERIOD
+    run_up_s: Annotated[float, Field(ge=0.0, le=3600.0)] = P.RUN_UP_S
+    vehicle_model: Literal["dynamic", "moving_force"] = "dynamic"
+    vehicle_capacity: Annotated[int, Field(ge=1, le=100_000)] = 1024
+
+
+class OutputConfig(_Section):
+    """What is written and how often (bridgesim.results)."""
+
+    dt_s: Annotated[float, Field(gt=0.0, le=10.0)] = P.OUTPUT_DT_S
+    vehicle_dt_s: Annotated[float, Field(gt=0.0, le=60.0)] = P.VEHICLE_OUTPUT_DT_S
+    station_spacing_m: PositiveFloat = P.OUTPUT_STATION_SPACING_M
+    envelope_spacing_m: PositiveFloat = P.ENVELOPE_SPACING_M
+    vehicles: bool = True
+
+
+ScenarioName = Literal["W", "T", "WT"]
+
+
 class Scenario(_Section):
     """A complete, validated scenario."""
 
     name: str = "scenario"
     case: Annotated[int, Field(ge=0, le=99)] = 0
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
-    duration_s: Annotated[float, Field(gt=0.0, le=86_400.0)] = 600.0
+    duration_s: Annotated[float, Field(gt=0.0, le=86_400.0)] = P.RECORDED_DURATION_S
     traffic: TrafficConfig = TrafficConfig()
     wind: WindConfig = WindConfig()
     turbulence: TurbulenceConfig = TurbulenceConfig()
     aero: AeroConfig = AeroConfig()
     road: RoadConfig = RoadConfig()
     vehicles: VehiclesConfig = VehiclesConfig()
+    bridge: BridgeConfig = BridgeConfig()
+    solver: SolverConfig = SolverConfig()
+    output: OutputConfig = OutputConfig()
+    scenarios: tuple[ScenarioName, ...] = ("W", "T", "WT")
+    realisations: Annotated[int, Field(ge=1, le=10_000)] = P.REALISATIONS_PER_CASE
+
+    @model_validator(mode="after")
+    def _steps_fit(self):
+        for name, value in (("duration_s", self.duration_s), ("solver.run_up_s", self.solver.run_up_s),
+                            ("output.dt_s", self.output.dt_s), ("output.vehicle_dt_s", self.output.vehicle_dt_s)):
+            ratio = value / self.traffic.dt_s
+            if abs(ratio - round(ratio)) > 1e-6:
+                raise ValueError(f"{name} ({value} s) must be a whole number of traffic steps ({self.traffic.dt_s} s)")
+        return self
 
     @model_validator(mode="after")
     def _wind_range_open(self):
-        if self.traffic.enabled and self.traffic.daily_volume > 0:
+        if self.traffic.enabled and self.traffic.daily_volume > 0 and any("T" in s for s in self.scenarios):
             if self.wind.mean_speed_ms is not None:
                 self.wind.check_open(self.wind.mean_speed_ms)
             elif self.wind.speed_range_ms is not None and self.wind.speed_range_ms[1] > self.wind.closure_speed_ms:
@@ -354,6 +402,7 @@ def realisation_seeds(seed: int, realisation: int) -> np.random.SeedSequence:
 
 
 __all__ = [
-    "Scenario", "TrafficConfig", "WindConfig", "TurbulenceConfig", "AeroConfig", "RoadConfig", "VehiclesConfig", "ScenarioError", "BridgeClosedError",
+    "Scenario", "TrafficConfig", "WindConfig", "TurbulenceConfig", "AeroConfig", "RoadConfig", "VehiclesConfig",
+    "BridgeConfig", "SolverConfig", "OutputConfig", "ScenarioError", "BridgeClosedError",
     "load_scenario", "scenario_from_dict", "merge", "realisation_seeds",
 ]

@@ -287,6 +287,37 @@ ROAD_BAND = (0.011, 2.83)
 ROAD_DX_M = 0.05
 
 # ---------------------------------------------------------------------------
+# Coupled solver and outputs (bridgesim.coupling, bridgesim.results)
+# ---------------------------------------------------------------------------
+#: Structural time step [s]. [A] 0.01 s: ten substeps per traffic step and about eight
+#: steps per period of the fastest wheel hop (12.4 Hz).
+DT_STRUCTURE_S = 0.01
+#: Fewest Newmark steps per period of the fastest vehicle mode [-]. [A] 8 steps keep the
+#: average-acceleration period error (2 pi / 8)^2 / 12 near 5 %.
+MIN_STEPS_PER_PERIOD = 8.0
+#: Relative tolerance of the fixed-point iteration of each step (contact + aerodynamics). [A]
+COUPLING_TOLERANCE = 1e-10
+#: Largest number of fixed-point iterations in one step before the run stops. [A]
+COUPLING_MAX_ITERATIONS = 50
+#: Structural run-up before t = 0 (not written) [s]. [A] several decay times of the
+#: aerodynamically damped vertical modes (1 / (zeta omega) ~ 25 s at 20 m/s).
+RUN_UP_S = 60.0
+#: Output interval of modal and station histories [s]. [A]
+OUTPUT_DT_S = 0.1
+#: Output interval of per-vehicle rows [s]. [A] keeps the vehicles table near 20 MB / run.
+VEHICLE_OUTPUT_DT_S = 0.5
+#: Spacing of the output stations along the deck [m]. [A] 27 stations plus the ends.
+OUTPUT_STATION_SPACING_M = 100.0
+#: Spacing of the envelope grid along the deck [m]. [A]
+ENVELOPE_SPACING_M = 10.0
+#: Modal displacement above which a run counts as diverged [m]. [A] 50 m at a deck point
+#: is far beyond any physical response.
+DIVERGENCE_DISPLACEMENT_M = 50.0
+#: Realisations per case and recorded duration of each. Study.
+REALISATIONS_PER_CASE = 6
+RECORDED_DURATION_S = 600.0
+
+# ---------------------------------------------------------------------------
 # Physical constants
 # ---------------------------------------------------------------------------
 #: Standard gravity [m/s^2].

@@ -1,0 +1,860 @@
+"""The coupled vehicle-bridge-wind integrator.
+
+Unknowns: the bridge's modal coordinates ``q`` (modal mass 1) and every active vehicle's
+DOFs ``u_v``. Per structural step ``dt`` (DESIGN.md section 4):
+
+* bridge: ``q'' + 2 zeta omega q' + omega^2 q = Q_aero(q, q', t) - sum_w Phi_w^T F_w``
+* vehicle: ``M_v u'' + C_v u' + K_v u = g_v + B_t (k_t r + c_t r')``
+* contact at each wheel w at deck point (x_w, y_w): road height
+  ``r = r_rough(x_w, y_w) + Phi_w(x_w) q`` with ``Phi_w = phi_h - y_w phi_alpha``, and its
+  rate ``r' = v r_rough' + Phi_w q' + v Phi_w'(x_w) q`` (the convective term), tyre force
+  ``F_w = k_t (r - w) + c_t (r' - w')`` (compressive +), pushing the deck down.
+
+All equations are integrated with average-acceleration Newmark. Within a step the coupled
+implicit equations are solved by a partitioned fixed-point iteration: for a trial
+``q_{n+1}`` every vehicle is solved exactly (its effective matrix inverse is precomputed
+at entry), the tyre forces and the quasi-steady aerodynamic forces (non-linear, with the
+trial deck motion) are projected onto the modes, and the diagonal modal equations give the
+next trial; iteration stops when the largest change is below ``tolerance`` relative to the
+largest modal coordinate. Because the vehicles' mass is small next to the bridge's modal
+mass at the structural step, each iteration contracts the error by about 1e-3, so 2-4
+iterations reach 1e-10. A step that does not converge in ``max_iterations`` stops the run
+with the time named.
+
+Vehicle kinematics: SUMO gives front-bumper position and speed every traffic step; the
+solver runs one traffic step behind and interpolates both with cubic Hermite polynomials
+at the substeps (sumo-notes.md: within 1 mm of a 0.01 s SUMO run). The lateral position is
+interpolated linearly. A wheel is ``behind`` the front bumper along the direction of
+travel, and ``left`` of the vehicle's centreline: ``x_w = x - s behind``,
+``y_w = y + s left`` with ``s = +1`` eastbound, ``-1`` westbound.
+
+The hot loop :func:`advance_kernel` is numba-compiled over a fixed-capacity vehicle pool
+(struct of arrays, padded to the largest vehicle); Python only touches vehicles when they
+enter or leave.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import parameters as P
+from .aero import _interp
+
+NDOF_MAX = 14
+NWHEEL_MAX = 10
+AERO_OFF, AERO_FULL, AERO_MOTION_ONLY = 0, 1, 2
+
+# status codes of the kernel
+OK, NOT_CONVERGED, DIVERGED = 0, 1, 2
+
+
+class DivergenceError(RuntimeError):
+    """The integration produced non-finite or runaway values, or a step did not converge."""
+
+
+@numba.njit(cache=True, inline="always")
+def _hermite4(xi, length):
+    xi2 = xi * xi
+    xi3 = xi2 * xi
+    n0 = 1.0 - 3.0 * xi2 + 2.0 * xi3
+    n1 = (xi - 2.0 * xi2 + xi3) * length
+    n2 = 3.0 * xi2 - 2.0 * xi3
+    n3 = (xi3 - xi2) * length
+    d0 = (-6.0 * xi + 6.0 * xi2) / length
+    d1 = 1.0 - 4.0 * xi + 3.0 * xi2
+    d2 = (6.0 * xi - 6.0 * xi2) / length
+    d3 = 3.0 * xi2 - 2.0 * xi
+    return n0, n1, n2, n3, d0, d1, d2, d3
+
+
+@numba.njit(cache=True)
+def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
+    """Deck vertical shape Phi = phi_h - y phi_alpha and its x-slope at (x, y), in place.
+
+    Only the modes listed in ``modes`` (those with vertical or torsional content) are
+    evaluated; the others stay zero. Outside the stations the deck does not move.
+    """
+    for j in range(phi.size):
+        phi[j] = 0.0
+        dphi[j] = 0.0
+    if x < xs[0] or x > xs[-1]:
+        return False
+    k = np.searchsorted(xs, x, side="right") - 1
+    if k > xs.size - 2:
+        k = xs.size - 2
+    if k < 0:
+        k = 0
+    length = xs[k + 1] - xs[k]
+    xi = (x - xs[k]) / length
+    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
+    for jj in range(modes.size):
+        j = modes[jj]
+        hv = n0 * h[k, j] + n1 * dh[k, j] + n2 * h[k + 1, j] + n3 * dh[k + 1, j]
+        hd = d0 * h[k, j] + d1 * dh[k, j] + d2 * h[k + 1, j] + d3 * dh[k + 1, j]
+        av = (1.0 - xi) * a[k, j] + xi * a[k + 1, j]
+        ad = (a[k + 1, j] - a[k, j]) / length
+        phi[j] = hv - y * av
+        dphi[j] = hd - y * ad
+    return True
+
+
+@numba.njit(cache=True)
+def _road(x, y, x0, dx, y_lines, height, slope):
+    n_lines, n_x = height.shape
+    fx = (x - x0) / dx
+    i = int(np.floor(fx))
+    if i < 0:
+        i, tx = 0, 0.0
+    elif i >= n_x - 1:
+        i, tx = n_x - 2, 1.0
+    else:
+        tx = fx - i
+    if n_lines == 1:
+        j, j1, ty = 0, 0, 0.0
+    else:
+        j = np.searchsorted(y_lines, y) - 1
+        if j < 0:
+            j, ty = 0, 0.0
+        elif j >= n_lines - 1:
+            j, ty = n_lines - 2, 1.0
+        else:
+            ty = (y - y_lines[j]) / (y_lines[j + 1] - y_lines[j])
+        j1 = j + 1
+    r0 = height[j, i] * (1 - tx) + height[j, i + 1] * tx
+    r1 = height[j1, i] * (1 - tx) + height[j1, i + 1] * tx
+    s0 = slope[j, i] * (1 - tx) + slope[j, i + 1] * tx
+    s1 = slope[j1, i] * (1 - tx) + slope[j1, i + 1] * tx
+    return r0 * (1 - ty) + r1 * ty, s0 * (1 - ty) + s1 * ty
+
+
+@numba.njit(cache=True)
+def _aero_forces(aero_mode, linearised, U, u, w, hd, pd, al, ald, rho, B, offs, alpha_s,
+                 grid, cd, cl, cm, c0, c1, D0, L0, M0, D, L, M):
+    n = u.size
+    for k in range(n):
+        uk = u[k] if aero_mode == 1 else 0.0
+        wk = w[k] if aero_mode == 1 else 0.0
+        if linearised:
+            q = 0.5 * rho * U * U
+            du = 2.0 * (uk - pd[k]) / U
+            phi_d = (wk - hd[k] + offs[0] * B * ald[k]) / U
+            phi_l = (wk - hd[k] + offs[1] * B * ald[k]) / U
+            phi_m = (wk - hd[k] + offs[2] * B * ald[k]) / U
+            D[k] = q * B * (c0[0] * (1.0 + du) + c1[0] * (al[k] + phi_d) - c0[1] * phi_l)
+            L[k] = q * B * (c0[1] * (1.0 + du) + c1[1] * (al[k] + phi_l) + c0[0] * phi_d)
+            M[k] = q * B * B * (c0[2] * (1.0 + du) + c1[2] * (al[k] + phi_m))
+        else:
+            vy = U + uk - pd[k]
+            vz_d = wk - hd[k] + offs[0] * B * ald[k]
+            vz_l = wk - hd[k] + offs[1] * B * ald[k]
+            vz_m = wk - hd[k] + offs[2] * B * ald[k]
+            phi_d = np.arctan2(vz_d, vy)
+            phi_l = np.arctan2(vz_l, vy)
+            phi_m = np.arctan2(vz_m, vy)
+            f_d = 0.5 * rho * (vy * vy + vz_d * vz_d) * B * _interp(alpha_s + al[k] + phi_d, grid, cd)
+            f_l = 0.5 * rho * (vy * vy + vz_l * vz_l) * B * _interp(alpha_s + al[k] + phi_l, grid, cl)
+            M[k] = 0.5 * rho * (vy * vy + vz_m * vz_m) * B * B * _interp(alpha_s + al[k] + phi_m, grid, cm)
+            D[k] = f_d * np.cos(phi_d) - f_l * np.sin(phi_l)
+            L[k] = f_l * np.cos(phi_l) + f_d * np.sin(phi_d)
+        if aero_mode == 2:  # motion-induced part only (verification): remove the still-deck forces
+            D[k] -= D0[k]
+            L[k] -= L0[k]
+            M[k] -= M0[k]
+
+
+@numba.njit(cache=True)
+def advance_kernel(
+    n_sub, dt, dt_traffic, t_start,
+    # bridge
+    omega, zeta, q, qd, qdd, xs, sh, sdh, sa, vmodes,
+    # aerodynamics
+    aero_mode, linearised, U, wind_u, wind_w, dt_wind, wind_t0, Wh, Wp, Wa, wweights,
+    rho, B, offs, alpha_s, grid, cd, cl, cm, c0, c1, D0, L0, M0,
+    # vehicles
+    active, force_only, ndof, nw, Ainv, Mv, Cv, gv, wdof, behind, left, kt, ct, fstat, dsign,
+    x0, v0, x1, v1, y0, y1, u, ud, ua, fc_last, on_deck_last, deck_length,
+    # road
+    road_x0, road_dx, y_lines, rheight, rslope,
+    # envelopes and records
+    Eh, Ep, Ea, emode_h, emode_p, emode_a, env_min, env_max,
+    fc_min_ratio, acc_peak, acc_dofs,
+    tol, max_iter, q_limit,
+    # scratch
+    wphi, wdphi, wr0, ws0, wv,
+):
+    """Advance the coupled system by ``n_sub`` steps of ``dt`` (one traffic step).
+
+    Returns (status, substep, iterations_max). Arrays are updated in place.
+    """
+    nm = omega.size
+    nv = active.size
+    nwind = wweights.size
+    a0 = 4.0 / (dt * dt)
+    a1 = 2.0 / dt
+    kb = omega * omega + a0 + a1 * 2.0 * zeta * omega
+    q_new = np.empty(nm)
+    qd_new = np.empty(nm)
+    rhs_b = np.empty(nm)
+    Q = np.empty(nm)
+    hw = np.empty(nwind)
+    pw = np.empty(nwind)
+    aw = np.empty(nwind)
+    hdw = np.empty(nwind)
+    pdw = np.empty(nwind)
+    adw = np.empty(nwind)
+    uw = np.empty(nwind)
+    ww = np.empty(nwind)
+    D = np.empty(nwind)
+    L = np.empty(nwind)
+    M = np.empty(nwind)
+    rhs_v = np.empty((nv, NDOF_MAX))
+    u_new = np.empty((nv, NDOF_MAX))
+    fc = np.empty((nv, NWHEEL_MAX))
+    on_deck = np.zeros(nv, dtype=np.bool_)
+    r_w = np.empty(NWHEEL_MAX)
+    rd_w = np.empty(NWHEEL_MAX)
+    tmp = np.empty(NDOF_MAX)
+    it_max = 0
+    for s in range(n_sub):
+        t = t_start + (s + 1) * dt
+        tau = (s + 1) / n_sub
+        # wind at this time (linear in time between samples; records are periodic)
+        if aero_mode != 0:
+            ft = (t - wind_t0) / dt_wind
+            i0 = int(np.floor(ft))
+            fr = ft - i0
+            nt = wind_u.shape[1]
+            i0 = i0 % nt
+            i1 = (i0 + 1) % nt
+            for k in range(nwind):
+                uw[k] = wind_u[k, i0] * (1 - fr) + wind_u[k, i1] * fr
+                ww[k] = wind_w[k, i0] * (1 - fr) + wind_w[k, i1] * fr
+        # vehicle kinematics and wheel geometry at this substep
+        h00 = 2 * tau**3 - 3 * tau**2 + 1
+        h10 = tau**3 - 2 * tau**2 + tau
+        h01 = -2 * tau**3 + 3 * tau**2
+        h11 = tau**3 - tau**2
+        g00 = (6 * tau**2 - 6 * tau) / dt_traffic
+        g10 = 3 * tau**2 - 4 * tau + 1
+        g01 = (-6 * tau**2 + 6 * tau) / dt_traffic
+        g11 = 3 * tau**2 - 2 * tau
+        for i in range(nv):
+            if not active[i]:
+                continue
+            xf = h00 * x0[i] + h10 * dt_traffic * v0[i] + h01 * x1[i] + h11 * dt_traffic * v1[i]
+            vf = g00 * x0[i] + g10 * v0[i] + g01 * x1[i] + g11 * v1[i]
+            yv = (1 - tau) * y0[i] + tau * y1[i]
+            deck = False
+            for w in range(nw[i]):
+                xw = xf - dsign[i] * behind[i, w]
+                yw = yv + dsign[i] * left[i, w]
+                r0, s0 = _road(xw, yw, road_x0, road_dx, y_lines, rheight, rslope)
+                wr0[i, w] = r0
+                ws0[i, w] = s0
+                wv[i, w] = vf
+                on = wheel_shapes(xw, yw, xs, sh, sdh, sa, vmodes, wphi[i, w], wdphi[i, w])
+                deck = deck or (on and xw >= 0.0 and xw <= deck_length)
+            on_deck[i] = deck
+            # the part of the vehicle's Newmark right-hand side that does not change in iterations
+            n = ndof[i]
+            for r in range(n):
+                acc = gv[i, r]
+                for c in range(n):
+                    acc += Mv[i, r, c] * (a0 * u[i, c] + 4.0 / dt * ud[i, c] + ua[i, c]) \
+                        + Cv[i, r, c] * (a1 * u[i, c] + ud[i, c])
+                rhs_v[i, r] = acc
+        # bridge
+        for j in range(nm):
+            rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
+            q_new[j] = q[j] + dt * qd[j] + 0.25 * dt * dt * qdd[j]
+        converged = False
+        for it in range(max_iter):
+            for j in range(nm):
+                qd_new[j] = a1 * (q_new[j] - q[j]) - qd[j]
+                Q[j] = 0.0
+            if aero_mode != 0:
+                for k in range(nwind):
+                    hw[k] = 0.0
+                    pw[k] = 0.0
+                    aw[k] = 0.0
+                    hdw[k] = 0.0
+                    pdw[k] = 0.0
+                    adw[k] = 0.0
+                    for j in range(nm):
+                        hw[k] += Wh[k, j] * q_new[j]
+                        pw[k] += Wp[k, j] * q_new[j]
+                        aw[k] += Wa[k, j] * q_new[j]
+                        hdw[k] += Wh[k, j] * qd_new[j]
+                        pdw[k] += Wp[k, j] * qd_new[j]
+                        adw[k] += Wa[k, j] * qd_new[j]
+                _aero_forces(aero_mode, linearised, U, uw, ww, hdw, pdw, aw, adw, rho, B, offs, alpha_s,
+                             grid, cd, cl, cm, c0, c1, D0, L0, M0, D, L, M)
+                for k in range(nwind):
+                    wk = wweights[k]
+                    for j in range(nm):
+                        Q[j] += wk * (Wh[k, j] * L[k] + Wp[k, j] * D[k] + Wa[k, j] * M[k])
+            for i in range(nv):
+                if not active[i]:
+                    continue
+                n = ndof[i]
+                if force_only[i]:
+                    for w in range(nw[i]):
+                        fc[i, w] = fstat[i, w]
+                else:
+                    # wheel road inputs with the trial deck motion
+                    for w in range(nw[i]):
+                        zd = 0.0
+                        zdd = 0.0
+                        zs = 0.0
+                        for jj in range(vmodes.size):
+                            j = vmodes[jj]
+                            zd += wphi[i, w, j] * q_new[j]
+                            zdd += wphi[i, w, j] * qd_new[j]
+                            zs += wdphi[i, w, j] * q_new[j]
+                        r_w[w] = wr0[i, w] + zd
+                        rd_w[w] = wv[i, w] * (ws0[i, w] + zs) + zdd
+                    # solve the vehicle: u = Ainv (rhs + B_t (kt r + ct r'))
+                    for r_ in range(n):
+                        tmp[r_] = rhs_v[i, r_]
+                    for w in range(nw[i]):
+                        tmp[wdof[i, w]] += kt[i, w] * r_w[w] + ct[i, w] * rd_w[w]
+                    for r_ in range(n):
+                        acc = 0.0
+                        for c in range(n):
+                            acc += Ainv[i, r_, c] * tmp[c]
+                        u_new[i, r_] = acc
+                    for w in range(nw[i]):
+                        d = wdof[i, w]
+                        wdot = a1 * (u_new[i, d] - u[i, d]) - ud[i, d]
+                        fc[i, w] = kt[i, w] * (r_w[w] - u_new[i, d]) + ct[i, w] * (rd_w[w] - wdot)
+                for w in range(nw[i]):
+                    f = fc[i, w]
+                    for jj in range(vmodes.size):
+                        j = vmodes[jj]
+                        Q[j] -= wphi[i, w, j] * f
+            change = 0.0
+            scale = 0.0
+            for j in range(nm):
+                qn = (Q[j] + rhs_b[j]) / kb[j]
+                dlt = abs(qn - q_new[j])
+                if dlt > change:
+                    change = dlt
+                if abs(qn) > scale:
+                    scale = abs(qn)
+                q_new[j] = qn
+            if it + 1 > it_max:
+                it_max = it + 1
+            if change <= tol * scale:
+                converged = True
+                break
+        if not converged:
+            return NOT_CONVERGED, s, it_max
+        # accept the step
+        for j in range(nm):
+            qdd_j = a0 * (q_new[j] - q[j]) - 4.0 / dt * qd[j] - qdd[j]
+            qd[j] = a1 * (q_new[j] - q[j]) - qd[j]
+            qdd[j] = qdd_j
+            q[j] = q_new[j]
+            if not np.isfinite(q[j]) or abs(q[j]) > q_limit:
+                return DIVERGED, s, it_max
+        for i in range(nv):
+            if not active[i]:
+                continue
+            n = ndof[i]
+            if not force_only[i]:
+                for r_ in range(n):
+                    ua_new = a0 * (u_new[i, r_] - u[i, r_]) - 4.0 / dt * ud[i, r_] - ua[i, r_]
+                    ud[i, r_] = a1 * (u_new[i, r_] - u[i, r_]) - ud[i, r_]
+                    ua[i, r_] = ua_new
+                    u[i, r_] = u_new[i, r_]
+                    if not np.isfinite(u[i, r_]):
+                        return DIVERGED, s, it_max
+            for w in range(nw[i]):
+                fc_last[i, w] = fc[i, w]
+            on_deck_last[i] = on_deck[i]
+            if on_deck[i]:
+                for w in range(nw[i]):
+                    ratio = fc[i, w] / fstat[i, w]
+                    if ratio < fc_min_ratio[i]:
+                        fc_min_ratio[i] = ratio
+                for kk in range(3):
+                    a_abs = abs(ua[i, acc_dofs[kk]])
+                    if a_abs > acc_peak[i, kk]:
+                        acc_peak[i, kk] = a_abs
+        # envelopes from the full-rate state
+        _envelope(Eh, emode_h, q, env_min[0], env_max[0])
+        _envelope(Ep, emode_p, q, env_min[1], env_max[1])
+        _envelope(Ea, emode_a, q, env_min[2], env_max[2])
+    return OK, n_sub, it_max
+
+
+@numba.njit(cache=True)
+def _envelope(E, modes, q, lo, hi):
+    for g in range(E.shape[0]):
+        acc = 0.0
+        for jj in range(modes.size):
+            acc += E[g, jj] * q[modes[jj]]
+        if acc < lo[g]:
+            lo[g] = acc
+        if acc > hi[g]:
+            hi[g] = acc
+
+
+# ---------------------------------------------------------------------------------------
+# Python side: fleet pool and the run object
+# ---------------------------------------------------------------------------------------
+@dataclass
+class Frame:
+    """Vehicle kinematics at one traffic step (the subset of TrafficFrame the solver needs)."""
+
+    t: float
+    vehicle_id: np.ndarray
+    vclass: np.ndarray
+    direction: np.ndarray
+    lane: np.ndarray
+    y: np.ndarray
+    x: np.ndarray
+    speed: np.ndarray
+
+
+class Fleet:
+    """Fixed-capacity struct-of-arrays pool of the vehicles in the dynamic model."""
+
+    def __init__(self, capacity: int, n_ids: int):
+        self.capacity = capacity
+        c = capacity
+        self.slot_of_id = np.full(max(n_ids, 1), -1, dtype=np.int64)
+        self.id = np.full(c, -1, dtype=np.int64)
+        self.vclass = np.zeros(c, dtype=np.int64)
+        self.lane = np.zeros(c, dtype=np.int64)
+        self.active = np.zeros(c, dtype=np.bool_)
+        self.force_only = np.zeros(c, dtype=np.bool_)
+        self.ndof = np.zeros(c, dtype=np.int64)
+        self.nw = np.zeros(c, dtype=np.int64)
+        self.Ainv = np.zeros((c, NDOF_MAX, NDOF_MAX))
+        self.M = np.zeros((c, NDOF_MAX, NDOF_MAX))
+        self.C = np.zeros((c, NDOF_MAX, NDOF_MAX))
+        self.K = np.zeros((c, NDOF_MAX, NDOF_MAX))
+        self.g = np.zeros((c, NDOF_MAX))
+        self.wdof = np.zeros((c, NWHEEL_MAX), dtype=np.int64)
+        self.behind = np.zeros((c, NWHEEL_MAX))
+        self.left = np.zeros((c, NWHEEL_MAX))
+        self.kt = np.zeros((c, NWHEEL_MAX))
+        self.ct = np.zeros((c, NWHEEL_MAX))
+        self.fstat = np.ones((c, NWHEEL_MAX))
+        self.dsign = np.ones(c)
+        self.x0, self.v0, self.x1, self.v1 = (np.zeros(c) for _ in range(4))
+        self.y0, self.y1 = np.zeros(c), np.zeros(c)
+        self.u = np.zeros((c, NDOF_MAX))
+        self.ud = np.zeros((c, NDOF_MAX))
+        self.ua = np.zeros((c, NDOF_MAX))
+        self.fc_last = np.zeros((c, NWHEEL_MAX))
+        self.on_deck = np.zeros(c, dtype=np.bool_)
+        self.fc_min_ratio = np.full(c, np.inf)
+        self.acc_peak = np.zeros((c, 3))
+        self.t_enter = np.full(c, np.nan)
+        self.t_exit = np.full(c, np.nan)
+        self.free = list(range(c - 1, -1, -1))
+
+    def n_active(self) -> int:
+        return int(self.active.sum())
+
+
+@dataclass
+class SolverSettings:
+    """Numerical and modelling switches of one run (defaults in bridgesim.parameters)."""
+
+    dt: float = P.DT_STRUCTURE_S
+    tolerance: float = P.COUPLING_TOLERANCE
+    max_iterations: int = P.COUPLING_MAX_ITERATIONS
+    aero_mode: int = AERO_FULL
+    linearised_aero: bool = False
+    vehicle_gravity: bool = True
+    roughness: bool = True
+    moving_force: bool = False
+    min_steps_per_period: float = P.MIN_STEPS_PER_PERIOD
+    divergence_displacement_m: float = P.DIVERGENCE_DISPLACEMENT_M
+
+
+def check_time_step(dt: float, dt_traffic: float, vehicle_models, min_steps: float = P.MIN_STEPS_PER_PERIOD) -> int:
+    """Refuse a structural step too coarse for the fastest vehicle mode; return substeps.
+
+    Raises ValueError naming the mode, its frequency and the largest allowed step.
+    """
+    from .config import ScenarioError
+
+    n_sub = dt_traffic / dt
+    if abs(n_sub - round(n_sub)) > 1e-9 or round(n_sub) < 1:
+        raise ScenarioError(f"solver.dt_s {dt} s must divide the traffic step {dt_traffic} s into whole substeps")
+    f_max, who = 0.0, ""
+    for model in vehicle_models:
+        f = model.modes()[0].max()
+        if f > f_max:
+            f_max, who = f, model.name
+    if f_max > 0 and dt > 1.0 / (min_steps * f_max) * (1 + 1e-9):
+        raise ScenarioError(
+            f"solver.dt_s = {dt} s is too coarse for the vehicles: the fastest mode ({who}, wheel hop "
+            f"{f_max:.2f} Hz) needs at least {min_steps:g} steps per period, i.e. dt <= "
+            f"{1.0 / (min_steps * f_max):.4f} s")
+    return int(round(n_sub))
+
+
+class CoupledRun:
+    """State and data of one coupled realisation; advanced one traffic step at a time.
+
+    Parameters
+    ----------
+    model : ModalModel of the bridge.
+    settings : SolverSettings.
+    dt_traffic : traffic step [s]; the structural step divides it.
+    vehicle_models : list of VehicleModel indexed by class index (may be empty: no traffic).
+    road : RoadSurface under the wheels (flat if roughness is off).
+    wind : WindField at the wind points, or None; ``mean_speed`` its U [m/s].
+    aero : DeckAerodynamics or None.
+    envelope_x, station_x : deck positions of the envelope grid and the output stations.
+    n_ids : number of distinct vehicle ids (the demand's size).
+    rng : stream for the per-vehicle parameter sampling.
+    unsprung_rel_sd : relative standard deviation of sampled unsprung masses.
+    t0 : structural time of the first state [s] (negative during run-up).
+    """
+
+    def __init__(self, model, settings: SolverSettings, dt_traffic: float, vehicle_models, road,
+                 wind=None, aero=None, envelope_x=None, station_x=None, n_ids: int = 0,
+                 rng: np.random.Generator | None = None, unsprung_rel_sd: float = 0.0, t0: float = 0.0,
+                 capacity: int = 1024, deck_length: float = P.DECK_LENGTH_M):
+        if aero is not None and aero.linearised != settings.linearised_aero:
+            raise ValueError("the aerodynamic model and settings.linearised_aero disagree")
+        self.model = model
+        self.settings = settings
+        self.dt_traffic = float(dt_traffic)
+        if vehicle_models and not settings.moving_force:
+            self.n_sub = check_time_step(settings.dt, dt_traffic, vehicle_models, settings.min_steps_per_period)
+        else:  # no vehicle dynamics to resolve
+            self.n_sub = check_time_step(settings.dt, dt_traffic, [], settings.min_steps_per_period)
+        self.vehicle_models = list(vehicle_models)
+        self.road = road
+        self.wind = wind
+        self.aero = aero
+        self.rng = rng or np.random.default_rng(0)
+        self.unsprung_rel_sd = unsprung_rel_sd
+        self.t = float(t0)
+        self.deck_length = float(deck_length)
+        nm = model.n_modes
+        self.q, self.qd, self.qdd = np.zeros(nm), np.zeros(nm), np.zeros(nm)
+        self.xs = model.x
+        self.sh, self.sdh, self.sa = model.h, model.dh, model.alpha
+        self.vmodes = np.flatnonzero(np.any(model.h != 0, axis=0) | np.any(model.alpha != 0, axis=0)).astype(np.int64)
+        self.fleet = Fleet(capacity, n_ids)
+        self.wphi = np.zeros((capacity, NWHEEL_MAX, nm))
+        self.wdphi = np.zeros_like(self.wphi)
+        self.wr0 = np.zeros((capacity, NWHEEL_MAX))
+        self.ws0 = np.zeros_like(self.wr0)
+        self.wv = np.zeros_like(self.wr0)
+        self.iterations_max = 0
+        self._setup_aero()
+        self._setup_envelopes(envelope_x if envelope_x is not None else np.linspace(model.x[0], model.x[-1], 2))
+        self.station_x = np.asarray(station_x if station_x is not None else model.x[[0, -1]], dtype=float)
+        self.station_shapes = model.shapes(self.station_x)
+        self.retired = []  # per-vehicle summaries (dicts of arrays), collected by the caller
+        self.wind_t0 = 0.0  # structural time of the wind record's first sample
+        self.acc_dofs = np.array([0, 1, 2], dtype=np.int64)  # bounce, pitch, roll of the (first) body
+        peak = max(np.abs(model.h).max(), np.abs(model.p).max(), 20.0 * np.abs(model.alpha).max(), 1e-300)
+        self.q_limit = settings.divergence_displacement_m / peak
+
+    # -- set-up ------------------------------------------------------------------------
+    def _setup_aero(self):
+        s = self.settings
+        nm = self.model.n_modes
+        if self.wind is None or self.aero is None or s.aero_mode == AERO_OFF:
+            self.aero_mode = AERO_OFF
+            x = np.array([self.model.x[0], self.model.x[-1]])
+            self.Wh = self.Wp = self.Wa = np.zeros((2, nm))
+            self.wweights = np.zeros(2)
+            self.wind_u = self.wind_w = np.zeros((2, 2))
+            self.dt_wind, self.U = 1.0, 1.0
+            self.D0 = self.L0 = self.M0 = np.zeros(2)
+            self.c0 = self.c1 = np.zeros(3)
+            self.grid = np.array([-1.0, 1.0])
+            self.cd = self.cl = self.cm = np.zeros(2)
+            self.offs, self.alpha_s, self.rho, self.B = np.zeros(3), 0.0, 0.0, 1.0
+            self.wind_x = x
+            return
+        from .aero import trapezoid_weights
+
+        self.aero_mode = s.aero_mode
+        self.wind_x = self.wind.x
+        self.Wh, self.Wp, self.Wa = (np.ascontiguousarray(a) for a in self.model.shapes(self.wind.x))
+        self.wweights = trapezoid_weights(self.wind.x)
+        self.wind_u, self.wind_w = self.wind.u, self.wind.w
+        self.dt_wind, self.U = self.wind.dt, float(self.wind.mean_speed)
+        a, pr = self.aero, self.aero.params
+        self.c0, self.c1 = a.c0, a.c1
+        self.grid, self.cd, self.cl, self.cm = a.table.alpha_rad, a.table.C_D, a.table.C_L, a.table.C_M
+        self.offs = np.array(pr.reference_offsets, dtype=float)
+        self.alpha_s, self.rho, self.B = pr.static_angle_rad, pr.air_density, pr.width_m
+        zero = np.zeros(self.wind.x.size)
+        self.D0, self.L0, self.M0 = (np.ascontiguousarray(f) for f in a.forces(self.U, zero, zero, zero, zero, zero, zero))
+
+    def _setup_envelopes(self, xg):
+        self.envelope_x = np.asarray(xg, dtype=float)
+        h, p, a = self.model.shapes(self.envelope_x)
+        self.env_modes = []
+        self.env_shapes = []
+        for comp in (h, p, a):
+            modes = np.flatnonzero(np.any(comp != 0, axis=0)).astype(np.int64)
+            self.env_modes.append(modes)
+            self.env_shapes.append(np.ascontiguousarray(comp[:, modes]))
+        self.env_min = np.full((3, self.envelope_x.size), np.inf)
+        self.env_max = np.full((3, self.envelope_x.size), -np.inf)
+
+    def reset_envelopes(self):
+        self.env_min[:] = np.inf
+        self.env_max[:] = -np.inf
+
+    # -- vehicles ----------------------------------------------------------------------
+    def _wheel_geometry(self, slot, x, y):
+        f = self.fleet
+        n = f.nw[slot]
+        xw = x - f.dsign[slot] * f.behind[slot, :n]
+        yw = y + f.dsign[slot] * f.left[slot, :n]
+        return xw, yw
+
+    def _road_under(self, slot, x, y, q, qd=None, speed=0.0):
+        """Road height and its rate under a vehicle's wheels (front at x, signed speed along x).
+
+        Also returns the wheels' deck shapes (nw, Nm) for projecting tyre forces.
+        """
+        xw, yw = self._wheel_geometry(slot, x, y)
+        r, slope = self.road.at(xw, yw)
+        rdot = speed * slope
+        nm = self.model.n_modes
+        phis = np.zeros((xw.size, nm))
+        dphi = np.zeros(nm)
+        for k in range(xw.size):
+            if wheel_shapes(xw[k], yw[k], self.xs, self.sh, self.sdh, self.sa, self.vmodes, phis[k], dphi):
+                r[k] += phis[k] @ q
+                rdot[k] += speed * (dphi @ q) + (0.0 if qd is None else phis[k] @ qd)
+        return r, rdot, phis
+
+    def _enter(self, vid, vclass, direction, lane, x, y, t, speed=0.0):
+        f = self.fleet
+        if not f.free:
+            raise RuntimeError(f"more than {f.capacity} vehicles in the dynamic model; raise solver.vehicle_capacity")
+        slot = f.free.pop()
+        m = self.vehicle_models[vclass]
+        n, nw = m.n_dof, m.n_wheels
+        M = m.M.copy()
+        g = m.gravity_load.copy()
+        if self.unsprung_rel_sd > 0:
+            from .vehicles import sample_unsprung_masses
+
+            masses = sample_unsprung_masses(m, 1, self.rng, self.unsprung_rel_sd)[0]
+            base = np.array([a["m_u"] for a in m.params["axles"]])
+            delta = (masses - base)[m.axle_of_wheel]
+            M[m.wheel_dof, m.wheel_dof] += delta
+            g[m.wheel_dof] -= P.GRAVITY * delta
+        # static contact forces on a flat road: the reference for the contact-force ratio
+        u_flat = np.linalg.solve(m.K, g)
+        fstat = -m.k_t * u_flat[m.wheel_dof]
+        if not self.settings.vehicle_gravity:
+            g = np.zeros_like(g)
+        dt = self.settings.dt
+        A = m.K + 4.0 / dt**2 * M + 2.0 / dt * m.C
+        f.id[slot], f.vclass[slot], f.lane[slot] = vid, vclass, lane
+        f.active[slot] = True
+        f.force_only[slot] = self.settings.moving_force
+        f.ndof[slot], f.nw[slot] = n, nw
+        f.M[slot] = 0.0
+        f.C[slot] = 0.0
+        f.K[slot] = 0.0
+        f.Ainv[slot] = 0.0
+        f.M[slot, :n, :n], f.C[slot, :n, :n], f.K[slot, :n, :n] = M, m.C, m.K
+        f.Ainv[slot, :n, :n] = np.linalg.inv(A)
+        f.g[slot] = 0.0
+        f.g[slot, :n] = g
+        f.wdof[slot, :nw] = m.wheel_dof
+        f.behind[slot, :nw] = m.wheel_behind_front
+        f.left[slot, :nw] = m.wheel_left_offset
+        f.kt[slot, :nw], f.ct[slot, :nw] = m.k_t, m.c_t
+        f.fstat[slot] = 1.0
+        f.fstat[slot, :nw] = fstat
+        f.dsign[slot] = 1.0 if direction == 0 else -1.0
+        f.slot_of_id[vid] = slot
+        f.fc_min_ratio[slot] = np.inf
+        f.acc_peak[slot] = 0.0
+        f.t_enter[slot] = np.nan
+        f.t_exit[slot] = np.nan
+        f.u[slot] = 0.0
+        f.ud[slot] = 0.0
+        f.ua[slot] = 0.0
+        f.fc_last[slot] = 0.0
+        self._settle(slot, x, y, speed, self.q, self.qd)
+        return slot
+
+    def _settle(self, slot, x, y, speed, q, qd):
+        """Static equilibrium on the road under the wheels, with the consistent acceleration.
+
+        The static state solves K u = g + B_t k_t r; the tyre dampers still see the road
+        rate r' (roughness slope times speed, deck motion), so the acceleration that
+        Newmark starts from is M^-1 B_t c_t r', not zero (a wrong start acceleration
+        would cost the integrator its second order). Returns the tyre forces.
+        """
+        f = self.fleet
+        m = self.vehicle_models[f.vclass[slot]]
+        n, nw = f.ndof[slot], f.nw[slot]
+        r, rdot, phis = self._road_under(slot, x, y, q, qd, speed)
+        if self.settings.moving_force:
+            fc = f.fstat[slot, :nw].copy()
+        else:
+            rhs = f.g[slot, :n].copy()
+            np.add.at(rhs, m.wheel_dof, m.k_t * r)
+            u = np.linalg.solve(m.K, rhs)
+            damp = np.zeros(n)
+            np.add.at(damp, m.wheel_dof, m.c_t * rdot)
+            f.u[slot, :n] = u
+            f.ud[slot, :n] = 0.0
+            f.ua[slot, :n] = np.linalg.solve(f.M[slot, :n, :n], damp)
+            fc = m.k_t * (r - u[m.wheel_dof]) + m.c_t * rdot
+        f.fc_last[slot, :nw] = fc
+        return fc, phis
+
+    def _retire(self, slots):
+        f = self.fleet
+        if slots.size == 0:
+            return
+        self.retired.append({
+            "vehicle_id": f.id[slots].copy(), "vclass": f.vclass[slots].copy(), "lane": f.lane[slots].copy(),
+            "t_enter": f.t_enter[slots].copy(), "t_exit": f.t_exit[slots].copy(),
+            "acc_peak": f.acc_peak[slots].copy(), "fc_min_ratio": f.fc_min_ratio[slots].copy(),
+        })
+        f.active[slots] = False
+        f.slot_of_id[f.id[slots]] = -1
+        f.id[slots] = -1
+        f.free.extend(int(s) for s in slots)
+
+    def retire_all(self):
+        self._retire(np.flatnonzero(self.fleet.active))
+
+    def sync(self, a: Frame, b: Frame):
+        """Vehicles in both frames are integrated over [a.t, b.t]; others enter or leave."""
+        f = self.fleet
+        common, ia, ib = np.intersect1d(a.vehicle_id, b.vehicle_id, assume_unique=True, return_indices=True)
+        active_slots = np.flatnonzero(f.active)
+        keep = np.zeros(f.capacity, dtype=bool)
+        slots = f.slot_of_id[common] if common.size else np.zeros(0, dtype=np.int64)
+        keep[slots[slots >= 0]] = True
+        self._retire(active_slots[~keep[active_slots]])
+        for k in np.flatnonzero(slots < 0):
+            i = ia[k]
+            sign = 1.0 if a.direction[i] == 0 else -1.0
+            slots[k] = self._enter(int(common[k]), int(a.vclass[i]), int(a.direction[i]), int(a.lane[i]),
+                                   float(a.x[i]), float(a.y[i]), a.t, sign * float(a.speed[i]))
+        if common.size:
+            f.x0[slots], f.v0[slots], f.y0[slots] = a.x[ia], a.speed[ia], a.y[ia]
+            f.x1[slots], f.v1[slots], f.y1[slots] = b.x[ib], b.speed[ib], b.y[ib]
+            f.lane[slots] = b.lane[ib]
+            # signed speed along x for the kinematics
+            sign = f.dsign[slots]
+            f.v0[slots] *= sign
+            f.v1[slots] *= sign
+
+    # -- static start ------------------------------------------------------------------
+    def static_initialise(self, frame: Frame | None = None, max_iter: int = 200, tol: float = 1e-12):
+        """Bridge and vehicles in static equilibrium under mean wind and the vehicles of ``frame``.
+
+        Fixed point: vehicle static states on the deflected deck -> tyre forces -> modal
+        statics (with the aerodynamic stiffness of the mean state); the vehicles' total
+        contact force equals their weight whatever the deflection, so it contracts fast.
+        The start accelerations are then made consistent with the loads at ``self.t``
+        (turbulence, tyre dampers), as Newmark's second order needs.
+        """
+        f = self.fleet
+        pos = {}
+        if frame is not None:
+            for i in range(len(frame.vehicle_id)):
+                vid = int(frame.vehicle_id[i])
+                sign = 1.0 if frame.direction[i] == 0 else -1.0
+                pos[vid] = (float(frame.x[i]), float(frame.y[i]), sign * float(frame.speed[i]))
+                if f.slot_of_id[vid] < 0:
+                    self._enter(vid, int(frame.vclass[i]), int(frame.direction[i]), int(frame.lane[i]),
+                                *pos[vid], frame.t)
+        omega2 = self.model.omega**2
+        q = np.zeros(self.model.n_modes)
+        zero_q = np.zeros_like(q)
+        slots = np.flatnonzero(f.active)
+        for it in range(max_iter):
+            Q = self._aero_modal(q, zero_q, turbulence=False)
+            for slot in slots:
+                x, y, _ = pos[int(f.id[slot])]
+                fc, phis = self._settle(slot, x, y, 0.0, q, zero_q)
+                Q -= phis.T @ fc
+            q_new = Q / omega2
+            change = np.max(np.abs(q_new - q)) if q.size else 0.0
+            q = q_new
+            if change <= tol * max(np.max(np.abs(q)), 1e-300):
+                break
+        else:
+            raise DivergenceError("static equilibrium did not converge (aerodynamic divergence or unstable vehicles?)")
+        # consistent start accelerations: vehicles with their speed, bridge with all loads at t
+        Q = self._aero_modal(q, zero_q, turbulence=True)
+        for slot in slots:
+            x, y, speed = pos[int(f.id[slot])]
+            fc, phis = self._settle(slot, x, y, speed, q, zero_q)
+            Q -= phis.T @ fc
+        self.q[:] = q
+        self.qd[:] = 0.0
+        self.qdd[:] = Q - omega2 * q
+        return q
+
+    def _aero_modal(self, q, qd, turbulence: bool):
+        """Generalised aerodynamic forces for deck state (q, qd) at time self.t."""
+        Q = np.zeros(self.model.n_modes)
+        if self.aero_mode == AERO_OFF:
+            return Q
+        nw = self.wind_x.size
+        if turbulence and self.aero_mode == AERO_FULL:
+            col = int(round((self.t - self.wind_t0) / self.dt_wind)) % self.wind_u.shape[1]
+            u, w = self.wind_u[:, col], self.wind_w[:, col]
+        else:
+            u = w = np.zeros(nw)
+        D, L, M = self.aero.forces(self.U, u, w, self.Wh @ qd, self.Wp @ qd, self.Wa @ q, self.Wa @ qd)
+        if self.aero_mode == AERO_MOTION_ONLY:
+            D, L, M = D - self.D0, L - self.L0, M - self.M0
+        wt = self.wweights
+        return self.Wh.T @ (wt * L) + self.Wp.T @ (wt * D) + self.Wa.T @ (wt * M)
+
+    # -- stepping ----------------------------------------------------------------------
+    def advance(self):
+        """Integrate one traffic step from ``self.t``; raises DivergenceError naming the time."""
+        f = self.fleet
+        s = self.settings
+        status, sub, its = advance_kernel(
+            self.n_sub, s.dt, self.dt_traffic, self.t,
+            self.model.omega, self.model.zeta, self.q, self.qd, self.qdd, self.xs, self.sh, self.sdh, self.sa,
+            self.vmodes,
+            self.aero_mode, s.linearised_aero, self.U, self.wind_u, self.wind_w, self.dt_wind, self.wind_t0,
+            self.Wh, self.Wp, self.Wa, self.wweights, self.rho, self.B, self.offs, self.alpha_s,
+            self.grid, self.cd, self.cl, self.cm, self.c0, self.c1, self.D0, self.L0, self.M0,
+            f.active, f.force_only, f.ndof, f.nw, f.Ainv, f.M, f.C, f.g, f.wdof, f.behind, f.left, f.kt, f.ct,
+            f.fstat, f.dsign, f.x0, f.v0, f.x1, f.v1, f.y0, f.y1, f.u, f.ud, f.ua, f.fc_last, f.on_deck,
+            self.deck_length,
+            self.road.x0, self.road.dx, self.road.y_lines, self.road.height, self.road.slope,
+            self.env_shapes[0], self.env_shapes[1], self.env_shapes[2], self.env_modes[0], self.env_modes[1],
+            self.env_modes[2], self.env_min, self.env_max, f.fc_min_ratio, f.acc_peak, self.acc_dofs,
+            s.tolerance, s.max_iterations, self.q_limit,
+            self.wphi, self.wdphi, self.wr0, self.ws0, self.wv,
+        )
+        self.iterations_max = max(self.iterations_max, its)
+        if status == NOT_CONVERGED:
+            raise DivergenceError(f"step at t = {self.t + (sub + 1) * s.dt:.3f} s did not converge in "
+                                  f"{s.max_iterations} iterations (tolerance {s.tolerance:g})")
+        if status == DIVERGED:
+            raise DivergenceError(f"the response diverged at t = {self.t + (sub + 1) * s.dt:.3f} s: non-finite or "
+                                  f"modal displacement beyond the limit (deck motion > {s.divergence_displacement_m} m)")
+        self.t = round(self.t + self.dt_traffic, 9)
+        now_on = f.active & f.on_deck
+        first = now_on & np.isnan(f.t_enter)
+        f.t_enter[first] = self.t
+        f.t_exit[now_on] = self.t
