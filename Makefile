@@ -1,16 +1,21 @@
 # bridgesim: the user's front door. Every target sets up what it needs itself.
-PYTHON ?= python3
-VENV   := .venv
-PY     := $(VENV)/bin/python
-STAMP  := $(VENV)/.installed
-OUT    ?= results
+PYTHON  ?= python3
+VENV    := .venv
+PY      := $(VENV)/bin/python
+BRIDGESIM := $(VENV)/bin/bridgesim
+STAMP   := $(VENV)/.installed
+OUT     ?= results
+WORKERS ?= 2
 
-.PHONY: setup network demo test smoke bench bench-traffic bench-wind clean help
+.PHONY: help setup network demo test smoke case1 case2 case3 study bench bench-traffic \
+        bench-wind bench-realisation clean
 
 help:
-	@echo "make demo   - set up and run the main job on the default bridge"
-	@echo "make test   - set up and run the test suite"
-	@echo "make bench  - performance benchmarks (prints figures; not tests)"
+	@echo "make demo     - set up and run a short Case 3 WT realisation on the default bridge"
+	@echo "make test     - set up and run the test suite"
+	@echo "make smoke    - W, T, WT smoke study (30 s) into OUT=$(OUT)"
+	@echo "make case1|case2|case3|study - the study cases (W, T, WT x 6 realisations x 600 s)"
+	@echo "make bench    - performance benchmarks (prints figures; not tests)"
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,10 +29,19 @@ network: $(STAMP)
 	$(PY) -c "from bridgesim.traffic import build_network; print(build_network())"
 
 demo: $(STAMP)
-	$(VENV)/bin/bridgesim traffic --duration 300
+	$(BRIDGESIM) run scenarios/case3.toml --scenario WT --realisations 0 --duration 120 --out $(OUT)/demo --no-resume
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+smoke: $(STAMP)
+	$(BRIDGESIM) run scenarios/smoke.toml --out $(OUT)/smoke --workers $(WORKERS)
+
+case1 case2 case3: $(STAMP)
+	$(BRIDGESIM) run scenarios/$@.toml --out $(OUT)/study --workers $(WORKERS)
+
+study: $(STAMP)
+	$(BRIDGESIM) run scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml --out $(OUT)/study --workers $(WORKERS)
 
 bench-traffic: $(STAMP)
 	$(PY) benchmarks/bench_traffic.py --access
@@ -35,7 +49,10 @@ bench-traffic: $(STAMP)
 bench-wind: $(STAMP)
 	$(PY) benchmarks/bench_wind.py
 
-bench: bench-traffic bench-wind
+bench-realisation: $(STAMP)
+	$(PY) benchmarks/bench_realisation.py
+
+bench: bench-traffic bench-wind bench-realisation
 
 clean:
 	rm -rf $(VENV) sumo_net/build $(OUT) .pytest_cache

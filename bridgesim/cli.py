@@ -9,6 +9,7 @@ import numpy as np
 
 from . import parameters as P
 from .config import ScenarioError, Scenario, load_scenario, realisation_seeds
+from .coupling import DivergenceError
 from .modal import ModalModelError
 
 
@@ -135,6 +136,36 @@ def plot_modes(model, path, n_modes: int = 8) -> None:
     plt.close(fig)
 
 
+def cmd_run(args) -> int:
+    from .study import SCENARIOS, parse_realisations, run_study
+
+    overrides = {}
+    if args.duration is not None:
+        overrides["duration_s"] = args.duration
+    scenarios = [load_scenario(path, overrides) for path in args.scenario_files]
+    names = [s.strip() for s in args.scenario.split(",")] if args.scenario else None
+    for n in names or []:
+        if n not in SCENARIOS:
+            raise ScenarioError(f"unknown scenario {n!r}; use W, T, WT (comma-separated)")
+    t0 = time.perf_counter()
+    results = []
+    for sc in scenarios:
+        reals = parse_realisations(args.realisations, sc.realisations)
+        results += run_study([sc], names or list(sc.scenarios), reals, args.out, workers=args.workers,
+                             resume=not args.no_resume, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    print(f"{len(results)} run(s) written to {args.out} in {wall:.1f} s")
+    if results:
+        print(f"{'case':>4} {'scen':>4} {'real':>4} {'U m/s':>6} {'limit':>5} {'veh':>5} {'wall_s':>7} "
+              f"{'h_min mid [m]':>13} {'h_max mid [m]':>13} {'p_max mid [m]':>13} {'alpha_max [rad]':>15}")
+        for r in results:
+            m = r["midspan"]
+            lim = "-" if r["speed_limit_kmh"] != r["speed_limit_kmh"] else f"{r['speed_limit_kmh']:.0f}"
+            print(f"{r['case']:>4} {r['scenario']:>4} {r['realisation']:>4} {r['U']:6.2f} {lim:>5} {r['n_vehicles']:>5} "
+                  f"{r['wall_s']:7.1f} {m['h_min']:13.4f} {m['h_max']:13.4f} {m['p_max']:13.4f} {m['alpha_max']:15.5f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bridgesim", description="Suspension bridge under wind and traffic")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -144,6 +175,16 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--wind", type=float, help="mean wind speed [m/s] (sets the speed limit)")
     tr.add_argument("--realisation", type=int, default=0)
     tr.set_defaults(func=cmd_traffic)
+    ru = sub.add_parser("run", help="run scenarios W, T, WT for realisations of scenario files; write Parquet")
+    ru.add_argument("scenario_files", nargs="+", metavar="SCENARIO.toml")
+    ru.add_argument("--scenario", help="comma-separated subset of W,T,WT (default: the file's list)")
+    ru.add_argument("--realisations", help="e.g. 0-5 or 0,2 (default: 0..realisations-1 of the file)")
+    ru.add_argument("--duration", type=float, help="recorded duration [s] (overrides the file)")
+    ru.add_argument("--out", default="results", help="results folder (Hive-partitioned Parquet)")
+    ru.add_argument("--workers", type=int, default=1, help="parallel processes (one SUMO each)")
+    ru.add_argument("--no-resume", action="store_true", help="rerun runs that are already complete")
+    ru.add_argument("--quiet", action="store_true", help="no progress bars")
+    ru.set_defaults(func=cmd_run)
     mo = sub.add_parser("modes", help="modal table of the bridge (default model or a modal file)")
     mo.add_argument("--file", help="modal file (.parquet or .csv) instead of the default model")
     mo.add_argument("--renormalise", action="store_true", help="rescale imported modes to unit modal mass")
@@ -160,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, ModalModelError) as err:
+    except (ScenarioError, ModalModelError, DivergenceError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 

@@ -179,7 +179,7 @@ def advance_kernel(
     road_x0, road_dx, y_lines, rheight, rslope,
     # envelopes and records
     Eh, Ep, Ea, emode_h, emode_p, emode_a, env_min, env_max,
-    fc_min_ratio, acc_peak, acc_dofs,
+    fc_min_ratio, acc_peak, acc_dofs, lift_steps,
     tol, max_iter, q_limit,
     # scratch
     wphi, wdphi, wr0, ws0, wv,
@@ -375,10 +375,15 @@ def advance_kernel(
                 fc_last[i, w] = fc[i, w]
             on_deck_last[i] = on_deck[i]
             if on_deck[i]:
+                lifted = False
                 for w in range(nw[i]):
                     ratio = fc[i, w] / fstat[i, w]
                     if ratio < fc_min_ratio[i]:
                         fc_min_ratio[i] = ratio
+                    if fc[i, w] < 0.0:
+                        lifted = True
+                if lifted:
+                    lift_steps[i] += 1
                 for kk in range(3):
                     a_abs = abs(ua[i, acc_dofs[kk]])
                     if a_abs > acc_peak[i, kk]:
@@ -454,6 +459,7 @@ class Fleet:
         self.on_deck = np.zeros(c, dtype=np.bool_)
         self.fc_min_ratio = np.full(c, np.inf)
         self.acc_peak = np.zeros((c, 3))
+        self.lift_steps = np.zeros(c, dtype=np.int64)
         self.t_enter = np.full(c, np.nan)
         self.t_exit = np.full(c, np.nan)
         self.free = list(range(c - 1, -1, -1))
@@ -609,9 +615,17 @@ class CoupledRun:
         self.env_min = np.full((3, self.envelope_x.size), np.inf)
         self.env_max = np.full((3, self.envelope_x.size), -np.inf)
 
-    def reset_envelopes(self):
+    def reset_records(self):
+        """Start the recorded window: envelopes and per-vehicle records begin afresh."""
         self.env_min[:] = np.inf
         self.env_max[:] = -np.inf
+        f = self.fleet
+        f.fc_min_ratio[:] = np.inf
+        f.acc_peak[:] = 0.0
+        f.lift_steps[:] = 0
+        f.t_enter[:] = np.nan
+        f.t_exit[:] = np.nan
+        self.retired = []
 
     # -- vehicles ----------------------------------------------------------------------
     def _wheel_geometry(self, slot, x, y):
@@ -684,6 +698,7 @@ class CoupledRun:
         f.slot_of_id[vid] = slot
         f.fc_min_ratio[slot] = np.inf
         f.acc_peak[slot] = 0.0
+        f.lift_steps[slot] = 0
         f.t_enter[slot] = np.nan
         f.t_exit[slot] = np.nan
         f.u[slot] = 0.0
@@ -728,6 +743,7 @@ class CoupledRun:
             "vehicle_id": f.id[slots].copy(), "vclass": f.vclass[slots].copy(), "lane": f.lane[slots].copy(),
             "t_enter": f.t_enter[slots].copy(), "t_exit": f.t_exit[slots].copy(),
             "acc_peak": f.acc_peak[slots].copy(), "fc_min_ratio": f.fc_min_ratio[slots].copy(),
+            "lift_off_s": f.lift_steps[slots] * self.settings.dt,
         })
         f.active[slots] = False
         f.slot_of_id[f.id[slots]] = -1
@@ -842,7 +858,7 @@ class CoupledRun:
             self.deck_length,
             self.road.x0, self.road.dx, self.road.y_lines, self.road.height, self.road.slope,
             self.env_shapes[0], self.env_shapes[1], self.env_shapes[2], self.env_modes[0], self.env_modes[1],
-            self.env_modes[2], self.env_min, self.env_max, f.fc_min_ratio, f.acc_peak, self.acc_dofs,
+            self.env_modes[2], self.env_min, self.env_max, f.fc_min_ratio, f.acc_peak, self.acc_dofs, f.lift_steps,
             s.tolerance, s.max_iterations, self.q_limit,
             self.wphi, self.wdphi, self.wr0, self.ws0, self.wv,
         )

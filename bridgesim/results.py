@@ -46,7 +46,8 @@ class TableWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = self.path.with_name(self.path.name + ".tmp")
         self.columns = dict(columns)
-        fields = [pa.field(n, pa.from_numpy_dtype(np.dtype(t))) for n, t in self.columns.items()]
+        fields = [pa.field(n, pa.string() if t == "string" else pa.from_numpy_dtype(np.dtype(t)))
+                  for n, t in self.columns.items()]
         meta = {k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode() for k, v in (metadata or {}).items()}
         self.schema = pa.schema(fields, metadata=meta or None)
         self.rows_per_group = rows_per_group
@@ -58,9 +59,9 @@ class TableWriter:
     def append(self, **cols) -> None:
         """Append equally long column arrays (scalars broadcast)."""
         n = max((np.size(v) for v in cols.values() if np.ndim(v) > 0), default=1)
-        for name in self.columns:
+        for name, dtype in self.columns.items():
             value = cols[name]
-            arr = np.broadcast_to(np.asarray(value, dtype=self.columns[name]), (n,))
+            arr = np.broadcast_to(np.asarray(value, dtype=object if dtype == "string" else dtype), (n,))
             self._buf[name].append(np.array(arr))
         self._n += n
         if self._n >= self.rows_per_group:
@@ -71,7 +72,7 @@ class TableWriter:
             return
         if self._writer is None:
             self._writer = pq.ParquetWriter(self.tmp, self.schema, compression="zstd")
-        arrays = [pa.array(np.concatenate(self._buf[n])) for n in self.columns]
+        arrays = [pa.array(np.concatenate(self._buf[n]), type=self.schema.field(n).type) for n in self.columns]
         self._writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
         self.rows_written += self._n
         self._buf = {n: [] for n in self.columns}

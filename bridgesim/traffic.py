@@ -242,6 +242,17 @@ def routes_xml(demand: Demand) -> str:
 # ---------------------------------------------------------------------------
 # Session
 # ---------------------------------------------------------------------------
+def _safety_count(statistics_file: Path, key: str) -> int:
+    """A count from the <safety> element of SUMO's --statistic-output (0 if absent)."""
+    if not statistics_file.is_file():
+        return 0
+    try:
+        node = ET.parse(statistics_file).getroot().find("safety")
+    except ET.ParseError:
+        return 0
+    return int(node.get(key, 0)) if node is not None else 0
+
+
 @dataclass
 class TrafficFrame:
     """Vehicles near the deck at one traffic step (struct of arrays, one row a vehicle).
@@ -323,6 +334,8 @@ class TrafficSession:
         self.run_dir = Path(run_dir)
         self.stats = TrafficStats()
         self.sumo = None
+        self._stderr_saved = None
+        self._stderr_log = None
         self.t = -traffic.warmup_s
         self._length = CLASS_LENGTH_M[self.demand.vclass] if len(self.demand) else np.zeros(0)
 
@@ -360,7 +373,13 @@ class TrafficSession:
             "--message-log", str(self.run_dir / "sumo-messages.log"),
             "--error-log", str(self.run_dir / "sumo-errors.log"),
             "--no-warnings", "false",
+            "--statistic-output", str(self.run_dir / "sumo-statistics.xml"),
         ]
+        import sys
+
+        sys.stderr.flush()
+        self._stderr_saved = os.dup(2)
+        self._stderr_log = os.open(self.run_dir / "sumo-console.log", os.O_WRONLY | os.O_CREAT | os.O_APPEND)
         self.sumo.start(args)
         TrafficSession._open_in_process = True
         for edges in ROUTES:
@@ -377,10 +396,11 @@ class TrafficSession:
         if self.sumo is not None and TrafficSession._open_in_process:
             self.sumo.close()
             TrafficSession._open_in_process = False
-            log = self.run_dir / "sumo-errors.log"
-            if log.is_file():
-                # SUMO reports emergency braking only as warnings; count them for the run record
-                self.stats.emergency_brakings = log.read_text().count("performs emergency braking")
+            self.stats.emergency_brakings = _safety_count(self.run_dir / "sumo-statistics.xml", "emergencyBraking")
+        if self._stderr_saved is not None:
+            os.close(self._stderr_saved)
+            os.close(self._stderr_log)
+            self._stderr_saved = None
         self.sumo = None
         if self._tmp is not None:
             self._tmp.cleanup()
@@ -395,7 +415,14 @@ class TrafficSession:
     # -- stepping ----------------------------------------------------------
     def _advance(self) -> None:
         sim = self.sumo.simulation
-        self.sumo.simulationStep()
+        # SUMO writes its warnings (emergency braking at insertion, mostly) both to the run's
+        # error log and to the console; the console copy goes to the run folder too, so a
+        # run prints only its own output. Errors still raise as exceptions.
+        os.dup2(self._stderr_log, 2)
+        try:
+            self.sumo.simulationStep()
+        finally:
+            os.dup2(self._stderr_saved, 2)
         self.stats.collisions += sim.getCollidingVehiclesNumber()
         self.stats.teleports += sim.getStartingTeleportNumber()
         self.stats.emergency_stops += sim.getEmergencyStoppingVehiclesNumber()

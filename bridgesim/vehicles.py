@@ -44,7 +44,8 @@ class VehicleModel:
     Attributes
     ----------
     M, C, K : (n, n) mass, damping, stiffness in the model's DOFs.
-    gravity_load : (n,) generalised gravity forces [N].
+    gravity_load : (n,) generalised static loads [N]: gravity, plus the levelling preload of
+        load-sharing axle groups (see :func:`build`), which vanishes with gravity.
     wheel_dof : (nw,) index of each wheel station's DOF.
     wheel_behind_front : (nw,) axle distance behind the front bumper [m].
     wheel_left_offset : (nw,) lateral offset of the wheel, + to the left of travel [m].
@@ -191,6 +192,7 @@ def _assemble(params: dict):
         kinds += ["z", "theta", "phi"]
     kinds += ["wheel"] * n_wheels
     wheel_dof, behind, left, kt, ct, axle_of = [], [], [], [], [], []
+    arms = np.zeros((len(axles), n_full))  # suspension line of each axle (both wheels)
     for a, axle in enumerate(axles):
         b = axle.get("body", 0)
         xi = bodies[b]["cg"] - axle["x"]  # forward of the body's centre of mass
@@ -201,6 +203,7 @@ def _assemble(params: dict):
             arm[3 * b:3 * b + 3] = 1.0, xi, eta
             arm[w] = -1.0
             K += axle["k_s"] * np.outer(arm, arm)
+            arms[a] += arm
             C += axle["c_s"] * np.outer(arm, arm)
             K[w, w] += axle["k_t"]
             c_tyre = axle.get("c_t", P.TYRE_DAMPING)
@@ -227,9 +230,48 @@ def _assemble(params: dict):
     g_full = -P.GRAVITY * mass * np.array([k in ("z", "wheel") for k in kinds])
     Mr = T.T @ np.diag(mass) @ T
     wheel_red = np.array([keep.index(w) for w in wheel_dof])  # wheels are never constrained
-    return dict(M=Mr, C=T.T @ C @ T, K=T.T @ K @ T, g=T.T @ g_full, T=T, mass=mass, kinds=tuple(kinds),
+    return dict(M=Mr, C=T.T @ C @ T, K=T.T @ K @ T, g=T.T @ g_full, arms=arms @ T, T=T, mass=mass, kinds=tuple(kinds),
                 wheel_dof=wheel_red, behind=np.array(behind), left=np.array(left), kt=np.array(kt),
                 ct=np.array(ct), axle_of=np.array(axle_of))
+
+
+def _levelling_preload(parts: dict, groups) -> np.ndarray:
+    """Suspension preloads that make the axles of each multi-axle group share its load.
+
+    Tandem and tridem suspensions are load-sharing (walking beams, air springs with
+    levelling valves); with independent linear springs a rigid trailer would instead load
+    its axles by their distance from the kingpin, leaving the rearmost axle of an empty
+    semitrailer almost unloaded. A preload p_a along each axle's suspension line, with
+    zero sum over the group, equalises the static axle loads without touching the
+    stiffness (so the dynamics are unchanged). Returns the generalised preload forces.
+    """
+    K, g, arms = parts["K"], parts["g"], parts["arms"]
+    wheel_dof, kt, axle_of = parts["wheel_dof"], parts["kt"], parts["axle_of"]
+    n_axles = arms.shape[0]
+
+    def axle_loads(force):
+        u = np.linalg.solve(K, force)
+        return np.bincount(axle_of, weights=-kt * u[wheel_dof], minlength=n_axles)
+
+    base = axle_loads(g)
+    members = {}
+    for a, name in enumerate(groups):
+        members.setdefault(name, []).append(a)
+    multi = [m for m in members.values() if len(m) > 1]
+    if not multi:
+        return np.zeros_like(g)
+    unknown = [a for m in multi for a in m]
+    # each unit preload pushes the body up and the wheels down along the axle's line
+    sens = np.stack([axle_loads(arms[a]) for a in unknown], axis=1)
+    rows, rhs = [], []
+    for m in multi:
+        for a in m[1:]:  # equal loads within the group
+            rows.append(sens[m[0]] - sens[a])
+            rhs.append(base[a] - base[m[0]])
+        rows.append(np.array([1.0 if u in m else 0.0 for u in unknown]))  # zero net preload
+        rhs.append(0.0)
+    p = np.linalg.solve(np.array(rows), np.array(rhs))
+    return sum(pi * arms[a] for pi, a in zip(p, unknown))
 
 
 def _place_cg(name: str, params: dict) -> None:
@@ -278,6 +320,7 @@ def build(name: str, params: dict | None = None, place_cg: bool = True) -> Vehic
     if np.min(np.linalg.eigvalsh(parts["C"])) < -1e-9 * np.abs(parts["C"]).max():
         raise VehicleError(f"vehicle {name!r}: the damping matrix is not positive semi-definite")
     groups = tuple(a.get("group", f"axle{i + 1}") for i, a in enumerate(params["axles"]))
+    parts["g"] = parts["g"] + _levelling_preload(parts, groups)
     return VehicleModel(
         name=name, length=params["length"], M=parts["M"], C=parts["C"], K=parts["K"], gravity_load=parts["g"],
         wheel_dof=parts["wheel_dof"], wheel_behind_front=parts["behind"], wheel_left_offset=parts["left"],

@@ -35,6 +35,8 @@ def test_static_loads_sum_to_weight_and_meet_targets(fleet):
             groups = m.group_loads()
             for g, t in zip(("steer", "drive", "tridem"), P.TRUCK_AXLE_TARGETS_KG[name]):
                 assert groups[g] == pytest.approx(t, rel=0.05), (name, g)
+            # the load-sharing tridem carries its load equally on its three axles
+            np.testing.assert_allclose(loads[2:], loads[2], rtol=1e-9)
     assert fleet["truck_loaded"].static_axle_loads().sum() < 40_000  # EU 5-axle limit
     assert fleet["truck_loaded"].group_loads()["drive"] <= 11_500 * 1.01
 

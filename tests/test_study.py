@@ -1,0 +1,115 @@
+"""End-to-end runs with SUMO on the full Great Belt model: the smoke study CI relies on."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bridgesim.config import BridgeClosedError, ScenarioError, load_scenario
+from bridgesim.results import read_table, run_complete
+from bridgesim.study import plan, run_realisation, run_study
+
+SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
+
+
+@pytest.fixture(scope="module")
+def smoke_out(tmp_path_factory):
+    """The smoke study: W, T and WT, one realisation, 30 s of the full model."""
+    out = tmp_path_factory.mktemp("smoke")
+    results = run_study([load_scenario(SMOKE)], ["W", "T", "WT"], [0], out, progress=False)
+    return out, results
+
+
+def test_smoke_study_writes_every_table(smoke_out):
+    out, results = smoke_out
+    assert len(results) == 3
+    runs = read_table(out, "runs")
+    assert sorted(runs["scenario"]) == ["T", "W", "WT"]
+    assert set(runs["U"]) == {results[0]["U"]} and 20 <= results[0]["U"] <= 25
+    assert (runs.loc[runs.scenario != "W", "speed_limit_kmh"] == 70).all()
+    assert (runs["collisions"] == 0).all() and (runs["teleports"] == 0).all()
+    modal = read_table(out, "modal", scenario="WT")
+    assert len(modal) == 301 and modal["t"].iloc[0] == 0.0 and modal["t"].iloc[-1] == pytest.approx(30.0)
+    assert {"q_01", "qd_30", "qdd_30"} <= set(modal.columns)
+    st = read_table(out, "stations", scenario="WT")
+    assert st["x"].nunique() == 28 and np.isfinite(st[["h", "p", "alpha"]].to_numpy()).all()
+    env = read_table(out, "envelopes")
+    assert len(env) == 3 * 270
+    wt = env[env.scenario == "WT"]
+    assert (wt["h_min"] <= wt["h_max"]).all() and (wt["h_max"] - wt["h_min"]).max() > 0.01
+    veh = read_table(out, "vehicles", scenario="WT")
+    assert veh["vehicle_id"].nunique() > 50 and set(veh["class"]) >= {"car", "truck_loaded"}
+    summary = read_table(out, "vehicle_summary", scenario="WT")
+    # on a class B road at 70 km/h wheels stay loaded; empty trucks' light axles dip lowest
+    heavy = summary["class"].isin(["car", "van", "bus", "truck_loaded"])
+    assert (summary.loc[heavy, "min_contact_force_ratio"] > 0.2).all()
+    assert (summary["lift_off_s"] >= 0).all()
+    assert (summary["peak_acc_bounce"] < 5.0).all()
+
+
+def test_scenarios_are_the_parts_of_wt(smoke_out):
+    """W has no vehicles and T no wind: W's lateral response comes from drag, T's is zero;
+    WT's vertical midspan motion is close to W + T (the non-linear part is small)."""
+    out, _ = smoke_out
+    env = read_table(out, "envelopes")
+    x_mid = env.x.iloc[(env.x - 1347.0).abs().argmin()]
+    mid = env[env.x == x_mid].astype({"scenario": str}).set_index("scenario")
+    assert mid.loc["T", "p_max"] == 0.0 and mid.loc["W", "p_max"] > 0.1
+    st = read_table(out, "stations").astype({"scenario": str}).set_index(["scenario", "t", "x"])
+    h = {s: st.loc[s]["h"] for s in ("W", "T", "WT")}
+    diff = (h["WT"] - (h["W"] + h["T"])).abs().max()
+    assert 0 < diff < 0.05 * (h["W"] + h["T"]).abs().max()
+
+
+def test_same_seed_same_parquet_values(tmp_path):
+    sc = load_scenario(SMOKE, overrides={"duration_s": 5.0, "solver": {"run_up_s": 2.0}})
+    for d in ("a", "b"):
+        run_realisation(sc, "WT", 0, tmp_path / d)
+    for table in ("modal", "stations", "vehicles", "envelopes", "vehicle_summary"):
+        a, b = read_table(tmp_path / "a", table), read_table(tmp_path / "b", table)
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
+    other = load_scenario(SMOKE, overrides={"seed": 7, "duration_s": 5.0, "solver": {"run_up_s": 2.0}})
+    run_realisation(other, "WT", 0, tmp_path / "c")
+    assert not read_table(tmp_path / "a", "modal").equals(read_table(tmp_path / "c", "modal"))
+
+
+def test_bad_runs_are_refused_before_any_work(tmp_path):
+    coarse = load_scenario(SMOKE, overrides={"solver": {"dt_s": 0.02}})
+    with pytest.raises(ScenarioError, match="too coarse for the vehicles"):
+        run_realisation(coarse, "WT", 0, tmp_path / "x")
+    with pytest.raises(ScenarioError, match="unknown scenario 'TW'"):
+        plan(load_scenario(SMOKE), "TW", 0)
+    windy = load_scenario(SMOKE, overrides={"wind": {"speed_range_ms": None, "mean_speed_ms": 24.0}})
+    closed = windy.wind.model_copy(update={"mean_speed_ms": 27.0})
+    with pytest.raises(BridgeClosedError):
+        plan(windy.model_copy(update={"wind": closed}), "WT", 0)
+    assert not (tmp_path / "x").exists()
+
+
+def test_interrupted_run_leaves_no_complete_partition(tmp_path, monkeypatch):
+    from bridgesim import coupling
+
+    calls = {"n": 0}
+    original = coupling.CoupledRun.advance
+
+    def failing(self):
+        calls["n"] += 1
+        if calls["n"] == 30:
+            raise coupling.DivergenceError("injected failure")
+        return original(self)
+
+    monkeypatch.setattr(coupling.CoupledRun, "advance", failing)
+    sc = load_scenario(SMOKE, overrides={"duration_s": 5.0, "solver": {"run_up_s": 0.0}})
+    with pytest.raises(coupling.DivergenceError, match="injected"):
+        run_realisation(sc, "W", 0, tmp_path)
+    assert not list(tmp_path.rglob("*.parquet")) and not list(tmp_path.rglob("*.tmp"))
+    assert not run_complete(tmp_path, 3, "W", 0)
+
+
+def test_study_resumes_by_skipping_complete_runs(tmp_path):
+    sc = load_scenario(SMOKE, overrides={"duration_s": 2.0, "solver": {"run_up_s": 0.0}})
+    first = run_study([sc], ["W"], [0, 1], tmp_path, progress=False)
+    again = run_study([sc], ["W"], [0, 1, 2], tmp_path, progress=False)
+    assert len(first) == 2 and len(again) == 1 and again[0]["realisation"] == 2
