@@ -132,9 +132,26 @@ class AeroParameters:
     static_angle_rad: float = P.STATIC_ANGLE_RAD
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _interp(alpha, grid, values):
-    return np.interp(alpha, grid, values)
+    """Linear interpolation at a scalar angle, held at the end values (no extrapolation).
+
+    Written out because numba's np.interp handles arrays and is slow per scalar call.
+    """
+    n = grid.size
+    if alpha <= grid[0]:
+        return values[0]
+    if alpha >= grid[n - 1]:
+        return values[n - 1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if grid[mid] <= alpha:
+            lo = mid
+        else:
+            hi = mid
+    t = (alpha - grid[lo]) / (grid[hi] - grid[lo])
+    return values[lo] + t * (values[hi] - values[lo])
 
 
 @numba.njit(cache=True)

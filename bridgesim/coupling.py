@@ -101,6 +101,34 @@ def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
 
 
 @numba.njit(cache=True)
+def _wheel_shapes_compressed(x, y, xs, h, dh, a, modes, phi, dphi):
+    """As :func:`wheel_shapes`, writing only the listed modes, contiguously (phi[jj] is mode modes[jj])."""
+    nv = modes.size
+    if x < xs[0] or x > xs[-1]:
+        for jj in range(nv):
+            phi[jj] = 0.0
+            dphi[jj] = 0.0
+        return False
+    k = np.searchsorted(xs, x, side="right") - 1
+    if k > xs.size - 2:
+        k = xs.size - 2
+    if k < 0:
+        k = 0
+    length = xs[k + 1] - xs[k]
+    xi = (x - xs[k]) / length
+    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
+    for jj in range(nv):
+        j = modes[jj]
+        hv = n0 * h[k, j] + n1 * dh[k, j] + n2 * h[k + 1, j] + n3 * dh[k + 1, j]
+        hd = d0 * h[k, j] + d1 * dh[k, j] + d2 * h[k + 1, j] + d3 * dh[k + 1, j]
+        av = (1.0 - xi) * a[k, j] + xi * a[k + 1, j]
+        ad = (a[k + 1, j] - a[k, j]) / length
+        phi[jj] = hv - y * av
+        dphi[jj] = hd - y * ad
+    return True
+
+
+@numba.njit(cache=True)
 def _road(x, y, x0, dx, y_lines, height, slope):
     n_lines, n_x = height.shape
     fx = (x - x0) / dx
@@ -145,6 +173,20 @@ def _aero_forces(aero_mode, linearised, U, u, w, hd, pd, al, ald, rho, B, offs, 
             D[k] = q * B * (c0[0] * (1.0 + du) + c1[0] * (al[k] + phi_d) - c0[1] * phi_l)
             L[k] = q * B * (c0[1] * (1.0 + du) + c1[1] * (al[k] + phi_l) + c0[0] * phi_d)
             M[k] = q * B * B * (c0[2] * (1.0 + du) + c1[2] * (al[k] + phi_m))
+        elif offs[0] == offs[1] and offs[1] == offs[2]:
+            # one reference point for all three forces: one inflow angle and pressure
+            vy = U + uk - pd[k]
+            vz = wk - hd[k] + offs[0] * B * ald[k]
+            phi = np.arctan2(vz, vy)
+            qB = 0.5 * rho * (vy * vy + vz * vz) * B
+            ae = alpha_s + al[k] + phi
+            f_d = qB * _interp(ae, grid, cd)
+            f_l = qB * _interp(ae, grid, cl)
+            M[k] = qB * B * _interp(ae, grid, cm)
+            cphi = np.cos(phi)
+            sphi = np.sin(phi)
+            D[k] = f_d * cphi - f_l * sphi
+            L[k] = f_l * cphi + f_d * sphi
         else:
             vy = U + uk - pd[k]
             vz_d = wk - hd[k] + offs[0] * B * ald[k]
@@ -164,16 +206,16 @@ def _aero_forces(aero_mode, linearised, U, u, w, hd, pd, al, ald, rho, B, offs, 
             M[k] -= M0[k]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def advance_kernel(
     n_sub, dt, dt_traffic, t_start,
     # bridge
     omega, zeta, q, qd, qdd, xs, sh, sdh, sa, vmodes,
     # aerodynamics
-    aero_mode, linearised, U, wind_u, wind_w, dt_wind, wind_t0, Wh, Wp, Wa, wweights,
+    aero_mode, linearised, U, wind_u, wind_w, dt_wind, wind_t0, Wh, mh, Wp, mp, Wa, ma, wweights,
     rho, B, offs, alpha_s, grid, cd, cl, cm, c0, c1, D0, L0, M0,
     # vehicles
-    active, force_only, ndof, nw, Ainv, Mv, Cv, gv, wdof, behind, left, kt, ct, fstat, dsign,
+    active, force_only, ndof, nw, Ainv, Zw, Mv, Cv, gv, wdof, behind, left, kt, ct, fstat, dsign,
     x0, v0, x1, v1, y0, y1, u, ud, ua, fc_last, on_deck_last, deck_length,
     # road
     road_x0, road_dx, y_lines, rheight, rslope,
@@ -201,6 +243,12 @@ def advance_kernel(
     hw = np.empty(nwind)
     pw = np.empty(nwind)
     aw = np.empty(nwind)
+    hw0 = np.empty(nwind)
+    pw0 = np.empty(nwind)
+    aw0 = np.empty(nwind)
+    hdw0 = np.empty(nwind)
+    pdw0 = np.empty(nwind)
+    adw0 = np.empty(nwind)
     hdw = np.empty(nwind)
     pdw = np.empty(nwind)
     adw = np.empty(nwind)
@@ -212,14 +260,28 @@ def advance_kernel(
     rhs_v = np.empty((nv, NDOF_MAX))
     u_new = np.empty((nv, NDOF_MAX))
     fc = np.empty((nv, NWHEEL_MAX))
+    gw = np.zeros((nv, NWHEEL_MAX))
+    w0 = np.zeros((nv, NWHEEL_MAX))
+    wz0 = np.zeros((nv, NWHEEL_MAX))
+    wzd0 = np.zeros((nv, NWHEEL_MAX))
     on_deck = np.zeros(nv, dtype=np.bool_)
+    nvm = vmodes.size
+    qv = np.empty(nvm)
+    qv0 = np.empty(nvm)
+    qdv0 = np.empty(nvm)
+    Qv = np.empty(nvm)
     r_w = np.empty(NWHEEL_MAX)
     rd_w = np.empty(NWHEEL_MAX)
     tmp = np.empty(NDOF_MAX)
+    va = np.empty(NDOF_MAX)
+    vc = np.empty(NDOF_MAX)
     it_max = 0
     for s in range(n_sub):
         t = t_start + (s + 1) * dt
         tau = (s + 1) / n_sub
+        for jj in range(nvm):
+            qv0[jj] = q[vmodes[jj]]
+            qdv0[jj] = qd[vmodes[jj]]
         # wind at this time (linear in time between samples; records are periodic)
         if aero_mode != 0:
             ft = (t - wind_t0) / dt_wind
@@ -231,6 +293,14 @@ def advance_kernel(
             for k in range(nwind):
                 uw[k] = wind_u[k, i0] * (1 - fr) + wind_u[k, i1] * fr
                 ww[k] = wind_w[k, i0] * (1 - fr) + wind_w[k, i1] * fr
+            # deck motion at the wind points at the start of the step (each mode has its
+            # own components: the compressed shape matrices skip the zero ones)
+            _project(Wh, mh, q, hw0)
+            _project(Wp, mp, q, pw0)
+            _project(Wa, ma, q, aw0)
+            _project(Wh, mh, qd, hdw0)
+            _project(Wp, mp, qd, pdw0)
+            _project(Wa, ma, qd, adw0)
         # vehicle kinematics and wheel geometry at this substep
         h00 = 2 * tau**3 - 3 * tau**2 + 1
         h10 = tau**3 - 2 * tau**2 + tau
@@ -254,17 +324,32 @@ def advance_kernel(
                 wr0[i, w] = r0
                 ws0[i, w] = s0
                 wv[i, w] = vf
-                on = wheel_shapes(xw, yw, xs, sh, sdh, sa, vmodes, wphi[i, w], wdphi[i, w])
+                on = _wheel_shapes_compressed(xw, yw, xs, sh, sdh, sa, vmodes, wphi[i, w], wdphi[i, w])
                 deck = deck or (on and xw >= 0.0 and xw <= deck_length)
             on_deck[i] = deck
             # the part of the vehicle's Newmark right-hand side that does not change in iterations
             n = ndof[i]
+            for c in range(n):
+                va[c] = a0 * u[i, c] + 4.0 / dt * ud[i, c] + ua[i, c]
+                vc[c] = a1 * u[i, c] + ud[i, c]
             for r in range(n):
                 acc = gv[i, r]
                 for c in range(n):
-                    acc += Mv[i, r, c] * (a0 * u[i, c] + 4.0 / dt * ud[i, c] + ua[i, c]) \
-                        + Cv[i, r, c] * (a1 * u[i, c] + ud[i, c])
+                    acc += Mv[i, r, c] * va[c] + Cv[i, r, c] * vc[c]
                 rhs_v[i, r] = acc
+            for w in range(nw[i]):
+                d = wdof[i, w]
+                acc = 0.0
+                for c in range(n):
+                    acc += Ainv[i, d, c] * rhs_v[i, c]
+                w0[i, w] = acc
+                z0 = 0.0
+                zd0 = 0.0
+                for jj in range(nvm):
+                    z0 += wphi[i, w, jj] * qv0[jj]
+                    zd0 += wphi[i, w, jj] * qdv0[jj]
+                wz0[i, w] = z0
+                wzd0[i, w] = zd0
         # bridge
         for j in range(nm):
             rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
@@ -274,27 +359,26 @@ def advance_kernel(
             for j in range(nm):
                 qd_new[j] = a1 * (q_new[j] - q[j]) - qd[j]
                 Q[j] = 0.0
+            for jj in range(nvm):
+                qv[jj] = q_new[vmodes[jj]]
+                Qv[jj] = 0.0
             if aero_mode != 0:
-                for k in range(nwind):
-                    hw[k] = 0.0
-                    pw[k] = 0.0
-                    aw[k] = 0.0
-                    hdw[k] = 0.0
-                    pdw[k] = 0.0
-                    adw[k] = 0.0
-                    for j in range(nm):
-                        hw[k] += Wh[k, j] * q_new[j]
-                        pw[k] += Wp[k, j] * q_new[j]
-                        aw[k] += Wa[k, j] * q_new[j]
-                        hdw[k] += Wh[k, j] * qd_new[j]
-                        pdw[k] += Wp[k, j] * qd_new[j]
-                        adw[k] += Wa[k, j] * qd_new[j]
+                _project(Wh, mh, q_new, hw)
+                _project(Wp, mp, q_new, pw)
+                _project(Wa, ma, q_new, aw)
+                for k in range(nwind):  # Newmark: the rate follows from the displacement
+                    hdw[k] = a1 * (hw[k] - hw0[k]) - hdw0[k]
+                    pdw[k] = a1 * (pw[k] - pw0[k]) - pdw0[k]
+                    adw[k] = a1 * (aw[k] - aw0[k]) - adw0[k]
                 _aero_forces(aero_mode, linearised, U, uw, ww, hdw, pdw, aw, adw, rho, B, offs, alpha_s,
                              grid, cd, cl, cm, c0, c1, D0, L0, M0, D, L, M)
                 for k in range(nwind):
-                    wk = wweights[k]
-                    for j in range(nm):
-                        Q[j] += wk * (Wh[k, j] * L[k] + Wp[k, j] * D[k] + Wa[k, j] * M[k])
+                    L[k] *= wweights[k]
+                    D[k] *= wweights[k]
+                    M[k] *= wweights[k]
+                _accumulate(Wh, mh, L, Q)
+                _accumulate(Wp, mp, D, Q)
+                _accumulate(Wa, ma, M, Q)
             for i in range(nv):
                 if not active[i]:
                     continue
@@ -303,37 +387,33 @@ def advance_kernel(
                     for w in range(nw[i]):
                         fc[i, w] = fstat[i, w]
                 else:
-                    # wheel road inputs with the trial deck motion
+                    # wheel road inputs with the trial deck motion; the deck rate follows
+                    # from the displacement by Newmark's relation
                     for w in range(nw[i]):
                         zd = 0.0
-                        zdd = 0.0
                         zs = 0.0
-                        for jj in range(vmodes.size):
-                            j = vmodes[jj]
-                            zd += wphi[i, w, j] * q_new[j]
-                            zdd += wphi[i, w, j] * qd_new[j]
-                            zs += wdphi[i, w, j] * q_new[j]
+                        for jj in range(nvm):
+                            zd += wphi[i, w, jj] * qv[jj]
+                            zs += wdphi[i, w, jj] * qv[jj]
+                        zdd = a1 * (zd - wz0[i, w]) - wzd0[i, w]
                         r_w[w] = wr0[i, w] + zd
                         rd_w[w] = wv[i, w] * (ws0[i, w] + zs) + zdd
-                    # solve the vehicle: u = Ainv (rhs + B_t (kt r + ct r'))
-                    for r_ in range(n):
-                        tmp[r_] = rhs_v[i, r_]
+                        gw[i, w] = kt[i, w] * r_w[w] + ct[i, w] * rd_w[w]
+                    # wheel displacements only: w = w0 + Z (kt r + ct r'), Z the wheel rows and
+                    # columns of the vehicle's effective inverse (the full state after convergence)
                     for w in range(nw[i]):
-                        tmp[wdof[i, w]] += kt[i, w] * r_w[w] + ct[i, w] * rd_w[w]
-                    for r_ in range(n):
-                        acc = 0.0
-                        for c in range(n):
-                            acc += Ainv[i, r_, c] * tmp[c]
-                        u_new[i, r_] = acc
-                    for w in range(nw[i]):
+                        acc = w0[i, w]
+                        for w2 in range(nw[i]):
+                            acc += Zw[i, w, w2] * gw[i, w2]
                         d = wdof[i, w]
-                        wdot = a1 * (u_new[i, d] - u[i, d]) - ud[i, d]
-                        fc[i, w] = kt[i, w] * (r_w[w] - u_new[i, d]) + ct[i, w] * (rd_w[w] - wdot)
+                        wdot = a1 * (acc - u[i, d]) - ud[i, d]
+                        fc[i, w] = kt[i, w] * (r_w[w] - acc) + ct[i, w] * (rd_w[w] - wdot)
                 for w in range(nw[i]):
                     f = fc[i, w]
-                    for jj in range(vmodes.size):
-                        j = vmodes[jj]
-                        Q[j] -= wphi[i, w, j] * f
+                    for jj in range(nvm):
+                        Qv[jj] -= wphi[i, w, jj] * f
+            for jj in range(nvm):
+                Q[vmodes[jj]] += Qv[jj]
             change = 0.0
             scale = 0.0
             for j in range(nm):
@@ -365,6 +445,15 @@ def advance_kernel(
             n = ndof[i]
             if not force_only[i]:
                 for r_ in range(n):
+                    tmp[r_] = rhs_v[i, r_]
+                for w in range(nw[i]):
+                    tmp[wdof[i, w]] += gw[i, w]
+                for r_ in range(n):
+                    acc = 0.0
+                    for c in range(n):
+                        acc += Ainv[i, r_, c] * tmp[c]
+                    u_new[i, r_] = acc
+                for r_ in range(n):
                     ua_new = a0 * (u_new[i, r_] - u[i, r_]) - 4.0 / dt * ud[i, r_] - ua[i, r_]
                     ud[i, r_] = a1 * (u_new[i, r_] - u[i, r_]) - ud[i, r_]
                     ua[i, r_] = ua_new
@@ -393,6 +482,26 @@ def advance_kernel(
         _envelope(Ep, emode_p, q, env_min[1], env_max[1])
         _envelope(Ea, emode_a, q, env_min[2], env_max[2])
     return OK, n_sub, it_max
+
+
+@numba.njit(cache=True, inline="always")
+def _project(W, modes, q, out):
+    """out = W q[modes] for a compressed shape matrix W (points, len(modes))."""
+    for k in range(W.shape[0]):
+        acc = 0.0
+        for jj in range(modes.size):
+            acc += W[k, jj] * q[modes[jj]]
+        out[k] = acc
+
+
+@numba.njit(cache=True, inline="always")
+def _accumulate(W, modes, f, Q):
+    """Q[modes] += W^T f."""
+    for jj in range(modes.size):
+        acc = 0.0
+        for k in range(W.shape[0]):
+            acc += W[k, jj] * f[k]
+        Q[modes[jj]] += acc
 
 
 @numba.njit(cache=True)
@@ -439,6 +548,7 @@ class Fleet:
         self.ndof = np.zeros(c, dtype=np.int64)
         self.nw = np.zeros(c, dtype=np.int64)
         self.Ainv = np.zeros((c, NDOF_MAX, NDOF_MAX))
+        self.Zw = np.zeros((c, NWHEEL_MAX, NWHEEL_MAX))  # wheel rows/columns of Ainv
         self.M = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.C = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.K = np.zeros((c, NDOF_MAX, NDOF_MAX))
@@ -553,7 +663,8 @@ class CoupledRun:
         self.sh, self.sdh, self.sa = model.h, model.dh, model.alpha
         self.vmodes = np.flatnonzero(np.any(model.h != 0, axis=0) | np.any(model.alpha != 0, axis=0)).astype(np.int64)
         self.fleet = Fleet(capacity, n_ids)
-        self.wphi = np.zeros((capacity, NWHEEL_MAX, nm))
+        # wheel shapes of the modes with vertical or torsional content only, contiguous
+        self.wphi = np.zeros((capacity, NWHEEL_MAX, max(self.vmodes.size, 1)))
         self.wdphi = np.zeros_like(self.wphi)
         self.wr0 = np.zeros((capacity, NWHEEL_MAX))
         self.ws0 = np.zeros_like(self.wr0)
@@ -577,6 +688,7 @@ class CoupledRun:
             self.aero_mode = AERO_OFF
             x = np.array([self.model.x[0], self.model.x[-1]])
             self.Wh = self.Wp = self.Wa = np.zeros((2, nm))
+            self.W_compressed = [(np.zeros((2, 0)), np.zeros(0, dtype=np.int64))] * 3
             self.wweights = np.zeros(2)
             self.wind_u = self.wind_w = np.zeros((2, 2))
             self.dt_wind, self.U = 1.0, 1.0
@@ -592,6 +704,10 @@ class CoupledRun:
         self.aero_mode = s.aero_mode
         self.wind_x = self.wind.x
         self.Wh, self.Wp, self.Wa = (np.ascontiguousarray(a) for a in self.model.shapes(self.wind.x))
+        self.W_compressed = []
+        for W in (self.Wh, self.Wp, self.Wa):
+            modes = np.flatnonzero(np.any(W != 0, axis=0)).astype(np.int64)
+            self.W_compressed.append((np.ascontiguousarray(W[:, modes]), modes))
         self.wweights = trapezoid_weights(self.wind.x)
         self.wind_u, self.wind_w = self.wind.u, self.wind.w
         self.dt_wind, self.U = self.wind.dt, float(self.wind.mean_speed)
@@ -686,6 +802,8 @@ class CoupledRun:
         f.Ainv[slot] = 0.0
         f.M[slot, :n, :n], f.C[slot, :n, :n], f.K[slot, :n, :n] = M, m.C, m.K
         f.Ainv[slot, :n, :n] = np.linalg.inv(A)
+        f.Zw[slot] = 0.0
+        f.Zw[slot, :nw, :nw] = f.Ainv[slot][np.ix_(m.wheel_dof, m.wheel_dof)]
         f.g[slot] = 0.0
         f.g[slot, :n] = g
         f.wdof[slot, :nw] = m.wheel_dof
@@ -851,9 +969,10 @@ class CoupledRun:
             self.model.omega, self.model.zeta, self.q, self.qd, self.qdd, self.xs, self.sh, self.sdh, self.sa,
             self.vmodes,
             self.aero_mode, s.linearised_aero, self.U, self.wind_u, self.wind_w, self.dt_wind, self.wind_t0,
-            self.Wh, self.Wp, self.Wa, self.wweights, self.rho, self.B, self.offs, self.alpha_s,
+            *self.W_compressed[0], *self.W_compressed[1], *self.W_compressed[2], self.wweights, self.rho, self.B,
+            self.offs, self.alpha_s,
             self.grid, self.cd, self.cl, self.cm, self.c0, self.c1, self.D0, self.L0, self.M0,
-            f.active, f.force_only, f.ndof, f.nw, f.Ainv, f.M, f.C, f.g, f.wdof, f.behind, f.left, f.kt, f.ct,
+            f.active, f.force_only, f.ndof, f.nw, f.Ainv, f.Zw, f.M, f.C, f.g, f.wdof, f.behind, f.left, f.kt, f.ct,
             f.fstat, f.dsign, f.x0, f.v0, f.x1, f.v1, f.y0, f.y1, f.u, f.ud, f.ua, f.fc_last, f.on_deck,
             self.deck_length,
             self.road.x0, self.road.dx, self.road.y_lines, self.road.height, self.road.slope,

@@ -267,7 +267,7 @@ def test_libsumo_and_pyarrow_parquet_in_one_process_without_notice(tmp_path):
 import libsumo, pyarrow as pa, pyarrow.parquet as pq, numpy as np
 from bridgesim.config import TrafficConfig
 from bridgesim.traffic import TrafficSession
-with TrafficSession(TrafficConfig(warmup_s=60.0), 90.0, 5.0, 1, np.random.default_rng(1)) as s:
+with TrafficSession(TrafficConfig(warmup_s=150.0), 90.0, 5.0, 1, np.random.default_rng(1)) as s:
     xs = np.concatenate([f.x for f in s.run()])
     pq.write_table(pa.table({{"x": xs}}), r"{tmp_path / 'x.parquet'}")
     back = pq.read_table(r"{tmp_path / 'x.parquet'}").column("x").to_numpy()
