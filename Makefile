@@ -7,14 +7,15 @@ STAMP   := $(VENV)/.installed
 OUT     ?= results
 WORKERS ?= 2
 
-.PHONY: help setup network demo test smoke case1 case2 case3 study bench bench-traffic \
-        bench-wind bench-realisation clean
+.PHONY: help setup network demo test smoke case1 case2 case3 study notebooks report bench \
+        bench-traffic bench-wind bench-realisation clean
 
 help:
 	@echo "make demo     - set up and run a short Case 3 WT realisation on the default bridge"
 	@echo "make test     - set up and run the test suite"
 	@echo "make smoke    - W, T, WT smoke study (30 s) into OUT=$(OUT)"
 	@echo "make case1|case2|case3|study - the study cases (W, T, WT x 6 realisations x 600 s)"
+	@echo "make notebooks / report - execute the notebooks on smoke results / export them to HTML"
 	@echo "make bench    - performance benchmarks (prints figures; not tests)"
 
 $(STAMP): pyproject.toml
@@ -36,12 +37,26 @@ test: $(STAMP)
 
 smoke: $(STAMP)
 	$(BRIDGESIM) run scenarios/smoke.toml --out $(OUT)/smoke --workers $(WORKERS)
+	touch $(OUT)/smoke/.complete
 
 case1 case2 case3: $(STAMP)
 	$(BRIDGESIM) run scenarios/$@.toml --out $(OUT)/study --workers $(WORKERS)
 
 study: $(STAMP)
 	$(BRIDGESIM) run scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml --out $(OUT)/study --workers $(WORKERS)
+
+$(OUT)/smoke/.complete: | $(STAMP)
+	$(BRIDGESIM) run scenarios/smoke.toml --out $(OUT)/smoke --workers $(WORKERS) --quiet
+	touch $@
+
+notebooks: $(OUT)/smoke/.complete
+	mkdir -p $(OUT)/notebooks
+	BRIDGESIM_RESULTS=$(abspath $(OUT)/smoke) MPLBACKEND=Agg $(VENV)/bin/jupyter nbconvert --to notebook --execute \
+	    --output-dir $(OUT)/notebooks notebooks/envelopes.ipynb notebooks/response.ipynb
+
+report: notebooks
+	$(VENV)/bin/jupyter nbconvert --to html --output-dir $(OUT)/report $(OUT)/notebooks/*.ipynb
+	@echo "report: $(OUT)/report/envelopes.html, $(OUT)/report/response.html"
 
 bench-traffic: $(STAMP)
 	$(PY) benchmarks/bench_traffic.py --access

@@ -166,6 +166,47 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_envelopes(args) -> int:
+    import json
+    from pathlib import Path
+
+    from . import envelopes as E
+    from .results import read_table
+
+    try:
+        table = E.summary_table(args.dir, args.case)
+    except FileNotFoundError as err:
+        raise ScenarioError(f"{args.dir}: not a bridgesim results folder ({err})") from None
+    if args.format == "json":
+        print(table.to_json(orient="records", indent=1))
+    else:
+        print(f"envelope extremes from {args.dir} (history envelopes; W+T = time-synchronous sum of W and T)")
+        cols = ["case", "scenario", "realisations", "h_min", "h_max", "h_min_mid", "h_max_mid", "p_max", "p_max_mid",
+                "alpha_min", "alpha_max"]
+        print(table[cols].to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+        print("units: h, p [m]; alpha [rad]; *_mid at midspan (x = 1347 m)")
+    if args.png:
+        out = Path(args.png)
+        out.mkdir(parents=True, exist_ok=True)
+        runs = read_table(args.dir, "runs")
+        env = pd_concat([E.history_envelopes(args.dir, int(c), int(r))
+                         for c, r in runs[["case", "realisation"]].drop_duplicates().itertuples(index=False)
+                         if args.case is None or int(c) == args.case])
+        for case in sorted(env["case"].unique()):
+            E.plot_case_envelopes(env, int(case), out / f"envelopes_case{case}.png")
+            r0 = int(env.loc[env["case"] == case, "realisation"].min())
+            E.plot_midspan(args.dir, int(case), r0, out / f"midspan_case{case}.png")
+        E.plot_wt_cases(env, out / "wt_cases.png")
+        print(f"figures written to {out}", file=sys.stderr)
+    return 0
+
+
+def pd_concat(frames):
+    import pandas as pd
+
+    return pd.concat(frames, ignore_index=True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="bridgesim", description="Suspension bridge under wind and traffic")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -185,6 +226,12 @@ def build_parser() -> argparse.ArgumentParser:
     ru.add_argument("--no-resume", action="store_true", help="rerun runs that are already complete")
     ru.add_argument("--quiet", action="store_true", help="no progress bars")
     ru.set_defaults(func=cmd_run)
+    en = sub.add_parser("envelopes", help="W, T, W+T, WT envelope extremes of a results folder")
+    en.add_argument("dir", help="results folder written by `bridgesim run`")
+    en.add_argument("--case", type=int)
+    en.add_argument("--format", choices=("table", "json"), default="table")
+    en.add_argument("--png", metavar="DIR", help="also write PNG figures to DIR")
+    en.set_defaults(func=cmd_envelopes)
     mo = sub.add_parser("modes", help="modal table of the bridge (default model or a modal file)")
     mo.add_argument("--file", help="modal file (.parquet or .csv) instead of the default model")
     mo.add_argument("--renormalise", action="store_true", help="rescale imported modes to unit modal mass")

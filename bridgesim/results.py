@@ -106,3 +106,26 @@ def read_table(out_dir, table: str, **filters):
         term = ds.field(key) == value
         expr = term if expr is None else expr & term
     return dataset.to_table(filter=expr).to_pandas()
+
+
+def save_model(out_dir, model) -> str:
+    """Store the run's modal model beside the results, once per distinct model.
+
+    Returns its path relative to ``out_dir`` (``models/model-<hash>.parquet``), which the
+    ``runs`` table records so that post-processing can rebuild deck motion anywhere.
+    """
+    import hashlib
+
+    from .modal import save
+
+    digest = hashlib.sha256()
+    for name in ("x", "f_hz", "zeta", "h", "p", "alpha", "dh", "dp", "m", "I"):
+        digest.update(np.ascontiguousarray(getattr(model, name)).tobytes())
+    rel = f"models/model-{digest.hexdigest()[:16]}.parquet"
+    path = Path(out_dir) / rel
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.parquet")
+        save(model, tmp)
+        os.replace(tmp, path)
+    return rel

@@ -26,7 +26,7 @@ import numpy as np
 
 from . import parameters as P
 from .config import Scenario, ScenarioError, realisation_seeds
-from .results import TableWriter, partition_dir, run_complete, PART_NAME
+from .results import PART_NAME, TableWriter, partition_dir, run_complete, save_model
 
 SCENARIOS = ("W", "T", "WT")
 
@@ -192,6 +192,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
     run.wind_t0 = -run_up
 
     writers = _open_writers(out_dir, sc, name, realisation, model)
+    modal_rows = _ModalRows(writers["modal"], model.n_modes)
     n_steps = int(round(total / sc.traffic.dt_s))
     out_every = int(round(sc.output.dt_s / sc.traffic.dt_s))
     veh_every = int(round(sc.output.vehicle_dt_s / sc.traffic.dt_s))
@@ -207,7 +208,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
         run.static_initialise(prev)
         if n_run_up == 0:
             run.reset_records()
-            _write_step(writers, run, sc, 0.0, write_vehicles=sc.output.vehicles)
+            _write_step(writers, modal_rows, run, 0.0, write_vehicles=sc.output.vehicles)
         bar = None
         if progress:
             from tqdm import tqdm
@@ -229,7 +230,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
                 run.reset_records()
             rec = k - n_run_up
             if rec >= 0 and rec % out_every == 0:
-                _write_step(writers, run, sc, rec * sc.traffic.dt_s,
+                _write_step(writers, modal_rows, run, rec * sc.traffic.dt_s,
                             write_vehicles=sc.output.vehicles and rec % veh_every == 0)
             timing["output"] += time.perf_counter() - t4
             prev = nxt
@@ -241,6 +242,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
         stats = session.stats if session is not None else None
         if session is not None:
             session.close()
+        modal_rows.flush()
         _write_summary(writers, run)
         wall = time.perf_counter() - wall0
         n_vehicles = int(sum(np.count_nonzero(~np.isnan(r["t_enter"])) for r in run.retired))
@@ -251,6 +253,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
             collisions=stats.collisions if stats else 0, teleports=stats.teleports if stats else 0,
             emergency_brakings=stats.emergency_brakings if stats else 0,
             iterations_max=run.iterations_max, version=_version(), git_revision=git_revision(),
+            modal_model=save_model(out_dir, model),
             scenario_json=sc.model_dump_json(), timing_json=json.dumps(timing),
         )
         writers["runs"].append(**record)
@@ -286,7 +289,7 @@ def _open_writers(out_dir, sc: Scenario, name: str, realisation: int, model) -> 
 
     nm = model.n_modes
     modal_cols = {"t": "float64"}
-    for prefix in ("q", "qd", "qdd"):
+    for prefix in ("q", "qd", "qdd"):  # the column order _ModalRows writes in
         modal_cols.update({f"{prefix}_{j + 1:02d}": "float64" for j in range(nm)})
     meta = {"bridgesim.modes": model.table(), "bridgesim.units": "SI: m, rad, s, N"}
     veh_cols = {"t": "float64", "vehicle_id": "int64", "class": "string", "lane": "int8", "x": "float32",
@@ -310,18 +313,36 @@ def _open_writers(out_dir, sc: Scenario, name: str, realisation: int, model) -> 
             "run_up_s": "float64", "dt_s": "float64", "dt_traffic_s": "float64", "n_modes": "int64",
             "n_vehicles": "int64", "wall_s": "float64", "collisions": "int64", "teleports": "int64",
             "emergency_brakings": "int64",
-            "iterations_max": "int64", "version": "string", "git_revision": "string", "scenario_json": "string",
+            "iterations_max": "int64", "version": "string", "git_revision": "string", "modal_model": "string",
+            "scenario_json": "string",
             "timing_json": "string"}),
     }
 
 
-def _write_step(writers, run, sc, t, write_vehicles):
+class _ModalRows:
+    """Buffers modal rows as one block and hands them to the writer a thousand at a time
+    (one append per row of ~90 columns would cost more than the solver's output step)."""
+
+    def __init__(self, writer, n_modes, block=1000):
+        self.writer, self.n, self.block = writer, n_modes, block
+        self.names = list(writer.columns)
+        self.rows = []
+
+    def add(self, t, q, qd, qdd):
+        self.rows.append(np.concatenate(([t], q, qd, qdd)))
+        if len(self.rows) >= self.block:
+            self.flush()
+
+    def flush(self):
+        if self.rows:
+            m = np.array(self.rows)
+            self.writer.append(**{name: m[:, k] for k, name in enumerate(self.names)})
+            self.rows = []
+
+
+def _write_step(writers, modal_rows, run, t, write_vehicles):
     q, qd, qdd = run.q, run.qd, run.qdd
-    row = {"t": t}
-    for j in range(q.size):
-        tag = f"{j + 1:02d}"
-        row[f"q_{tag}"], row[f"qd_{tag}"], row[f"qdd_{tag}"] = q[j], qd[j], qdd[j]
-    writers["modal"].append(**row)
+    modal_rows.add(t, q, qd, qdd)
     h, p, a = run.station_shapes
     writers["stations"].append(t=t, x=run.station_x, h=h @ q, p=p @ q, alpha=a @ q, h_acc=h @ qdd, p_acc=p @ qdd,
                                alpha_acc=a @ qdd)

@@ -1,0 +1,125 @@
+"""Post-processing on synthetic results whose answers are known exactly."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bridgesim import envelopes as E
+from bridgesim.modal import ModalModel
+from bridgesim.results import TableWriter, partition_dir, read_table, save_model, PART_NAME
+
+T = np.linspace(0, 10, 801)  # 0.0125 s: t = 1/8 s (where sin + cos peaks) is a sample
+X = np.linspace(0, 100, 11)
+
+
+def test_envelope_of_sum_against_sum_of_envelopes():
+    """a = sin, b = -sin: the sum is zero, so its envelope is [0, 0], while the sum of
+    envelopes is [-2, 2] (x-weighted). a = b: both give the same [-2, 2]."""
+    shape = np.sin(np.pi * X / 100)
+    a = np.outer(np.sin(2 * np.pi * T), shape)
+    lo, hi = E.envelope_of_sum(a, -a)
+    assert np.all(lo == 0) and np.all(hi == 0)
+    lo, hi = E.sum_of_envelopes(a, -a)
+    np.testing.assert_allclose(hi, 2 * shape, atol=1e-12)
+    np.testing.assert_allclose(lo, -2 * shape, atol=1e-12)
+    np.testing.assert_allclose(E.envelope_of_sum(a, a)[1], E.sum_of_envelopes(a, a)[1])
+    # phase-shifted: sum of two unit sines a quarter period apart peaks at sqrt(2)
+    b = np.outer(np.cos(2 * np.pi * T), shape)
+    np.testing.assert_allclose(E.envelope_of_sum(a, b)[1], np.sqrt(2) * shape, rtol=1e-12)
+
+
+def test_across_realisation_statistics():
+    extremes = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0], [4.0, 40.0], [5.0, 50.0]])
+    st = E.across_realisations(extremes, fractile=0.95)
+    np.testing.assert_allclose(st["envelope"], [5, 50])
+    np.testing.assert_allclose(st["mean"], [3, 30])
+    np.testing.assert_allclose(st["std"], [np.sqrt(2.5), 10 * np.sqrt(2.5)])
+    np.testing.assert_allclose(st["fractile"], [4.8, 48.0])
+    assert E.across_realisations(extremes[:1])["std"].tolist() == [0.0, 0.0]
+
+
+def _beam(n_modes=2):
+    x = np.linspace(0, 100, 201)
+    j = np.arange(1, n_modes + 1)
+    amp = np.sqrt(2 / (1000.0 * 100))
+    h = amp * np.sin(np.pi * np.outer(x, j) / 100)
+    dh = amp * np.pi * j / 100 * np.cos(np.pi * np.outer(x, j) / 100)
+    z = np.zeros_like(h)
+    return ModalModel(x=x, f_hz=j * 0.5, zeta=0.01, h=h, dh=dh, p=z, dp=z, alpha=z, m=1000.0, I=1.0)
+
+
+def write_synthetic(out, qs: dict, realisation=0, case=1):
+    """A results folder in the documented layout, with given modal histories per scenario."""
+    model = _beam()
+    rel = save_model(out, model)
+    for scen, q in qs.items():
+        cols = {"t": "float64", **{f"q_{j + 1:02d}": "float64" for j in range(q.shape[1])}}
+        w = TableWriter(partition_dir(out, "modal", case, scen, realisation) / PART_NAME, cols)
+        w.append(t=T, **{f"q_{j + 1:02d}": q[:, j] for j in range(q.shape[1])})
+        w.close()
+        hs = q @ model.shapes(X)[0].T
+        e = TableWriter(partition_dir(out, "envelopes", case, scen, realisation) / PART_NAME,
+                        {k: "float64" for k in ("x", "h_min", "h_max", "p_min", "p_max", "alpha_min", "alpha_max")})
+        z = np.zeros(X.size)
+        e.append(x=X, h_min=hs.min(axis=0), h_max=hs.max(axis=0), p_min=z, p_max=z, alpha_min=z, alpha_max=z)
+        e.close()
+        r = TableWriter(partition_dir(out, "runs", case, scen, realisation) / PART_NAME,
+                        {"seed": "int64", "modal_model": "string"})
+        r.append(seed=1, modal_model=rel)
+        r.close()
+    return model
+
+
+def test_history_envelopes_form_w_plus_t_from_histories(tmp_path):
+    """W: mode 1 at amplitude 1, T: mode 1 at -0.5 in phase and mode 2; W+T is their sum;
+    WT is 1.1 times W+T, so the WT/(W+T) ratio is 1.1 everywhere."""
+    s = np.sin(2 * np.pi * T)
+    qW = np.stack([s, 0 * s], axis=1)
+    qT = np.stack([-0.5 * s, 0.2 * np.cos(2 * np.pi * T)], axis=1)
+    model = write_synthetic(tmp_path, {"W": qW, "T": qT, "WT": 1.1 * (qW + qT)})
+    env = E.history_envelopes(tmp_path, 1, 0, x=X)
+    assert set(env["scenario"]) == {"W", "T", "W+T", "WT"}
+    phi = model.shapes(X)[0]
+    expect = (qW + qT) @ phi.T
+    wpt = env[env["scenario"] == "W+T"]
+    np.testing.assert_allclose(wpt["h_max"], expect.max(axis=0), atol=1e-15)
+    np.testing.assert_allclose(wpt["h_min"], expect.min(axis=0), atol=1e-15)
+    ratio = E.ratio_wt_to_superposition(env)
+    inner = ratio[(ratio["x"] > 0) & (ratio["x"] < 100)]
+    np.testing.assert_allclose(inner["h_ratio"], 1.1, rtol=1e-12)
+    # the sum of run envelopes bounds W+T from outside
+    soe = E.sum_of_run_envelopes(read_table(tmp_path, "envelopes"))
+    assert (soe["h_max"].to_numpy() >= wpt["h_max"].to_numpy() - 1e-15).all()
+
+
+def test_the_same_envelope_table_from_pyarrow_and_duckdb(tmp_path):
+    duckdb = pytest.importorskip("duckdb")
+    s = np.sin(2 * np.pi * T)
+    write_synthetic(tmp_path, {"W": np.stack([s, 0 * s], axis=1), "T": np.stack([0.3 * s, s], axis=1)})
+    write_synthetic(tmp_path, {"W": np.stack([2 * s, 0 * s], axis=1)}, realisation=1)
+    a = read_table(tmp_path, "envelopes")
+    a = a.astype({"scenario": str}).sort_values(["scenario", "realisation", "x"]).reset_index(drop=True)
+    b = duckdb.sql(f"""
+        SELECT x, h_min, h_max, p_min, p_max, alpha_min, alpha_max, "case", scenario, realisation
+        FROM read_parquet('{tmp_path}/table=envelopes/**/*.parquet', hive_partitioning = true)
+        ORDER BY scenario, realisation, x""").df()
+    assert len(a) == len(b) == 3 * X.size
+    for col in ("x", "h_min", "h_max"):
+        np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy())
+    assert a["scenario"].tolist() == b["scenario"].tolist()
+    assert a["realisation"].astype(int).tolist() == b["realisation"].astype(int).tolist()
+
+
+def test_realisation_statistics_on_history_envelopes(tmp_path):
+    s = np.sin(2 * np.pi * T)
+    for r, amp in enumerate((1.0, 2.0, 3.0)):
+        write_synthetic(tmp_path, {"WT": np.stack([amp * s, 0 * s], axis=1)}, realisation=r)
+    env = pd.concat([E.history_envelopes(tmp_path, 1, r, x=X) for r in range(3)], ignore_index=True)
+    st = E.realisation_statistics(env)
+    mid = st[(st["scenario"] == "WT") & (st["x"] == 50.0)].iloc[0]
+    peak = np.sqrt(2 / (1000.0 * 100))  # mode shape at midspan
+    assert mid["h_max_envelope"] == pytest.approx(3 * peak)
+    assert mid["h_max_mean"] == pytest.approx(2 * peak)
+    assert mid["h_max_std"] == pytest.approx(peak)
+    assert mid["h_min_envelope"] == pytest.approx(-3 * peak)
