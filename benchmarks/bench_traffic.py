@@ -42,10 +42,13 @@ def run_once(mode: str, duration: float, limit_kmh: float, volume: float, seed: 
             sumo.simulationStep()
             counts += sum(sumo.edge.getLastStepVehicleNumber(e) for e in BRIDGE_EDGES)
     elif mode == "subscriptions":
-        import libsumo.constants as tc
+        tc = sumo.constants
 
         wanted = [tc.VAR_POSITION, tc.VAR_SPEED, tc.VAR_ACCELERATION, tc.VAR_LANE_INDEX]
         subscribed: set[str] = set()
+        for vid in sumo.vehicle.getIDList():  # those inserted during the warm-up
+            sumo.vehicle.subscribe(vid, wanted)
+            subscribed.add(vid)
         for _ in range(n_steps):
             sumo.simulationStep()
             for vid in sumo.simulation.getDepartedIDList():
@@ -54,7 +57,7 @@ def run_once(mode: str, duration: float, limit_kmh: float, volume: float, seed: 
             results = sumo.vehicle.getAllSubscriptionResults()
             ids = sumo.edge.getLastStepVehicleIDs(BRIDGE_EDGES[0]) + sumo.edge.getLastStepVehicleIDs(BRIDGE_EDGES[1])
             rows = [results[i] for i in ids if i in results]
-            counts += len(rows)
+            counts += len(rows)  # (the window filter on x, as in getters, is not applied here)
     else:
         raise ValueError(mode)
     wall = time.perf_counter() - t0
