@@ -41,6 +41,8 @@ import numpy as np
 
 from . import parameters as P
 from .aero import _interp
+from .roughness import road_point as _road
+from .traffic import TrafficFrame as Frame
 
 NDOF_MAX = 14
 NWHEEL_MAX = 10
@@ -67,37 +69,6 @@ def _hermite4(xi, length):
     d2 = (6.0 * xi - 6.0 * xi2) / length
     d3 = 3.0 * xi2 - 2.0 * xi
     return n0, n1, n2, n3, d0, d1, d2, d3
-
-
-@numba.njit(cache=True)
-def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
-    """Deck vertical shape Phi = phi_h - y phi_alpha and its x-slope at (x, y), in place.
-
-    Only the modes listed in ``modes`` (those with vertical or torsional content) are
-    evaluated; the others stay zero. Outside the stations the deck does not move.
-    """
-    for j in range(phi.size):
-        phi[j] = 0.0
-        dphi[j] = 0.0
-    if x < xs[0] or x > xs[-1]:
-        return False
-    k = np.searchsorted(xs, x, side="right") - 1
-    if k > xs.size - 2:
-        k = xs.size - 2
-    if k < 0:
-        k = 0
-    length = xs[k + 1] - xs[k]
-    xi = (x - xs[k]) / length
-    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
-    for jj in range(modes.size):
-        j = modes[jj]
-        hv = n0 * h[k, j] + n1 * dh[k, j] + n2 * h[k + 1, j] + n3 * dh[k + 1, j]
-        hd = d0 * h[k, j] + d1 * dh[k, j] + d2 * h[k + 1, j] + d3 * dh[k + 1, j]
-        av = (1.0 - xi) * a[k, j] + xi * a[k + 1, j]
-        ad = (a[k + 1, j] - a[k, j]) / length
-        phi[j] = hv - y * av
-        dphi[j] = hd - y * ad
-    return True
 
 
 @numba.njit(cache=True)
@@ -129,32 +100,23 @@ def _wheel_shapes_compressed(x, y, xs, h, dh, a, modes, phi, dphi):
 
 
 @numba.njit(cache=True)
-def _road(x, y, x0, dx, y_lines, height, slope):
-    n_lines, n_x = height.shape
-    fx = (x - x0) / dx
-    i = int(np.floor(fx))
-    if i < 0:
-        i, tx = 0, 0.0
-    elif i >= n_x - 1:
-        i, tx = n_x - 2, 1.0
-    else:
-        tx = fx - i
-    if n_lines == 1:
-        j, j1, ty = 0, 0, 0.0
-    else:
-        j = np.searchsorted(y_lines, y) - 1
-        if j < 0:
-            j, ty = 0, 0.0
-        elif j >= n_lines - 1:
-            j, ty = n_lines - 2, 1.0
-        else:
-            ty = (y - y_lines[j]) / (y_lines[j + 1] - y_lines[j])
-        j1 = j + 1
-    r0 = height[j, i] * (1 - tx) + height[j, i + 1] * tx
-    r1 = height[j1, i] * (1 - tx) + height[j1, i + 1] * tx
-    s0 = slope[j, i] * (1 - tx) + slope[j, i + 1] * tx
-    s1 = slope[j1, i] * (1 - tx) + slope[j1, i + 1] * tx
-    return r0 * (1 - ty) + r1 * ty, s0 * (1 - ty) + s1 * ty
+def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
+    """Deck vertical shape Phi = phi_h - y phi_alpha and its x-slope at (x, y), in place.
+
+    Only the modes listed in ``modes`` (those with vertical or torsional content) are
+    evaluated; the others stay zero. Outside the stations the deck does not move.
+    Returns whether (x, y) is on the stations' extent.
+    """
+    pc = np.empty(modes.size)
+    dc = np.empty(modes.size)
+    on = _wheel_shapes_compressed(x, y, xs, h, dh, a, modes, pc, dc)
+    for j in range(phi.size):
+        phi[j] = 0.0
+        dphi[j] = 0.0
+    for jj in range(modes.size):
+        phi[modes[jj]] = pc[jj]
+        dphi[modes[jj]] = dc[jj]
+    return on
 
 
 @numba.njit(cache=True)
@@ -519,20 +481,6 @@ def _envelope(E, modes, q, lo, hi):
 # ---------------------------------------------------------------------------------------
 # Python side: fleet pool and the run object
 # ---------------------------------------------------------------------------------------
-@dataclass
-class Frame:
-    """Vehicle kinematics at one traffic step (the subset of TrafficFrame the solver needs)."""
-
-    t: float
-    vehicle_id: np.ndarray
-    vclass: np.ndarray
-    direction: np.ndarray
-    lane: np.ndarray
-    y: np.ndarray
-    x: np.ndarray
-    speed: np.ndarray
-
-
 class Fleet:
     """Fixed-capacity struct-of-arrays pool of the vehicles in the dynamic model."""
 

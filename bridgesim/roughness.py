@@ -106,36 +106,41 @@ class RoadSurface:
 
 
 @numba.njit(cache=True)
-def road_at(x, y, x0, dx, y_lines, height, slope, out_r, out_s):
-    """Bilinear read of height and slope at points (x, y) (in place); clamps at the edges."""
+def road_point(x, y, x0, dx, y_lines, height, slope):
+    """(height, slope) at one point: linear in x on the grid, linear in y between lines,
+    held at the edges."""
     n_lines, n_x = height.shape
-    for k in range(x.size):
-        fx = (x[k] - x0) / dx
-        i = int(np.floor(fx))
-        if i < 0:
-            i, tx = 0, 0.0
-        elif i >= n_x - 1:
-            i, tx = n_x - 2, 1.0
-        else:
-            tx = fx - i
-        if n_lines == 1:
+    fx = (x - x0) / dx
+    i = int(np.floor(fx))
+    if i < 0:
+        i, tx = 0, 0.0
+    elif i >= n_x - 1:
+        i, tx = n_x - 2, 1.0
+    else:
+        tx = fx - i
+    if n_lines == 1:
+        j, j1, ty = 0, 0, 0.0
+    else:
+        j = np.searchsorted(y_lines, y) - 1
+        if j < 0:
             j, ty = 0, 0.0
-            j1 = 0
+        elif j >= n_lines - 1:
+            j, ty = n_lines - 2, 1.0
         else:
-            j = np.searchsorted(y_lines, y[k]) - 1
-            if j < 0:
-                j, ty = 0, 0.0
-            elif j >= n_lines - 1:
-                j, ty = n_lines - 2, 1.0
-            else:
-                ty = (y[k] - y_lines[j]) / (y_lines[j + 1] - y_lines[j])
-            j1 = j + 1
-        r0 = height[j, i] * (1 - tx) + height[j, i + 1] * tx
-        r1 = height[j1, i] * (1 - tx) + height[j1, i + 1] * tx
-        s0 = slope[j, i] * (1 - tx) + slope[j, i + 1] * tx
-        s1 = slope[j1, i] * (1 - tx) + slope[j1, i + 1] * tx
-        out_r[k] = r0 * (1 - ty) + r1 * ty
-        out_s[k] = s0 * (1 - ty) + s1 * ty
+            ty = (y - y_lines[j]) / (y_lines[j + 1] - y_lines[j])
+        j1 = j + 1
+    r0 = height[j, i] * (1 - tx) + height[j, i + 1] * tx
+    r1 = height[j1, i] * (1 - tx) + height[j1, i + 1] * tx
+    s0 = slope[j, i] * (1 - tx) + slope[j, i + 1] * tx
+    s1 = slope[j1, i] * (1 - tx) + slope[j1, i + 1] * tx
+    return r0 * (1 - ty) + r1 * ty, s0 * (1 - ty) + s1 * ty
+
+
+@numba.njit(cache=True)
+def road_at(x, y, x0, dx, y_lines, height, slope, out_r, out_s):
+    """Height and slope at points (x, y), in place (see :func:`road_point`)."""
+    for k in range(x.size):
+        out_r[k], out_s[k] = road_point(x[k], y[k], x0, dx, y_lines, height, slope)
 
 
 def generate(x0: float, x1: float, rng: np.random.Generator, road_class: str = P.ROAD_CLASS,

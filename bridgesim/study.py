@@ -128,12 +128,12 @@ def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
     return Plan(scenario, name, realisation, U, limit, has_wind, has_traffic)
 
 
-class _EmptyFrame:
-    def __init__(self, t):
-        self.t = t
-        z = np.zeros(0, dtype=np.int64)
-        self.vehicle_id = self.vclass = self.direction = self.lane = z
-        self.x = self.y = self.speed = np.zeros(0)
+def _empty_frame(t: float):
+    """A traffic frame without vehicles (scenario W)."""
+    from .traffic import TrafficFrame
+
+    z, e = np.zeros(0, dtype=np.int64), np.zeros(0)
+    return TrafficFrame(t=t, vehicle_id=z, vclass=z, direction=z, lane=z, y=e, x=e, speed=e)
 
 
 def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, progress: bool = False) -> dict:
@@ -204,7 +204,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
             prev = session.frame()
             timing["traffic"] += time.perf_counter() - t1
         else:
-            prev = _EmptyFrame(0.0)
+            prev = _empty_frame(0.0)
         run.static_initialise(prev)
         if n_run_up == 0:
             run.reset_records()
@@ -217,7 +217,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
                        disable=None)
         for k in range(1, n_steps + 1):
             t1 = time.perf_counter()
-            nxt = session.step() if session is not None else _EmptyFrame(k * sc.traffic.dt_s)
+            nxt = session.step() if session is not None else _empty_frame(k * sc.traffic.dt_s)
             t2 = time.perf_counter()
             run.sync(prev, nxt)
             t3 = time.perf_counter()

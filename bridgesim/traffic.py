@@ -271,7 +271,7 @@ class TrafficFrame:
     y: np.ndarray
     x: np.ndarray
     speed: np.ndarray
-    accel: np.ndarray
+    accel: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.vehicle_id)
