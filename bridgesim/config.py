@@ -288,7 +288,8 @@ class SolverConfig(_Section):
     min_steps_per_period: Annotated[float, Field(ge=2.0, le=100.0)] = P.MIN_STEPS_PER_PERIOD
     run_up_s: Annotated[float, Field(ge=0.0, le=3600.0)] = P.RUN_UP_S
     vehicle_model: Literal["dynamic", "moving_force"] = "dynamic"
-    vehicle_capacity: Annotated[int, Field(ge=1, le=100_000)] = 1024
+    #: initial size of the vehicle pool; it doubles when full (the deck window holds ~100-200)
+    vehicle_capacity: Annotated[int, Field(ge=1, le=100_000)] = 256
 
 
 class OutputConfig(_Section):

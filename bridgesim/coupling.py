@@ -525,6 +525,16 @@ class Fleet:
     def n_active(self) -> int:
         return int(self.active.sum())
 
+    def grown(self) -> "Fleet":
+        """A pool of twice the capacity holding the same vehicles in the same slots."""
+        bigger = Fleet(2 * self.capacity, 1)
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray) and name != "slot_of_id":
+                getattr(bigger, name)[:self.capacity] = value
+        bigger.slot_of_id = self.slot_of_id
+        bigger.free = list(range(2 * self.capacity - 1, self.capacity - 1, -1)) + self.free
+        return bigger
+
 
 @dataclass
 class SolverSettings:
@@ -718,8 +728,13 @@ class CoupledRun:
 
     def _enter(self, vid, vclass, direction, lane, x, y, t, speed=0.0):
         f = self.fleet
-        if not f.free:
-            raise RuntimeError(f"more than {f.capacity} vehicles in the dynamic model; raise solver.vehicle_capacity")
+        if not f.free:  # rare: double the pool and the per-slot scratch arrays
+            self.fleet = f = f.grown()
+            for name in ("wphi", "wdphi", "wr0", "ws0", "wv"):
+                old = getattr(self, name)
+                new = np.zeros((f.capacity,) + old.shape[1:])
+                new[:old.shape[0]] = old
+                setattr(self, name, new)
         slot = f.free.pop()
         m = self.vehicle_models[vclass]
         n, nw = m.n_dof, m.n_wheels
@@ -833,6 +848,7 @@ class CoupledRun:
             sign = 1.0 if a.direction[i] == 0 else -1.0
             slots[k] = self._enter(int(common[k]), int(a.vclass[i]), int(a.direction[i]), int(a.lane[i]),
                                    float(a.x[i]), float(a.y[i]), a.t, sign * float(a.speed[i]))
+        f = self.fleet  # entering may have grown the pool
         if common.size:
             f.x0[slots], f.v0[slots], f.y0[slots] = a.x[ia], a.speed[ia], a.y[ia]
             f.x1[slots], f.v1[slots], f.y1[slots] = b.x[ib], b.speed[ib], b.y[ib]
@@ -862,6 +878,7 @@ class CoupledRun:
                 if f.slot_of_id[vid] < 0:
                     self._enter(vid, int(frame.vclass[i]), int(frame.direction[i]), int(frame.lane[i]),
                                 *pos[vid], frame.t)
+        f = self.fleet  # entering may have grown the pool
         omega2 = self.model.omega**2
         q = np.zeros(self.model.n_modes)
         zero_q = np.zeros_like(q)

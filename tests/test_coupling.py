@@ -302,3 +302,23 @@ def test_too_coarse_time_step_is_refused():
     with pytest.raises(ScenarioError, match="whole substeps"):
         Cp.check_time_step(0.03, 0.1, _fleet())
     assert Cp.check_time_step(0.01, 0.1, _fleet()) == 10
+
+
+def test_vehicle_pool_grows_without_changing_the_result(greatbelt):
+    """A pool of 2 slots that must grow to hold 6 vehicles gives the same response as a
+    pool large enough from the start."""
+    fleet = _fleet()
+    frames = constant_speed_frames(100.0, 20.0, 3.0, 0.1, y=P.LANE_CENTRE_Y_M[0][0], n=6, spacing=30.0)
+
+    def run(capacity):
+        r = Cp.CoupledRun(greatbelt, Cp.SolverSettings(aero_mode=Cp.AERO_OFF), 0.1, fleet, RoadSurface.flat(-200, 3000),
+                          n_ids=6, capacity=capacity)
+        r.static_initialise(frames[0])
+        for a, b in zip(frames[:-1], frames[1:]):
+            r.sync(a, b)
+            r.advance()
+        return r
+
+    small, large = run(2), run(64)
+    assert small.fleet.capacity == 8 and small.fleet.n_active() == 6
+    np.testing.assert_array_equal(small.q, large.q)
