@@ -72,9 +72,10 @@ def _hermite4(xi, length):
 
 
 @numba.njit(cache=True)
-def _wheel_shapes_compressed(x, y, xs, h, dh, a, modes, phi, dphi):
-    """As :func:`wheel_shapes`, writing only the listed modes, contiguously (phi[jj] is mode modes[jj])."""
-    nv = modes.size
+def _wheel_shapes_compressed(x, y, xs, h, dh, a, phi, dphi):
+    """As :func:`wheel_shapes`, from station shapes already reduced to the modes wanted
+    (columns of h, dh, a), written contiguously: a loop the compiler can vectorise."""
+    nv = h.shape[1]
     if x < xs[0] or x > xs[-1]:
         for jj in range(nv):
             phi[jj] = 0.0
@@ -88,12 +89,14 @@ def _wheel_shapes_compressed(x, y, xs, h, dh, a, modes, phi, dphi):
     length = xs[k + 1] - xs[k]
     xi = (x - xs[k]) / length
     n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
+    e0 = 1.0 - xi
+    inv = 1.0 / length
+    h0, h1, g0, g1, a0, a1 = h[k], h[k + 1], dh[k], dh[k + 1], a[k], a[k + 1]
     for jj in range(nv):
-        j = modes[jj]
-        hv = n0 * h[k, j] + n1 * dh[k, j] + n2 * h[k + 1, j] + n3 * dh[k + 1, j]
-        hd = d0 * h[k, j] + d1 * dh[k, j] + d2 * h[k + 1, j] + d3 * dh[k + 1, j]
-        av = (1.0 - xi) * a[k, j] + xi * a[k + 1, j]
-        ad = (a[k + 1, j] - a[k, j]) / length
+        hv = n0 * h0[jj] + n1 * g0[jj] + n2 * h1[jj] + n3 * g1[jj]
+        hd = d0 * h0[jj] + d1 * g0[jj] + d2 * h1[jj] + d3 * g1[jj]
+        av = e0 * a0[jj] + xi * a1[jj]
+        ad = (a1[jj] - a0[jj]) * inv
         phi[jj] = hv - y * av
         dphi[jj] = hd - y * ad
     return True
@@ -109,7 +112,8 @@ def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
     """
     pc = np.empty(modes.size)
     dc = np.empty(modes.size)
-    on = _wheel_shapes_compressed(x, y, xs, h, dh, a, modes, pc, dc)
+    on = _wheel_shapes_compressed(x, y, xs, np.ascontiguousarray(h[:, modes]), np.ascontiguousarray(dh[:, modes]),
+                                  np.ascontiguousarray(a[:, modes]), pc, dc)
     for j in range(phi.size):
         phi[j] = 0.0
         dphi[j] = 0.0
@@ -286,7 +290,7 @@ def advance_kernel(
                 wr0[i, w] = r0
                 ws0[i, w] = s0
                 wv[i, w] = vf
-                on = _wheel_shapes_compressed(xw, yw, xs, sh, sdh, sa, vmodes, wphi[i, w], wdphi[i, w])
+                on = _wheel_shapes_compressed(xw, yw, xs, sh, sdh, sa, wphi[i, w], wdphi[i, w])
                 deck = deck or (on and xw >= 0.0 and xw <= deck_length)
             on_deck[i] = deck
             # the part of the vehicle's Newmark right-hand side that does not change in iterations
@@ -620,6 +624,9 @@ class CoupledRun:
         self.xs = model.x
         self.sh, self.sdh, self.sa = model.h, model.dh, model.alpha
         self.vmodes = np.flatnonzero(np.any(model.h != 0, axis=0) | np.any(model.alpha != 0, axis=0)).astype(np.int64)
+        # station shapes of just those modes, contiguous, for the kernel's wheel loop
+        self.sh_v, self.sdh_v, self.sa_v = (np.ascontiguousarray(arr[:, self.vmodes])
+                                            for arr in (model.h, model.dh, model.alpha))
         self.fleet = Fleet(capacity, n_ids)
         # wheel shapes of the modes with vertical or torsional content only, contiguous
         self.wphi = np.zeros((capacity, NWHEEL_MAX, max(self.vmodes.size, 1)))
@@ -931,7 +938,7 @@ class CoupledRun:
         s = self.settings
         status, sub, its = advance_kernel(
             self.n_sub, s.dt, self.dt_traffic, self.t,
-            self.model.omega, self.model.zeta, self.q, self.qd, self.qdd, self.xs, self.sh, self.sdh, self.sa,
+            self.model.omega, self.model.zeta, self.q, self.qd, self.qdd, self.xs, self.sh_v, self.sdh_v, self.sa_v,
             self.vmodes,
             self.aero_mode, s.linearised_aero, self.U, self.wind_u, self.wind_w, self.dt_wind, self.wind_t0,
             *self.W_compressed[0], *self.W_compressed[1], *self.W_compressed[2], self.wweights, self.rho, self.B,
