@@ -8,7 +8,7 @@ OUT     ?= results
 WORKERS ?= 2
 
 .PHONY: help setup network demo test smoke case1 case2 case3 study notebooks report bench \
-        bench-traffic bench-wind bench-realisation clean
+        bench-traffic bench-wind bench-realisation bench-scaling bench-study clean
 
 help:
 	@echo "make demo     - set up and run a short Case 3 WT realisation on the default bridge"
@@ -67,7 +67,13 @@ bench-wind: $(STAMP)
 bench-realisation: $(STAMP)
 	$(PY) benchmarks/bench_realisation.py
 
-bench: bench-traffic bench-wind bench-realisation
+bench-scaling: $(STAMP)
+	$(PY) benchmarks/bench_scaling.py
+
+bench-study: $(STAMP)
+	$(PY) benchmarks/bench_study.py --workers $(WORKERS)
+
+bench: bench-traffic bench-wind bench-realisation bench-scaling
 
 clean:
 	rm -rf $(VENV) sumo_net/build $(OUT) .pytest_cache

@@ -31,8 +31,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def child(mode: str, scenario: str, duration: float, out: str) -> dict:
-    import numpy as np
-
     from bridgesim.config import load_scenario, realisation_seeds
     from bridgesim.study import plan, run_realisation
     from bridgesim.traffic import TrafficSession

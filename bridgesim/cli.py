@@ -167,7 +167,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_envelopes(args) -> int:
-    import json
     from pathlib import Path
 
     from . import envelopes as E

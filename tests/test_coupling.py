@@ -191,7 +191,7 @@ def test_parked_vehicles_static_solution_and_rest(greatbelt):
     q = run.static_initialise(frame).copy()
     # direct: assemble bridge + vehicles statically and solve at once
     nm = greatbelt.n_modes
-    blocks, rhs, offs = [], [], [nm]
+    offs = [nm]
     for i in range(4):
         offs.append(offs[-1] + fleet[classes[i]].n_dof)
     n_tot = offs[-1]

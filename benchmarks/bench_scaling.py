@@ -1,0 +1,81 @@
+"""How the cost of a coupled realisation grows with traffic, modes, wind points and duration.
+
+Each point is one WT realisation (Case 3 by default, realisation 0) in a fresh process,
+short by default (60 s recorded + 10 s run-up) so that the sweep takes minutes. Prints, per
+point: wall time, the solver's time per simulated second, the SUMO part, vehicles that
+crossed the deck and peak memory (``ru_maxrss``). Memory must stay flat with duration,
+cost should grow linearly with vehicles and duration.
+
+Usage::
+
+    python benchmarks/bench_scaling.py [--sweep volume,modes,points,duration] [--duration 60]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SWEEPS = {
+    "volume": ("traffic.daily_volume", [10_000, 28_000, 56_000, 100_000]),
+    "modes": ("bridge.n_modes", [10, 30, 60]),
+    "points": ("turbulence.n_points", [50, 135, 250, 500]),
+    "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0]),
+}
+
+
+def child(key: str, value, duration: float, scenario: str) -> dict:
+    from bridgesim.config import load_scenario
+    from bridgesim.study import run_realisation
+
+    override: dict = {"duration_s": duration, "solver": {"run_up_s": 10.0}}
+    node = override
+    parts = key.split(".")
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+    node[parts[-1]] = value
+    sc = load_scenario(scenario, overrides=override)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = run_realisation(sc, "WT", 0, tmp)
+        wall = time.perf_counter() - t0
+    sim = sc.duration_s + sc.solver.run_up_s
+    return {"wall_s": wall, "solve_per_sim_s": res["timing"]["solve"] / sim, "traffic_s": res["timing"]["traffic"],
+            "n_vehicles": res["n_vehicles"], "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sweep", default="volume,modes,points,duration")
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        key, value = args.child[0], json.loads(args.child[1])
+        print(json.dumps(child(key, value, args.duration, args.scenario)))
+        return
+    print(f"scaling of one WT realisation ({Path(args.scenario).name}, {args.duration:.0f} s + 10 s run-up each)")
+    print(f"{'parameter':>22} {'value':>8} {'wall_s':>7} {'solve/sim-s':>11} {'sumo_s':>7} {'vehicles':>8} {'peak_MB':>8}")
+    for name in args.sweep.split(","):
+        key, values = SWEEPS[name]
+        for v in values:
+            dur = float(v) if name == "duration" else args.duration
+            out = subprocess.run([sys.executable, __file__, "--child", key, json.dumps(v), "--duration", str(dur),
+                                  "--scenario", args.scenario], capture_output=True, text=True)
+            if out.returncode != 0:
+                print(f"{key:>22} {v!s:>8} failed: {out.stderr.strip().splitlines()[-1]}")
+                continue
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            print(f"{key:>22} {v!s:>8} {r['wall_s']:7.1f} {r['solve_per_sim_s']:11.4f} {r['traffic_s']:7.1f} "
+                  f"{r['n_vehicles']:8d} {r['peak_mb']:8.0f}")
+
+
+if __name__ == "__main__":
+    main()
