@@ -41,7 +41,8 @@ def child(mode: str, scenario: str, duration: float, out: str) -> dict:
         seeds = realisation_seeds(sc.seed, 0).spawn(5)
         total = sc.solver.run_up_s + sc.duration_s
         t0 = time.perf_counter()
-        session = TrafficSession.from_scenario(sc.model_copy(update={"duration_s": total}), pl.speed_limit_kmh, seeds[2])
+        session = TrafficSession.from_scenario(sc.model_copy(update={"duration_s": total}), pl.speed_limit_kmh, seeds[2],
+                                               read_accel=False)  # exactly what the coupled run reads
         session.start()
         n = int(round(total / sc.traffic.dt_s))
         count = 0

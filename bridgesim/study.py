@@ -182,7 +182,7 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
     n_ids = 1
     if pl.has_traffic:
         session = TrafficSession.from_scenario(sc.model_copy(update={"duration_s": total}), pl.speed_limit_kmh,
-                                               traffic_seq)
+                                               traffic_seq, read_accel=False)
         n_ids = max(len(session.demand), 1)
     run = CoupledRun(model, settings, sc.traffic.dt_s, vehicle_models(sc) if pl.has_traffic else [], road,
                      wind=wind, aero=aero, n_ids=n_ids, rng=np.random.default_rng(vehicle_seq),

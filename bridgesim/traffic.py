@@ -319,12 +319,14 @@ class TrafficSession:
     _open_in_process = False
 
     def __init__(self, traffic: TrafficConfig, speed_limit_kmh: float, duration_s: float,
-                 seed: int, demand_rng: np.random.Generator, run_dir: Path | None = None):
+                 seed: int, demand_rng: np.random.Generator, run_dir: Path | None = None,
+                 read_accel: bool = True):
         self.traffic = traffic
         self.speed_limit_ms = P.kmh_to_ms(speed_limit_kmh)
         self.duration_s = float(duration_s)
         self.seed = int(seed) % (2**31 - 1)
         self.margin = traffic.entry_margin_m
+        self.read_accel = read_accel  # the coupled solver does not need it: one getter less a vehicle
         horizon = traffic.warmup_s + self.duration_s + 60.0
         self.demand = generate_demand(traffic, horizon, demand_rng)
         self._tmp = None
@@ -341,11 +343,11 @@ class TrafficSession:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, speed_limit_kmh: float, seed_sequence: np.random.SeedSequence,
-                      run_dir: Path | None = None) -> "TrafficSession":
+                      run_dir: Path | None = None, read_accel: bool = True) -> "TrafficSession":
         demand_seq, sumo_seq = seed_sequence.spawn(2)
         sumo_seed = int(sumo_seq.generate_state(1)[0])
         return cls(scenario.traffic, speed_limit_kmh, scenario.duration_s, sumo_seed,
-                   np.random.default_rng(demand_seq), run_dir)
+                   np.random.default_rng(demand_seq), run_dir, read_accel)
 
     # -- lifecycle ---------------------------------------------------------
     def start(self) -> "TrafficSession":
@@ -446,7 +448,8 @@ class TrafficSession:
         vid = np.fromiter((int(i) for i in ids), dtype=np.int64, count=n)
         pos = np.array([v.getPosition(i) for i in ids], dtype=np.float64).reshape(n, 2)
         speed = np.fromiter((v.getSpeed(i) for i in ids), dtype=np.float64, count=n)
-        accel = np.fromiter((v.getAcceleration(i) for i in ids), dtype=np.float64, count=n)
+        accel = np.fromiter((v.getAcceleration(i) for i in ids), dtype=np.float64, count=n) \
+            if self.read_accel else None
         lane = np.fromiter((v.getLaneIndex(i) for i in ids), dtype=np.int8, count=n)
         direction = self.demand.direction[vid]
         x = pos[:, 0]
@@ -458,7 +461,7 @@ class TrafficSession:
         return TrafficFrame(
             t=self.t, vehicle_id=vid[inside], vclass=self.demand.vclass[vid[inside]],
             direction=direction[inside], lane=lane[inside], y=y[inside], x=x[inside],
-            speed=speed[inside], accel=accel[inside],
+            speed=speed[inside], accel=accel[inside] if accel is not None else None,
         )
 
     def run(self, duration_s: float | None = None):
