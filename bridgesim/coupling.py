@@ -106,14 +106,13 @@ def _wheel_shapes_compressed(x, y, xs, h, dh, a, phi, dphi):
 def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
     """Deck vertical shape Phi = phi_h - y phi_alpha and its x-slope at (x, y), in place.
 
-    Only the modes listed in ``modes`` (those with vertical or torsional content) are
-    evaluated; the others stay zero. Outside the stations the deck does not move.
-    Returns whether (x, y) is on the stations' extent.
+    ``h, dh, a`` are the station shapes of the modes listed in ``modes`` only (those with
+    vertical or torsional content); the other entries of ``phi`` stay zero. Outside the
+    stations the deck does not move. Returns whether (x, y) is on the stations' extent.
     """
     pc = np.empty(modes.size)
     dc = np.empty(modes.size)
-    on = _wheel_shapes_compressed(x, y, xs, np.ascontiguousarray(h[:, modes]), np.ascontiguousarray(dh[:, modes]),
-                                  np.ascontiguousarray(a[:, modes]), pc, dc)
+    on = _wheel_shapes_compressed(x, y, xs, h, dh, a, pc, dc)
     for j in range(phi.size):
         phi[j] = 0.0
         dphi[j] = 0.0
@@ -503,7 +502,6 @@ class Fleet:
         self.Zw = np.zeros((c, NWHEEL_MAX, NWHEEL_MAX))  # wheel rows/columns of Ainv
         self.M = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.C = np.zeros((c, NDOF_MAX, NDOF_MAX))
-        self.K = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.g = np.zeros((c, NDOF_MAX))
         self.wdof = np.zeros((c, NWHEEL_MAX), dtype=np.int64)
         self.behind = np.zeros((c, NWHEEL_MAX))
@@ -595,12 +593,14 @@ class CoupledRun:
     n_ids : number of distinct vehicle ids (the demand's size).
     rng : stream for the per-vehicle parameter sampling.
     unsprung_rel_sd : relative standard deviation of sampled unsprung masses.
+    suspension_rel_sd : the same for suspension and tyre stiffness and damping (0: off).
     t0 : structural time of the first state [s] (negative during run-up).
     """
 
     def __init__(self, model, settings: SolverSettings, dt_traffic: float, vehicle_models, road,
                  wind=None, aero=None, envelope_x=None, station_x=None, n_ids: int = 0,
                  rng: np.random.Generator | None = None, unsprung_rel_sd: float = 0.0, t0: float = 0.0,
+                 suspension_rel_sd: float = 0.0,
                  capacity: int = 1024, deck_length: float = P.DECK_LENGTH_M):
         if aero is not None and aero.linearised != settings.linearised_aero:
             raise ValueError("the aerodynamic model and settings.linearised_aero disagree")
@@ -617,12 +617,12 @@ class CoupledRun:
         self.aero = aero
         self.rng = rng or np.random.default_rng(0)
         self.unsprung_rel_sd = unsprung_rel_sd
+        self.suspension_rel_sd = suspension_rel_sd
         self.t = float(t0)
         self.deck_length = float(deck_length)
         nm = model.n_modes
         self.q, self.qd, self.qdd = np.zeros(nm), np.zeros(nm), np.zeros(nm)
         self.xs = model.x
-        self.sh, self.sdh, self.sa = model.h, model.dh, model.alpha
         self.vmodes = np.flatnonzero(np.any(model.h != 0, axis=0) | np.any(model.alpha != 0, axis=0)).astype(np.int64)
         # station shapes of just those modes, contiguous, for the kernel's wheel loop
         self.sh_v, self.sdh_v, self.sa_v = (np.ascontiguousarray(arr[:, self.vmodes])
@@ -640,6 +640,7 @@ class CoupledRun:
         self.station_x = np.asarray(station_x if station_x is not None else model.x[[0, -1]], dtype=float)
         self.station_shapes = model.shapes(self.station_x)
         self.retired = []  # per-vehicle summaries (dicts of arrays), collected by the caller
+        self._slot_model = {}
         self.wind_t0 = 0.0  # structural time of the wind record's first sample
         self.acc_dofs = np.array([0, 1, 2], dtype=np.int64)  # bounce, pitch, roll of the (first) body
         peak = max(np.abs(model.h).max(), np.abs(model.p).max(), 20.0 * np.abs(model.alpha).max(), 1e-300)
@@ -728,7 +729,7 @@ class CoupledRun:
         phis = np.zeros((xw.size, nm))
         dphi = np.zeros(nm)
         for k in range(xw.size):
-            if wheel_shapes(xw[k], yw[k], self.xs, self.sh, self.sdh, self.sa, self.vmodes, phis[k], dphi):
+            if wheel_shapes(xw[k], yw[k], self.xs, self.sh_v, self.sdh_v, self.sa_v, self.vmodes, phis[k], dphi):
                 r[k] += phis[k] @ q
                 rdot[k] += speed * (dphi @ q) + (0.0 if qd is None else phis[k] @ qd)
         return r, rdot, phis
@@ -744,6 +745,12 @@ class CoupledRun:
                 setattr(self, name, new)
         slot = f.free.pop()
         m = self.vehicle_models[vclass]
+        if self.suspension_rel_sd > 0:
+            from .vehicles import build, sample_parameters
+
+            m = build(m.name, sample_parameters(m.params, self.rng, self.suspension_rel_sd,
+                                                keys=("k_s", "c_s", "k_t")), place_cg=False)
+        self._slot_model[slot] = m  # entry and static start only; the kernel reads the pool
         n, nw = m.n_dof, m.n_wheels
         M = m.M.copy()
         g = m.gravity_load.copy()
@@ -768,9 +775,8 @@ class CoupledRun:
         f.ndof[slot], f.nw[slot] = n, nw
         f.M[slot] = 0.0
         f.C[slot] = 0.0
-        f.K[slot] = 0.0
         f.Ainv[slot] = 0.0
-        f.M[slot, :n, :n], f.C[slot, :n, :n], f.K[slot, :n, :n] = M, m.C, m.K
+        f.M[slot, :n, :n], f.C[slot, :n, :n] = M, m.C  # K enters only through Ainv
         f.Ainv[slot, :n, :n] = np.linalg.inv(A)
         f.Zw[slot] = 0.0
         f.Zw[slot, :nw, :nw] = f.Ainv[slot][np.ix_(m.wheel_dof, m.wheel_dof)]
@@ -805,7 +811,7 @@ class CoupledRun:
         would cost the integrator its second order). Returns the tyre forces.
         """
         f = self.fleet
-        m = self.vehicle_models[f.vclass[slot]]
+        m = self._slot_model[slot]
         n, nw = f.ndof[slot], f.nw[slot]
         r, rdot, phis = self._road_under(slot, x, y, q, qd, speed)
         if self.settings.moving_force:

@@ -186,7 +186,8 @@ def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, pr
         n_ids = max(len(session.demand), 1)
     run = CoupledRun(model, settings, sc.traffic.dt_s, vehicle_models(sc) if pl.has_traffic else [], road,
                      wind=wind, aero=aero, n_ids=n_ids, rng=np.random.default_rng(vehicle_seq),
-                     unsprung_rel_sd=sc.vehicles.unsprung_mass_rel_sd, t0=-run_up,
+                     unsprung_rel_sd=sc.vehicles.unsprung_mass_rel_sd,
+                     suspension_rel_sd=sc.vehicles.suspension_rel_sd, t0=-run_up,
                      envelope_x=_grid(sc.output.envelope_spacing_m), station_x=_grid(sc.output.station_spacing_m),
                      capacity=sc.solver.vehicle_capacity)
     run.wind_t0 = -run_up

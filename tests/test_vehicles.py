@@ -133,6 +133,20 @@ def test_sampled_unsprung_masses_have_the_stated_mean_and_sd(fleet):
         sum(b["mass"] for b in m.params["bodies"]) + 2 * s[0].sum(), rel=1e-10)
 
 
+def test_sampled_suspension_parameters_vary_as_stated(fleet):
+    """Optional sampling of k_s, c_s, k_t: uniform with the given relative sd, the base set
+    untouched, and the sampled vehicle still valid and in static equilibrium."""
+    rng = np.random.default_rng(11)
+    base = fleet["car"].params
+    ks = np.array([V.sample_parameters(base, rng, 0.1)["axles"][0]["k_s"] for _ in range(4000)])
+    mean = base["axles"][0]["k_s"]
+    assert abs(ks.mean() / mean - 1) < 4 * 0.1 / np.sqrt(ks.size)
+    assert ks.std() / mean == pytest.approx(0.1, rel=0.05)
+    assert base["axles"][0]["k_s"] == P.VEHICLE_MODELS["car"]["axles"][0]["k_s"]
+    m = V.build("car", V.sample_parameters(base, rng, 0.1), place_cg=False)
+    assert m.static_axle_loads().sum() == pytest.approx(m.mass_kg, rel=1e-10)
+
+
 def test_invalid_parameters_are_rejected():
     base = P.VEHICLE_MODELS["car"]
 
