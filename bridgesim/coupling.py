@@ -72,14 +72,16 @@ def _hermite4(xi, length):
 
 
 @numba.njit(cache=True)
-def _wheel_shapes_compressed(x, y, xs, h, dh, a, phi, dphi):
-    """As :func:`wheel_shapes`, from station shapes already reduced to the modes wanted
-    (columns of h, dh, a), written contiguously: a loop the compiler can vectorise."""
+def _axle_shapes(x, xs, h, dh, a, hv, hd, av, ad):
+    """Vertical and torsional station shapes (and x-slopes) at x, for the modes whose columns
+    h, dh, a hold; both wheels of an axle share them. Returns whether x is on the stations."""
     nv = h.shape[1]
     if x < xs[0] or x > xs[-1]:
         for jj in range(nv):
-            phi[jj] = 0.0
-            dphi[jj] = 0.0
+            hv[jj] = 0.0
+            hd[jj] = 0.0
+            av[jj] = 0.0
+            ad[jj] = 0.0
         return False
     k = np.searchsorted(xs, x, side="right") - 1
     if k > xs.size - 2:
@@ -93,13 +95,30 @@ def _wheel_shapes_compressed(x, y, xs, h, dh, a, phi, dphi):
     inv = 1.0 / length
     h0, h1, g0, g1, a0, a1 = h[k], h[k + 1], dh[k], dh[k + 1], a[k], a[k + 1]
     for jj in range(nv):
-        hv = n0 * h0[jj] + n1 * g0[jj] + n2 * h1[jj] + n3 * g1[jj]
-        hd = d0 * h0[jj] + d1 * g0[jj] + d2 * h1[jj] + d3 * g1[jj]
-        av = e0 * a0[jj] + xi * a1[jj]
-        ad = (a1[jj] - a0[jj]) * inv
-        phi[jj] = hv - y * av
-        dphi[jj] = hd - y * ad
+        hv[jj] = n0 * h0[jj] + n1 * g0[jj] + n2 * h1[jj] + n3 * g1[jj]
+        hd[jj] = d0 * h0[jj] + d1 * g0[jj] + d2 * h1[jj] + d3 * g1[jj]
+        av[jj] = e0 * a0[jj] + xi * a1[jj]
+        ad[jj] = (a1[jj] - a0[jj]) * inv
     return True
+
+
+@numba.njit(cache=True, inline="always")
+def _combine(y, hv, hd, av, ad, phi, dphi):
+    """Phi = phi_h - y phi_alpha and its slope, for a wheel at lateral offset y."""
+    for jj in range(hv.size):
+        phi[jj] = hv[jj] - y * av[jj]
+        dphi[jj] = hd[jj] - y * ad[jj]
+
+
+@numba.njit(cache=True)
+def _wheel_shapes_compressed(x, y, xs, h, dh, a, phi, dphi):
+    """As :func:`wheel_shapes`, from station shapes already reduced to the modes wanted
+    (columns of h, dh, a), written contiguously."""
+    nv = h.shape[1]
+    hv, hd, av, ad = np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv)
+    on = _axle_shapes(x, xs, h, dh, a, hv, hd, av, ad)
+    _combine(y, hv, hd, av, ad, phi, dphi)
+    return on
 
 
 @numba.njit(cache=True)
@@ -231,6 +250,7 @@ def advance_kernel(
     wzd0 = np.zeros((nv, NWHEEL_MAX))
     on_deck = np.zeros(nv, dtype=np.bool_)
     nvm = vmodes.size
+    ahv, ahd, aav, aad = np.empty(nvm), np.empty(nvm), np.empty(nvm), np.empty(nvm)
     qv = np.empty(nvm)
     qv0 = np.empty(nvm)
     qdv0 = np.empty(nvm)
@@ -282,6 +302,7 @@ def advance_kernel(
             vf = g00 * x0[i] + g10 * v0[i] + g01 * x1[i] + g11 * v1[i]
             yv = (1 - tau) * y0[i] + tau * y1[i]
             deck = False
+            on = False
             for w in range(nw[i]):
                 xw = xf - dsign[i] * behind[i, w]
                 yw = yv + dsign[i] * left[i, w]
@@ -289,7 +310,10 @@ def advance_kernel(
                 wr0[i, w] = r0
                 ws0[i, w] = s0
                 wv[i, w] = vf
-                on = _wheel_shapes_compressed(xw, yw, xs, sh, sdh, sa, wphi[i, w], wdphi[i, w])
+                # the left and right wheels of an axle are at one x: one Hermite evaluation
+                if w == 0 or behind[i, w] != behind[i, w - 1]:
+                    on = _axle_shapes(xw, xs, sh, sdh, sa, ahv, ahd, aav, aad)
+                _combine(yw, ahv, ahd, aav, aad, wphi[i, w], wdphi[i, w])
                 deck = deck or (on and xw >= 0.0 and xw <= deck_length)
             on_deck[i] = deck
             # the part of the vehicle's Newmark right-hand side that does not change in iterations
