@@ -137,7 +137,17 @@ def _empty_frame(t: float):
 
 
 def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, progress: bool = False) -> dict:
-    """Run one realisation of scenario ``name`` and write its partitions under ``out_dir``."""
+    """Run one realisation of scenario ``name`` and write its partitions under ``out_dir``.
+
+    BLAS runs single-threaded meanwhile, so results do not depend on the machine's cores.
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run_realisation(scenario, name, realisation, out_dir, progress)
+
+
+def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, progress: bool) -> dict:
     from .coupling import CoupledRun, SolverSettings, AERO_FULL, AERO_OFF
     from .roughness import RoadSurface, default_track_lines, generate as generate_road
     from .traffic import TrafficSession
