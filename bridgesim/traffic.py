@@ -22,6 +22,7 @@ import hashlib
 import io
 import os
 import subprocess
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -71,8 +72,6 @@ def import_libsumo():
     not appear; should a user's environment differ anyway, exactly that two-line notice is
     captured here and anything else libsumo prints is passed through.
     """
-    import sys
-
     if "libsumo" in sys.modules:
         return sys.modules["libsumo"]
     buffer = io.StringIO()
@@ -377,8 +376,6 @@ class TrafficSession:
             "--no-warnings", "false",
             "--statistic-output", str(self.run_dir / "sumo-statistics.xml"),
         ]
-        import sys
-
         sys.stderr.flush()
         self._stderr_saved = os.dup(2)
         self._stderr_log = os.open(self.run_dir / "sumo-console.log", os.O_WRONLY | os.O_CREAT | os.O_APPEND)
