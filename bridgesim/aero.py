@@ -161,8 +161,23 @@ def quasi_steady_forces(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_
 
     All point arrays have one entry per wind point; ``grid`` is the table's angle [rad].
     """
+    same_point = m_D == m_L and m_L == m_M
     for k in range(u.size):
         vy = U + u[k] - p_dot[k]
+        if same_point:
+            # one reference point for all three forces: one inflow angle and pressure
+            vz = w[k] - h_dot[k] + m_D * B * alpha_dot[k]
+            phi = np.arctan2(vz, vy)
+            qB = 0.5 * rho * (vy * vy + vz * vz) * B
+            ae = alpha_s + alpha[k] + phi
+            f_d = qB * _interp(ae, grid, cd)
+            f_l = qB * _interp(ae, grid, cl)
+            out_M[k] = qB * B * _interp(ae, grid, cm)
+            cphi = np.cos(phi)
+            sphi = np.sin(phi)
+            out_D[k] = f_d * cphi - f_l * sphi
+            out_L[k] = f_l * cphi + f_d * sphi
+            continue
         vz_d = w[k] - h_dot[k] + m_D * B * alpha_dot[k]
         vz_l = w[k] - h_dot[k] + m_L * B * alpha_dot[k]
         vz_m = w[k] - h_dot[k] + m_M * B * alpha_dot[k]

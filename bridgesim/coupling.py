@@ -40,7 +40,7 @@ import numba
 import numpy as np
 
 from . import parameters as P
-from .aero import _interp
+from .aero import linearised_forces, quasi_steady_forces
 from .roughness import road_point as _road
 from .traffic import TrafficFrame as Frame
 
@@ -111,17 +111,6 @@ def _combine(y, hv, hd, av, ad, phi, dphi):
 
 
 @numba.njit(cache=True)
-def _wheel_shapes_compressed(x, y, xs, h, dh, a, phi, dphi):
-    """As :func:`wheel_shapes`, from station shapes already reduced to the modes wanted
-    (columns of h, dh, a), written contiguously."""
-    nv = h.shape[1]
-    hv, hd, av, ad = np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv)
-    on = _axle_shapes(x, xs, h, dh, a, hv, hd, av, ad)
-    _combine(y, hv, hd, av, ad, phi, dphi)
-    return on
-
-
-@numba.njit(cache=True)
 def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
     """Deck vertical shape Phi = phi_h - y phi_alpha and its x-slope at (x, y), in place.
 
@@ -129,9 +118,11 @@ def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
     vertical or torsional content); the other entries of ``phi`` stay zero. Outside the
     stations the deck does not move. Returns whether (x, y) is on the stations' extent.
     """
-    pc = np.empty(modes.size)
-    dc = np.empty(modes.size)
-    on = _wheel_shapes_compressed(x, y, xs, h, dh, a, pc, dc)
+    nv = modes.size
+    hv, hd, av, ad = np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv)
+    pc, dc = np.empty(nv), np.empty(nv)
+    on = _axle_shapes(x, xs, h, dh, a, hv, hd, av, ad)
+    _combine(y, hv, hd, av, ad, pc, dc)
     for j in range(phi.size):
         phi[j] = 0.0
         dphi[j] = 0.0
@@ -144,47 +135,15 @@ def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
 @numba.njit(cache=True)
 def _aero_forces(aero_mode, linearised, U, u, w, hd, pd, al, ald, rho, B, offs, alpha_s,
                  grid, cd, cl, cm, c0, c1, D0, L0, M0, D, L, M):
-    n = u.size
-    for k in range(n):
-        uk = u[k] if aero_mode == 1 else 0.0
-        wk = w[k] if aero_mode == 1 else 0.0
-        if linearised:
-            q = 0.5 * rho * U * U
-            du = 2.0 * (uk - pd[k]) / U
-            phi_d = (wk - hd[k] + offs[0] * B * ald[k]) / U
-            phi_l = (wk - hd[k] + offs[1] * B * ald[k]) / U
-            phi_m = (wk - hd[k] + offs[2] * B * ald[k]) / U
-            D[k] = q * B * (c0[0] * (1.0 + du) + c1[0] * (al[k] + phi_d) - c0[1] * phi_l)
-            L[k] = q * B * (c0[1] * (1.0 + du) + c1[1] * (al[k] + phi_l) + c0[0] * phi_d)
-            M[k] = q * B * B * (c0[2] * (1.0 + du) + c1[2] * (al[k] + phi_m))
-        elif offs[0] == offs[1] and offs[1] == offs[2]:
-            # one reference point for all three forces: one inflow angle and pressure
-            vy = U + uk - pd[k]
-            vz = wk - hd[k] + offs[0] * B * ald[k]
-            phi = np.arctan2(vz, vy)
-            qB = 0.5 * rho * (vy * vy + vz * vz) * B
-            ae = alpha_s + al[k] + phi
-            f_d = qB * _interp(ae, grid, cd)
-            f_l = qB * _interp(ae, grid, cl)
-            M[k] = qB * B * _interp(ae, grid, cm)
-            cphi = np.cos(phi)
-            sphi = np.sin(phi)
-            D[k] = f_d * cphi - f_l * sphi
-            L[k] = f_l * cphi + f_d * sphi
-        else:
-            vy = U + uk - pd[k]
-            vz_d = wk - hd[k] + offs[0] * B * ald[k]
-            vz_l = wk - hd[k] + offs[1] * B * ald[k]
-            vz_m = wk - hd[k] + offs[2] * B * ald[k]
-            phi_d = np.arctan2(vz_d, vy)
-            phi_l = np.arctan2(vz_l, vy)
-            phi_m = np.arctan2(vz_m, vy)
-            f_d = 0.5 * rho * (vy * vy + vz_d * vz_d) * B * _interp(alpha_s + al[k] + phi_d, grid, cd)
-            f_l = 0.5 * rho * (vy * vy + vz_l * vz_l) * B * _interp(alpha_s + al[k] + phi_l, grid, cl)
-            M[k] = 0.5 * rho * (vy * vy + vz_m * vz_m) * B * B * _interp(alpha_s + al[k] + phi_m, grid, cm)
-            D[k] = f_d * np.cos(phi_d) - f_l * np.sin(phi_l)
-            L[k] = f_l * np.cos(phi_l) + f_d * np.sin(phi_d)
-        if aero_mode == 2:  # motion-induced part only (verification): remove the still-deck forces
+    """The deck forces of :mod:`bridgesim.aero`; in motion-only mode (verification) the
+    caller passes zero turbulence and the still-deck forces are removed."""
+    if linearised:
+        linearised_forces(U, u, w, hd, pd, al, ald, rho, B, offs[0], offs[1], offs[2], c0, c1, D, L, M)
+    else:
+        quasi_steady_forces(U, u, w, hd, pd, al, ald, rho, B, offs[0], offs[1], offs[2], alpha_s,
+                            grid, cd, cl, cm, D, L, M)
+    if aero_mode == 2:
+        for k in range(u.size):
             D[k] -= D0[k]
             L[k] -= L0[k]
             M[k] -= M0[k]
@@ -275,9 +234,10 @@ def advance_kernel(
             nt = wind_u.shape[1]
             i0 = i0 % nt
             i1 = (i0 + 1) % nt
+            turbulence = 1.0 if aero_mode == 1 else 0.0  # motion-only mode: still air
             for k in range(nwind):
-                uw[k] = wind_u[k, i0] * (1 - fr) + wind_u[k, i1] * fr
-                ww[k] = wind_w[k, i0] * (1 - fr) + wind_w[k, i1] * fr
+                uw[k] = turbulence * (wind_u[k, i0] * (1 - fr) + wind_u[k, i1] * fr)
+                ww[k] = turbulence * (wind_w[k, i0] * (1 - fr) + wind_w[k, i1] * fr)
             # deck motion at the wind points at the start of the step (each mode has its
             # own components: the compressed shape matrices skip the zero ones)
             _project(Wh, mh, q, hw0)
