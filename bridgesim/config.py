@@ -46,7 +46,14 @@ class _Section(BaseModel):
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
-class ClassShares(_Section):
+class _PerClass(_Section):
+    """One value per vehicle class, read in the class-index order."""
+
+    def as_array(self) -> np.ndarray:
+        return np.array([getattr(self, c) for c in P.VEHICLE_CLASSES])
+
+
+class ClassShares(_PerClass):
     """Share of each vehicle class in the demand [-]; must sum to 1."""
 
     car: Probability = P.CLASS_SHARES["car"]
@@ -62,11 +69,8 @@ class ClassShares(_Section):
             raise ValueError(f"class shares must sum to 1, they sum to {total:.6f}")
         return self
 
-    def as_array(self) -> np.ndarray:
-        return np.array([getattr(self, c) for c in P.VEHICLE_CLASSES])
 
-
-class SlowLaneProbability(_Section):
+class SlowLaneProbability(_PerClass):
     """Probability that a vehicle of each class departs in the slow (right) lane [-]."""
 
     car: Probability = P.SLOW_LANE_DEPART_PROBABILITY["car"]
@@ -74,9 +78,6 @@ class SlowLaneProbability(_Section):
     bus: Probability = P.SLOW_LANE_DEPART_PROBABILITY["bus"]
     truck_unloaded: Probability = P.SLOW_LANE_DEPART_PROBABILITY["truck_unloaded"]
     truck_loaded: Probability = P.SLOW_LANE_DEPART_PROBABILITY["truck_loaded"]
-
-    def as_array(self) -> np.ndarray:
-        return np.array([getattr(self, c) for c in P.VEHICLE_CLASSES])
 
 
 class TrafficConfig(_Section):
