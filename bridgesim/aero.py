@@ -133,16 +133,15 @@ class AeroParameters:
 
 
 @numba.njit(cache=True, inline="always")
-def _interp(alpha, grid, values):
-    """Linear interpolation at a scalar angle, held at the end values (no extrapolation).
-
-    Written out because numba's np.interp handles arrays and is slow per scalar call.
-    """
+def _bracket(alpha, grid):
+    """(lo, t): ``alpha`` lies at fraction t between grid[lo] and grid[lo + 1], clamped to
+    [0, 1] at the ends (coefficients are held, not extrapolated). One search serves all
+    three coefficient tables, which share the grid."""
     n = grid.size
     if alpha <= grid[0]:
-        return values[0]
+        return 0, 0.0
     if alpha >= grid[n - 1]:
-        return values[n - 1]
+        return n - 2, 1.0
     lo, hi = 0, n - 1
     while hi - lo > 1:
         mid = (lo + hi) >> 1
@@ -150,8 +149,22 @@ def _interp(alpha, grid, values):
             lo = mid
         else:
             hi = mid
-    t = (alpha - grid[lo]) / (grid[hi] - grid[lo])
-    return values[lo] + t * (values[hi] - values[lo])
+    return lo, (alpha - grid[lo]) / (grid[hi] - grid[lo])
+
+
+@numba.njit(cache=True, inline="always")
+def _at(lo, t, values):
+    return values[lo] + t * (values[lo + 1] - values[lo])
+
+
+@numba.njit(cache=True, inline="always")
+def _interp(alpha, grid, values):
+    """Linear interpolation at a scalar angle, held at the end values (no extrapolation).
+
+    Written out because numba's np.interp handles arrays and is slow per scalar call.
+    """
+    lo, t = _bracket(alpha, grid)
+    return _at(lo, t, values)
 
 
 @numba.njit(cache=True)
@@ -160,6 +173,9 @@ def quasi_steady_forces(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_
     """Non-linear quasi-steady drag, lift, moment per unit length at each point (in place).
 
     All point arrays have one entry per wind point; ``grid`` is the table's angle [rad].
+    The inflow angle's cosine and sine are taken from the relative velocity itself
+    (v_y / |v|, v_z / |v|) rather than from the angle: the same quantities without two
+    transcendental calls per point (this loop runs every fixed-point pass of every step).
     """
     same_point = m_D == m_L and m_L == m_M
     for k in range(u.size):
@@ -167,31 +183,31 @@ def quasi_steady_forces(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_
         if same_point:
             # one reference point for all three forces: one inflow angle and pressure
             vz = w[k] - h_dot[k] + m_D * B * alpha_dot[k]
-            phi = np.arctan2(vz, vy)
-            qB = 0.5 * rho * (vy * vy + vz * vz) * B
-            ae = alpha_s + alpha[k] + phi
-            f_d = qB * _interp(ae, grid, cd)
-            f_l = qB * _interp(ae, grid, cl)
-            out_M[k] = qB * B * _interp(ae, grid, cm)
-            cphi = np.cos(phi)
-            sphi = np.sin(phi)
+            v2 = vy * vy + vz * vz
+            inv_v = 1.0 / np.sqrt(v2)
+            qB = 0.5 * rho * v2 * B
+            lo, t = _bracket(alpha_s + alpha[k] + np.arctan2(vz, vy), grid)
+            f_d = qB * _at(lo, t, cd)
+            f_l = qB * _at(lo, t, cl)
+            out_M[k] = qB * B * _at(lo, t, cm)
+            cphi = vy * inv_v
+            sphi = vz * inv_v
             out_D[k] = f_d * cphi - f_l * sphi
             out_L[k] = f_l * cphi + f_d * sphi
             continue
         vz_d = w[k] - h_dot[k] + m_D * B * alpha_dot[k]
         vz_l = w[k] - h_dot[k] + m_L * B * alpha_dot[k]
         vz_m = w[k] - h_dot[k] + m_M * B * alpha_dot[k]
-        phi_d = np.arctan2(vz_d, vy)
-        phi_l = np.arctan2(vz_l, vy)
-        phi_m = np.arctan2(vz_m, vy)
-        q_d = 0.5 * rho * (vy * vy + vz_d * vz_d)
-        q_l = 0.5 * rho * (vy * vy + vz_l * vz_l)
-        q_m = 0.5 * rho * (vy * vy + vz_m * vz_m)
-        f_d = q_d * B * _interp(alpha_s + alpha[k] + phi_d, grid, cd)
-        f_l = q_l * B * _interp(alpha_s + alpha[k] + phi_l, grid, cl)
-        out_M[k] = q_m * B * B * _interp(alpha_s + alpha[k] + phi_m, grid, cm)
-        out_D[k] = f_d * np.cos(phi_d) - f_l * np.sin(phi_l)
-        out_L[k] = f_l * np.cos(phi_l) + f_d * np.sin(phi_d)
+        v2_d = vy * vy + vz_d * vz_d
+        v2_l = vy * vy + vz_l * vz_l
+        v2_m = vy * vy + vz_m * vz_m
+        f_d = 0.5 * rho * v2_d * B * _interp(alpha_s + alpha[k] + np.arctan2(vz_d, vy), grid, cd)
+        f_l = 0.5 * rho * v2_l * B * _interp(alpha_s + alpha[k] + np.arctan2(vz_l, vy), grid, cl)
+        out_M[k] = 0.5 * rho * v2_m * B * B * _interp(alpha_s + alpha[k] + np.arctan2(vz_m, vy), grid, cm)
+        inv_d = 1.0 / np.sqrt(v2_d)
+        inv_l = 1.0 / np.sqrt(v2_l)
+        out_D[k] = f_d * vy * inv_d - f_l * vz_l * inv_l
+        out_L[k] = f_l * vy * inv_l + f_d * vz_d * inv_d
 
 
 @numba.njit(cache=True)
