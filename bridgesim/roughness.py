@@ -105,10 +105,21 @@ class RoadSurface:
         return cls(x0, dx, y_lines, z, z.copy(), road_class="flat")
 
 
-@numba.njit(cache=True)
-def road_point(x, y, x0, dx, y_lines, height, slope):
-    """(height, slope) at one point: linear in x on the grid, linear in y between lines,
-    held at the edges."""
+@numba.njit(cache=True, inline="always")
+def _line_below(y, y_lines, hint):
+    """j with y_lines[j] < y <= y_lines[j + 1] (-1 or n - 1 beyond the outer lines).
+
+    ``hint`` is tried first: a wheel stays between the same two lines for thousands of
+    steps, so the search is almost never needed."""
+    if 0 <= hint < y_lines.size - 1 and y_lines[hint] < y <= y_lines[hint + 1]:
+        return hint
+    return np.searchsorted(y_lines, y) - 1
+
+
+@numba.njit(cache=True, inline="always")  # a call per wheel per step: inlined, 3x cheaper
+def road_point_near(x, y, line_hint, x0, dx, y_lines, height, slope):
+    """(height, slope, line) at one point: linear in x on the grid, linear in y between
+    lines, held at the edges; ``line`` is the line below y, the hint for the next call."""
     n_lines, n_x = height.shape
     fx = (x - x0) / dx
     i = int(np.floor(fx))
@@ -118,10 +129,12 @@ def road_point(x, y, x0, dx, y_lines, height, slope):
         i, tx = n_x - 2, 1.0
     else:
         tx = fx - i
+    line = 0
     if n_lines == 1:
         j, j1, ty = 0, 0, 0.0
     else:
-        j = np.searchsorted(y_lines, y) - 1
+        j = _line_below(y, y_lines, line_hint)
+        line = j
         if j < 0:
             j, ty = 0, 0.0
         elif j >= n_lines - 1:
@@ -133,7 +146,14 @@ def road_point(x, y, x0, dx, y_lines, height, slope):
     r1 = height[j1, i] * (1 - tx) + height[j1, i + 1] * tx
     s0 = slope[j, i] * (1 - tx) + slope[j, i + 1] * tx
     s1 = slope[j1, i] * (1 - tx) + slope[j1, i + 1] * tx
-    return r0 * (1 - ty) + r1 * ty, s0 * (1 - ty) + s1 * ty
+    return r0 * (1 - ty) + r1 * ty, s0 * (1 - ty) + s1 * ty, line
+
+
+@numba.njit(cache=True)
+def road_point(x, y, x0, dx, y_lines, height, slope):
+    """(height, slope) at one point (see :func:`road_point_near`)."""
+    r, s, _ = road_point_near(x, y, -1, x0, dx, y_lines, height, slope)
+    return r, s
 
 
 @numba.njit(cache=True)
