@@ -15,11 +15,15 @@ implicit equations are solved by a partitioned fixed-point iteration: for a tria
 ``q_{n+1}`` every vehicle is solved exactly (its effective matrix inverse is precomputed
 at entry), the tyre forces and the quasi-steady aerodynamic forces (non-linear, with the
 trial deck motion) are projected onto the modes, and the diagonal modal equations give the
-next trial; iteration stops when the largest change is below ``tolerance`` relative to the
-largest modal coordinate. Because the vehicles' mass is small next to the bridge's modal
-mass at the structural step, each iteration contracts the error by about 1e-3, so 2-4
-iterations reach 1e-10. A step that does not converge in ``max_iterations`` stops the run
-with the time named.
+next trial; iteration stops when the estimated remaining error (the last change, or
+``change * rho / (1 - rho)`` once two changes give the contraction rate rho) is below
+``tolerance`` relative to the largest modal coordinate. Because the vehicles' mass is
+small next to the bridge's modal mass at the structural step, each iteration contracts the
+error by about 5e-4 (measured on Case 3), so 2 iterations reach 1e-10. A step that does not
+converge in ``max_iterations`` stops the run with the time named.
+
+Deck motion under the wheels and tyre loads go through the stations: see
+:func:`advance_kernel`.
 
 Vehicle kinematics: SUMO gives front-bumper position and speed every traffic step; the
 solver runs one traffic step behind and interpolates both with cubic Hermite polynomials
@@ -41,7 +45,7 @@ import numpy as np
 
 from . import parameters as P
 from .aero import linearised_forces, quasi_steady_forces
-from .roughness import road_point as _road
+from .roughness import road_point_near as _road
 from .traffic import TrafficFrame as Frame
 
 NDOF_MAX = 14
@@ -149,33 +153,89 @@ def _aero_forces(aero_mode, linearised, U, u, w, hd, pd, al, ald, rho, B, offs, 
             M[k] -= M0[k]
 
 
+@numba.njit(cache=True, inline="always")
+def _element_basis(x, xs, basis):
+    """Element k of the stations holding x and the weights of its end values, in place.
+
+    ``basis`` gets the cubic Hermite weights of (h_k, h'_k, h_k+1, h'_k+1) for the deck
+    height (0:4) and for its x-slope (4:8), the linear weights of (alpha_k, alpha_k+1)
+    (8:10) and 1/length (10). Off the stations every weight is zero: the deck does not
+    move there. Returns (k, on_stations).
+    """
+    if x < xs[0] or x > xs[-1]:
+        for c in range(basis.size):
+            basis[c] = 0.0
+        return 0, False
+    k = np.searchsorted(xs, x, side="right") - 1
+    if k > xs.size - 2:
+        k = xs.size - 2
+    if k < 0:
+        k = 0
+    length = xs[k + 1] - xs[k]
+    xi = (x - xs[k]) / length
+    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
+    basis[0], basis[1], basis[2], basis[3] = n0, n1, n2, n3
+    basis[4], basis[5], basis[6], basis[7] = d0, d1, d2, d3
+    basis[8], basis[9], basis[10] = 1.0 - xi, xi, 1.0 / length
+    return k, True
+
+
+@numba.njit(cache=True, inline="always")
+def _wheel_weights(basis, y, wb):
+    """Weights of the station fields (h, h', alpha) giving the deck height under a wheel at
+    lateral offset y and its x-slope: Phi = phi_h - y phi_alpha (wb[0:6] height, wb[6:11] slope)."""
+    wb[0], wb[1], wb[2], wb[3] = basis[0], basis[1], basis[2], basis[3]
+    wb[4], wb[5] = -y * basis[8], -y * basis[9]
+    wb[6], wb[7], wb[8], wb[9] = basis[4], basis[5], basis[6], basis[7]
+    wb[10] = -y * basis[10]
+
+
+@numba.njit(cache=True, inline="always")
+def _deck_height(k, wb, H, G, A):
+    return wb[0] * H[k] + wb[1] * G[k] + wb[2] * H[k + 1] + wb[3] * G[k + 1] + wb[4] * A[k] + wb[5] * A[k + 1]
+
+
+@numba.njit(cache=True, inline="always")
+def _deck_slope(k, wb, H, G, A):
+    return (wb[6] * H[k] + wb[7] * G[k] + wb[8] * H[k + 1] + wb[9] * G[k + 1]
+            + wb[10] * (A[k + 1] - A[k]))
+
+
 @numba.njit(cache=True, error_model="numpy")
 def advance_kernel(
     n_sub, dt, dt_traffic, t_start,
     # bridge
-    omega, zeta, q, qd, qdd, xs, sh, sdh, sa, vmodes,
+    omega, zeta, q, qd, qdd, xs, Sh, ShT, Sg, SgT, mh_s, Sa, SaT, ma_s,
     # aerodynamics
-    aero_mode, linearised, U, wind_u, wind_w, dt_wind, wind_t0, Wh, mh, Wp, mp, Wa, ma, wweights,
+    aero_mode, linearised, U, wind_u, wind_w, dt_wind, wind_t0, Wh, WhT, mh, Wp, WpT, mp, Wa, WaT, ma, wweights,
     rho, B, offs, alpha_s, grid, cd, cl, cm, c0, c1, D0, L0, M0,
     # vehicles
-    active, force_only, ndof, nw, Ainv, Zw, Mv, Cv, gv, wdof, behind, left, kt, ct, fstat, dsign,
+    active, force_only, ndof, nw, PT, RT, cg, AwT, Zw, wdof, behind, left, kt, ct, fstat, dsign,
     x0, v0, x1, v1, y0, y1, u, ud, ua, fc_last, on_deck_last, deck_length,
     # road
-    road_x0, road_dx, y_lines, rheight, rslope,
+    road_x0, road_dx, y_lines, rheight, rslope, wline,
     # envelopes and records
-    Eh, Ep, Ea, emode_h, emode_p, emode_a, env_min, env_max,
+    EhT, EpT, EaT, emode_h, emode_p, emode_a, env_min, env_max,
     fc_min_ratio, acc_peak, acc_dofs, lift_steps,
     tol, max_iter, q_limit,
     # scratch
-    wphi, wdphi, wr0, ws0, wv,
+    wk, wb, wr0, ws0,
 ):
     """Advance the coupled system by ``n_sub`` steps of ``dt`` (one traffic step).
+
+    Deck motion under the wheels and tyre loads on the modes both go through the station
+    fields: the trial state is expanded once into (h, h', alpha) at the stations, each
+    wheel reads its element's end values with Hermite weights, and each tyre force is
+    lumped back onto the same end values (the transpose), which the station shapes then
+    project onto the modes. That costs O(stations x modes) + O(wheels) per pass instead
+    of O(wheels x modes); it is the same interpolation, so the same discrete equations.
 
     Returns (status, substep, iterations_max). Arrays are updated in place.
     """
     nm = omega.size
     nv = active.size
     nwind = wweights.size
+    ns = xs.size
     a0 = 4.0 / (dt * dt)
     a1 = 2.0 / dt
     kb = omega * omega + a0 + a1 * 2.0 * zeta * omega
@@ -183,6 +243,8 @@ def advance_kernel(
     qd_new = np.empty(nm)
     rhs_b = np.empty(nm)
     Q = np.empty(nm)
+    Qacc = np.empty(max(nm, 1))
+    env_acc = np.empty(env_min.shape[1])
     hw = np.empty(nwind)
     pw = np.empty(nwind)
     aw = np.empty(nwind)
@@ -200,32 +262,32 @@ def advance_kernel(
     D = np.empty(nwind)
     L = np.empty(nwind)
     M = np.empty(nwind)
-    rhs_v = np.empty((nv, NDOF_MAX))
-    u_new = np.empty((nv, NDOF_MAX))
+    # station fields: trial state, start-of-step state and rate, lumped tyre loads
+    Hs, Gs, As = np.empty(ns), np.empty(ns), np.empty(ns)
+    H0, G0, A0 = np.empty(ns), np.empty(ns), np.empty(ns)
+    Hd0, Gd0, Ad0 = np.empty(ns), np.empty(ns), np.empty(ns)
+    FH, FG, FA = np.empty(ns), np.empty(ns), np.empty(ns)
+    upred = np.empty((nv, NDOF_MAX))
     fc = np.empty((nv, NWHEEL_MAX))
     gw = np.zeros((nv, NWHEEL_MAX))
     w0 = np.zeros((nv, NWHEEL_MAX))
     wz0 = np.zeros((nv, NWHEEL_MAX))
     wzd0 = np.zeros((nv, NWHEEL_MAX))
+    vel = np.zeros(nv)
     on_deck = np.zeros(nv, dtype=np.bool_)
-    nvm = vmodes.size
-    ahv, ahd, aav, aad = np.empty(nvm), np.empty(nvm), np.empty(nvm), np.empty(nvm)
-    qv = np.empty(nvm)
-    qv0 = np.empty(nvm)
-    qdv0 = np.empty(nvm)
-    Qv = np.empty(nvm)
+    basis = np.empty(11)
     r_w = np.empty(NWHEEL_MAX)
     rd_w = np.empty(NWHEEL_MAX)
-    tmp = np.empty(NDOF_MAX)
     va = np.empty(NDOF_MAX)
     vc = np.empty(NDOF_MAX)
+    n_active = 0
+    for i in range(nv):
+        if active[i]:
+            n_active += 1
     it_max = 0
     for s in range(n_sub):
         t = t_start + (s + 1) * dt
         tau = (s + 1) / n_sub
-        for jj in range(nvm):
-            qv0[jj] = q[vmodes[jj]]
-            qdv0[jj] = qd[vmodes[jj]]
         # wind at this time (linear in time between samples; records are periodic)
         if aero_mode != 0:
             ft = (t - wind_t0) / dt_wind
@@ -240,12 +302,19 @@ def advance_kernel(
                 ww[k] = turbulence * (wind_w[k, i0] * (1 - fr) + wind_w[k, i1] * fr)
             # deck motion at the wind points at the start of the step (each mode has its
             # own components: the compressed shape matrices skip the zero ones)
-            _project(Wh, mh, q, hw0)
-            _project(Wp, mp, q, pw0)
-            _project(Wa, ma, q, aw0)
-            _project(Wh, mh, qd, hdw0)
-            _project(Wp, mp, qd, pdw0)
-            _project(Wa, ma, qd, adw0)
+            _project(WhT, mh, q, hw0)
+            _project(WpT, mp, q, pw0)
+            _project(WaT, ma, q, aw0)
+            _project(WhT, mh, qd, hdw0)
+            _project(WpT, mp, qd, pdw0)
+            _project(WaT, ma, qd, adw0)
+        if n_active > 0:
+            _project(ShT, mh_s, q, H0)
+            _project(SgT, mh_s, q, G0)
+            _project(SaT, ma_s, q, A0)
+            _project(ShT, mh_s, qd, Hd0)
+            _project(SgT, mh_s, qd, Gd0)
+            _project(SaT, ma_s, qd, Ad0)
         # vehicle kinematics and wheel geometry at this substep
         h00 = 2 * tau**3 - 3 * tau**2 + 1
         h10 = tau**3 - 2 * tau**2 + tau
@@ -259,62 +328,58 @@ def advance_kernel(
             if not active[i]:
                 continue
             xf = h00 * x0[i] + h10 * dt_traffic * v0[i] + h01 * x1[i] + h11 * dt_traffic * v1[i]
-            vf = g00 * x0[i] + g10 * v0[i] + g01 * x1[i] + g11 * v1[i]
+            vel[i] = g00 * x0[i] + g10 * v0[i] + g01 * x1[i] + g11 * v1[i]
             yv = (1 - tau) * y0[i] + tau * y1[i]
             deck = False
             on = False
+            k = 0
             for w in range(nw[i]):
                 xw = xf - dsign[i] * behind[i, w]
                 yw = yv + dsign[i] * left[i, w]
-                r0, s0 = _road(xw, yw, road_x0, road_dx, y_lines, rheight, rslope)
+                r0, s0, line = _road(xw, yw, wline[i, w], road_x0, road_dx, y_lines, rheight, rslope)
+                wline[i, w] = line
                 wr0[i, w] = r0
                 ws0[i, w] = s0
-                wv[i, w] = vf
-                # the left and right wheels of an axle are at one x: one Hermite evaluation
+                # the left and right wheels of an axle are at one x: one element search
                 if w == 0 or behind[i, w] != behind[i, w - 1]:
-                    on = _axle_shapes(xw, xs, sh, sdh, sa, ahv, ahd, aav, aad)
-                _combine(yw, ahv, ahd, aav, aad, wphi[i, w], wdphi[i, w])
+                    k, on = _element_basis(xw, xs, basis)
+                wk[i, w] = k
+                _wheel_weights(basis, yw, wb[i, w])
                 deck = deck or (on and xw >= 0.0 and xw <= deck_length)
+                wz0[i, w] = _deck_height(k, wb[i, w], H0, G0, A0)
+                wzd0[i, w] = _deck_height(k, wb[i, w], Hd0, Gd0, Ad0)
             on_deck[i] = deck
-            # the part of the vehicle's Newmark right-hand side that does not change in iterations
+            # the vehicle's Newmark state without the tyre forces of this step:
+            # u_pred = A^-1 (g + M va + C vc) = cg + PT^T va + RT^T vc
             n = ndof[i]
             for c in range(n):
                 va[c] = a0 * u[i, c] + 4.0 / dt * ud[i, c] + ua[i, c]
                 vc[c] = a1 * u[i, c] + ud[i, c]
             for r in range(n):
-                acc = gv[i, r]
-                for c in range(n):
-                    acc += Mv[i, r, c] * va[c] + Cv[i, r, c] * vc[c]
-                rhs_v[i, r] = acc
+                upred[i, r] = cg[i, r]
+            for c in range(n):
+                pc = PT[i, c]
+                rc = RT[i, c]
+                vac = va[c]
+                vcc = vc[c]
+                for r in range(n):
+                    upred[i, r] += pc[r] * vac + rc[r] * vcc
             for w in range(nw[i]):
-                d = wdof[i, w]
-                acc = 0.0
-                for c in range(n):
-                    acc += Ainv[i, d, c] * rhs_v[i, c]
-                w0[i, w] = acc
-                z0 = 0.0
-                zd0 = 0.0
-                for jj in range(nvm):
-                    z0 += wphi[i, w, jj] * qv0[jj]
-                    zd0 += wphi[i, w, jj] * qdv0[jj]
-                wz0[i, w] = z0
-                wzd0[i, w] = zd0
+                w0[i, w] = upred[i, wdof[i, w]]
         # bridge
         for j in range(nm):
             rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
             q_new[j] = q[j] + dt * qd[j] + 0.25 * dt * dt * qdd[j]
         converged = False
+        change_prev = np.inf
         for it in range(max_iter):
             for j in range(nm):
                 qd_new[j] = a1 * (q_new[j] - q[j]) - qd[j]
                 Q[j] = 0.0
-            for jj in range(nvm):
-                qv[jj] = q_new[vmodes[jj]]
-                Qv[jj] = 0.0
             if aero_mode != 0:
-                _project(Wh, mh, q_new, hw)
-                _project(Wp, mp, q_new, pw)
-                _project(Wa, ma, q_new, aw)
+                _project(WhT, mh, q_new, hw)
+                _project(WpT, mp, q_new, pw)
+                _project(WaT, ma, q_new, aw)
                 for k in range(nwind):  # Newmark: the rate follows from the displacement
                     hdw[k] = a1 * (hw[k] - hw0[k]) - hdw0[k]
                     pdw[k] = a1 * (pw[k] - pw0[k]) - pdw0[k]
@@ -325,13 +390,20 @@ def advance_kernel(
                     L[k] *= wweights[k]
                     D[k] *= wweights[k]
                     M[k] *= wweights[k]
-                _accumulate(Wh, mh, L, Q)
-                _accumulate(Wp, mp, D, Q)
-                _accumulate(Wa, ma, M, Q)
+                _accumulate(Wh, mh, L, Q, Qacc)
+                _accumulate(Wp, mp, D, Q, Qacc)
+                _accumulate(Wa, ma, M, Q, Qacc)
+            if n_active > 0:
+                _project(ShT, mh_s, q_new, Hs)
+                _project(SgT, mh_s, q_new, Gs)
+                _project(SaT, ma_s, q_new, As)
+                for k in range(ns):
+                    FH[k] = 0.0
+                    FG[k] = 0.0
+                    FA[k] = 0.0
             for i in range(nv):
                 if not active[i]:
                     continue
-                n = ndof[i]
                 if force_only[i]:
                     for w in range(nw[i]):
                         fc[i, w] = fstat[i, w]
@@ -339,14 +411,12 @@ def advance_kernel(
                     # wheel road inputs with the trial deck motion; the deck rate follows
                     # from the displacement by Newmark's relation
                     for w in range(nw[i]):
-                        zd = 0.0
-                        zs = 0.0
-                        for jj in range(nvm):
-                            zd += wphi[i, w, jj] * qv[jj]
-                            zs += wdphi[i, w, jj] * qv[jj]
+                        k = wk[i, w]
+                        zd = _deck_height(k, wb[i, w], Hs, Gs, As)
+                        zs = _deck_slope(k, wb[i, w], Hs, Gs, As)
                         zdd = a1 * (zd - wz0[i, w]) - wzd0[i, w]
                         r_w[w] = wr0[i, w] + zd
-                        rd_w[w] = wv[i, w] * (ws0[i, w] + zs) + zdd
+                        rd_w[w] = vel[i] * (ws0[i, w] + zs) + zdd
                         gw[i, w] = kt[i, w] * r_w[w] + ct[i, w] * rd_w[w]
                     # wheel displacements only: w = w0 + Z (kt r + ct r'), Z the wheel rows and
                     # columns of the vehicle's effective inverse (the full state after convergence)
@@ -357,12 +427,21 @@ def advance_kernel(
                         d = wdof[i, w]
                         wdot = a1 * (acc - u[i, d]) - ud[i, d]
                         fc[i, w] = kt[i, w] * (r_w[w] - acc) + ct[i, w] * (rd_w[w] - wdot)
+                # the tyre forces push the deck down: lumped onto the element's end values
                 for w in range(nw[i]):
                     f = fc[i, w]
-                    for jj in range(nvm):
-                        Qv[jj] -= wphi[i, w, jj] * f
-            for jj in range(nvm):
-                Q[vmodes[jj]] += Qv[jj]
+                    k = wk[i, w]
+                    b_ = wb[i, w]
+                    FH[k] -= b_[0] * f
+                    FG[k] -= b_[1] * f
+                    FH[k + 1] -= b_[2] * f
+                    FG[k + 1] -= b_[3] * f
+                    FA[k] -= b_[4] * f
+                    FA[k + 1] -= b_[5] * f
+            if n_active > 0:
+                _accumulate(Sh, mh_s, FH, Q, Qacc)
+                _accumulate(Sg, mh_s, FG, Q, Qacc)
+                _accumulate(Sa, ma_s, FA, Q, Qacc)
             change = 0.0
             scale = 0.0
             for j in range(nm):
@@ -375,7 +454,16 @@ def advance_kernel(
                 q_new[j] = qn
             if it + 1 > it_max:
                 it_max = it + 1
-            if change <= tol * scale:
+            # a-posteriori error of a linearly contracting fixed point: with the contraction
+            # rho estimated from two successive changes, the distance to the solution is at
+            # most change * rho / (1 - rho) (rho ~ 5e-4 here, so this saves the pass that
+            # would only confirm the previous one)
+            remaining = change
+            if it > 0 and change < change_prev:
+                contraction = change / change_prev  # (not ``rho``: that is the air density here)
+                remaining = change * contraction / (1.0 - contraction)
+            change_prev = change
+            if remaining <= tol * scale:
                 converged = True
                 break
         if not converged:
@@ -393,21 +481,19 @@ def advance_kernel(
                 continue
             n = ndof[i]
             if not force_only[i]:
-                for r_ in range(n):
-                    tmp[r_] = rhs_v[i, r_]
+                # u_new = u_pred + A^-1 B_t g_w (the wheel columns of the effective inverse)
                 for w in range(nw[i]):
-                    tmp[wdof[i, w]] += gw[i, w]
+                    col = AwT[i, w]
+                    g_ = gw[i, w]
+                    for r_ in range(n):
+                        upred[i, r_] += col[r_] * g_
                 for r_ in range(n):
-                    acc = 0.0
-                    for c in range(n):
-                        acc += Ainv[i, r_, c] * tmp[c]
-                    u_new[i, r_] = acc
-                for r_ in range(n):
-                    ua_new = a0 * (u_new[i, r_] - u[i, r_]) - 4.0 / dt * ud[i, r_] - ua[i, r_]
-                    ud[i, r_] = a1 * (u_new[i, r_] - u[i, r_]) - ud[i, r_]
+                    un = upred[i, r_]
+                    ua_new = a0 * (un - u[i, r_]) - 4.0 / dt * ud[i, r_] - ua[i, r_]
+                    ud[i, r_] = a1 * (un - u[i, r_]) - ud[i, r_]
                     ua[i, r_] = ua_new
-                    u[i, r_] = u_new[i, r_]
-                    if not np.isfinite(u[i, r_]):
+                    u[i, r_] = un
+                    if not np.isfinite(un):
                         return DIVERGED, s, it_max
             for w in range(nw[i]):
                 fc_last[i, w] = fc[i, w]
@@ -427,42 +513,59 @@ def advance_kernel(
                     if a_abs > acc_peak[i, kk]:
                         acc_peak[i, kk] = a_abs
         # envelopes from the full-rate state
-        _envelope(Eh, emode_h, q, env_min[0], env_max[0])
-        _envelope(Ep, emode_p, q, env_min[1], env_max[1])
-        _envelope(Ea, emode_a, q, env_min[2], env_max[2])
+        _envelope(EhT, emode_h, q, env_min[0], env_max[0], env_acc)
+        _envelope(EpT, emode_p, q, env_min[1], env_max[1], env_acc)
+        _envelope(EaT, emode_a, q, env_min[2], env_max[2], env_acc)
     return OK, n_sub, it_max
 
 
+# The three helpers below loop with the point (or grid) index innermost over contiguous
+# memory and without a reduction in that loop, so LLVM vectorises them while every sum is
+# still formed in the same order as a plain dot product (results do not depend on the SIMD
+# width of the machine).
 @numba.njit(cache=True, inline="always")
-def _project(W, modes, q, out):
-    """out = W q[modes] for a compressed shape matrix W (points, len(modes))."""
-    for k in range(W.shape[0]):
-        acc = 0.0
-        for jj in range(modes.size):
-            acc += W[k, jj] * q[modes[jj]]
-        out[k] = acc
-
-
-@numba.njit(cache=True, inline="always")
-def _accumulate(W, modes, f, Q):
-    """Q[modes] += W^T f."""
+def _project(WT, modes, q, out):
+    """out = W q[modes] for a compressed shape matrix stored transposed, WT (len(modes), points)."""
+    for k in range(out.size):
+        out[k] = 0.0
     for jj in range(modes.size):
-        acc = 0.0
-        for k in range(W.shape[0]):
-            acc += W[k, jj] * f[k]
-        Q[modes[jj]] += acc
+        qj = q[modes[jj]]
+        row = WT[jj]
+        for k in range(out.size):
+            out[k] += row[k] * qj
+
+
+@numba.njit(cache=True, inline="always")
+def _accumulate(W, modes, f, Q, acc):
+    """Q[modes] += W^T f, for W (points, len(modes)); ``acc`` is scratch of at least len(modes)."""
+    nm = modes.size
+    for jj in range(nm):
+        acc[jj] = 0.0
+    for k in range(W.shape[0]):
+        fk = f[k]
+        row = W[k]
+        for jj in range(nm):
+            acc[jj] += row[jj] * fk
+    for jj in range(nm):
+        Q[modes[jj]] += acc[jj]
 
 
 @numba.njit(cache=True)
-def _envelope(E, modes, q, lo, hi):
-    for g in range(E.shape[0]):
-        acc = 0.0
-        for jj in range(modes.size):
-            acc += E[g, jj] * q[modes[jj]]
-        if acc < lo[g]:
-            lo[g] = acc
-        if acc > hi[g]:
-            hi[g] = acc
+def _envelope(ET, modes, q, lo, hi, acc):
+    """Running min/max of the response ET^T q[modes] at the envelope grid (ET: modes x grid)."""
+    ng = lo.size
+    for g in range(ng):
+        acc[g] = 0.0
+    for jj in range(modes.size):
+        qj = q[modes[jj]]
+        row = ET[jj]
+        for g in range(ng):
+            acc[g] += row[g] * qj
+    for g in range(ng):
+        if acc[g] < lo[g]:
+            lo[g] = acc[g]
+        if acc[g] > hi[g]:
+            hi[g] = acc[g]
 
 
 # ---------------------------------------------------------------------------------------
@@ -484,6 +587,10 @@ class Fleet:
         self.nw = np.zeros(c, dtype=np.int64)
         self.Ainv = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.Zw = np.zeros((c, NWHEEL_MAX, NWHEEL_MAX))  # wheel rows/columns of Ainv
+        self.PT = np.zeros((c, NDOF_MAX, NDOF_MAX))  # (Ainv M)^T
+        self.RT = np.zeros((c, NDOF_MAX, NDOF_MAX))  # (Ainv C)^T
+        self.cg = np.zeros((c, NDOF_MAX))  # Ainv g
+        self.AwT = np.zeros((c, NWHEEL_MAX, NDOF_MAX))  # wheel columns of Ainv, as rows
         self.M = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.C = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.g = np.zeros((c, NDOF_MAX))
@@ -611,13 +718,23 @@ class CoupledRun:
         # station shapes of just those modes, contiguous, for the kernel's wheel loop
         self.sh_v, self.sdh_v, self.sa_v = (np.ascontiguousarray(arr[:, self.vmodes])
                                             for arr in (model.h, model.dh, model.alpha))
+        # the station shapes the kernel expands the deck state with and lumps tyre loads
+        # onto: (stations, modes) and transposed, each for the modes with such content only
+        has_h = np.any(model.h != 0, axis=0) | np.any(model.dh != 0, axis=0)
+        self.station_h_modes = np.flatnonzero(has_h).astype(np.int64)
+        self.station_a_modes = np.flatnonzero(np.any(model.alpha != 0, axis=0)).astype(np.int64)
+        self.station_shapes_kernel = []
+        for arr, modes in ((model.h, self.station_h_modes), (model.dh, self.station_h_modes),
+                           (model.alpha, self.station_a_modes)):
+            sub = arr[:, modes]
+            self.station_shapes_kernel += [np.ascontiguousarray(sub), np.ascontiguousarray(sub.T)]
         self.fleet = Fleet(capacity, n_ids)
-        # wheel shapes of the modes with vertical or torsional content only, contiguous
-        self.wphi = np.zeros((capacity, NWHEEL_MAX, max(self.vmodes.size, 1)))
-        self.wdphi = np.zeros_like(self.wphi)
+        # per-wheel scratch of the kernel: element, weights, road height and slope, road line
+        self.wk = np.zeros((capacity, NWHEEL_MAX), dtype=np.int64)
+        self.wb = np.zeros((capacity, NWHEEL_MAX, 11))
         self.wr0 = np.zeros((capacity, NWHEEL_MAX))
         self.ws0 = np.zeros_like(self.wr0)
-        self.wv = np.zeros_like(self.wr0)
+        self.wline = np.zeros((capacity, NWHEEL_MAX), dtype=np.int64)
         self.iterations_max = 0
         self._setup_aero()
         self._setup_envelopes(envelope_x if envelope_x is not None else np.linspace(model.x[0], model.x[-1], 2))
@@ -638,7 +755,7 @@ class CoupledRun:
             self.aero_mode = AERO_OFF
             x = np.array([self.model.x[0], self.model.x[-1]])
             self.Wh = self.Wp = self.Wa = np.zeros((2, nm))
-            self.W_compressed = [(np.zeros((2, 0)), np.zeros(0, dtype=np.int64))] * 3
+            self.W_compressed = [(np.zeros((2, 0)), np.zeros((0, 2)), np.zeros(0, dtype=np.int64))] * 3
             self.wweights = np.zeros(2)
             self.wind_u = self.wind_w = np.zeros((2, 2))
             self.dt_wind, self.U = 1.0, 1.0
@@ -657,7 +774,7 @@ class CoupledRun:
         self.W_compressed = []
         for W in (self.Wh, self.Wp, self.Wa):
             modes = np.flatnonzero(np.any(W != 0, axis=0)).astype(np.int64)
-            self.W_compressed.append((np.ascontiguousarray(W[:, modes]), modes))
+            self.W_compressed.append((np.ascontiguousarray(W[:, modes]), np.ascontiguousarray(W[:, modes].T), modes))
         self.wweights = trapezoid_weights(self.wind.x)
         self.wind_u, self.wind_w = self.wind.u, self.wind.w
         self.dt_wind, self.U = self.wind.dt, float(self.wind.mean_speed)
@@ -677,7 +794,7 @@ class CoupledRun:
         for comp in (h, p, a):
             modes = np.flatnonzero(np.any(comp != 0, axis=0)).astype(np.int64)
             self.env_modes.append(modes)
-            self.env_shapes.append(np.ascontiguousarray(comp[:, modes]))
+            self.env_shapes.append(np.ascontiguousarray(comp[:, modes].T))  # (modes, grid)
         self.env_min = np.full((3, self.envelope_x.size), np.inf)
         self.env_max = np.full((3, self.envelope_x.size), -np.inf)
 
@@ -722,9 +839,9 @@ class CoupledRun:
         f = self.fleet
         if not f.free:  # rare: double the pool and the per-slot scratch arrays
             self.fleet = f = f.grown()
-            for name in ("wphi", "wdphi", "wr0", "ws0", "wv"):
+            for name in ("wk", "wb", "wr0", "ws0", "wline"):
                 old = getattr(self, name)
-                new = np.zeros((f.capacity,) + old.shape[1:])
+                new = np.zeros((f.capacity,) + old.shape[1:], dtype=old.dtype)
                 new[:old.shape[0]] = old
                 setattr(self, name, new)
         slot = f.free.pop()
@@ -761,11 +878,22 @@ class CoupledRun:
         f.C[slot] = 0.0
         f.Ainv[slot] = 0.0
         f.M[slot, :n, :n], f.C[slot, :n, :n] = M, m.C  # K enters only through Ainv
-        f.Ainv[slot, :n, :n] = np.linalg.inv(A)
+        Ainv = np.linalg.inv(A)
+        f.Ainv[slot, :n, :n] = Ainv
         f.Zw[slot] = 0.0
-        f.Zw[slot, :nw, :nw] = f.Ainv[slot][np.ix_(m.wheel_dof, m.wheel_dof)]
+        f.Zw[slot, :nw, :nw] = Ainv[np.ix_(m.wheel_dof, m.wheel_dof)]
         f.g[slot] = 0.0
         f.g[slot, :n] = g
+        # the kernel's Newmark operators: u_new = A^-1 g + (A^-1 M) va + (A^-1 C) vc + A^-1 B_t g_w,
+        # stored column-major per vehicle so the kernel's loops run over contiguous rows
+        f.PT[slot] = 0.0
+        f.RT[slot] = 0.0
+        f.cg[slot] = 0.0
+        f.AwT[slot] = 0.0
+        f.PT[slot, :n, :n] = (Ainv @ M).T
+        f.RT[slot, :n, :n] = (Ainv @ m.C).T
+        f.cg[slot, :n] = Ainv @ g
+        f.AwT[slot, :nw, :n] = Ainv[:, m.wheel_dof].T
         f.wdof[slot, :nw] = m.wheel_dof
         f.behind[slot, :nw] = m.wheel_behind_front
         f.left[slot, :nw] = m.wheel_left_offset
@@ -928,20 +1056,21 @@ class CoupledRun:
         s = self.settings
         status, sub, its = advance_kernel(
             self.n_sub, s.dt, self.dt_traffic, self.t,
-            self.model.omega, self.model.zeta, self.q, self.qd, self.qdd, self.xs, self.sh_v, self.sdh_v, self.sa_v,
-            self.vmodes,
+            self.model.omega, self.model.zeta, self.q, self.qd, self.qdd, self.xs,
+            *self.station_shapes_kernel[0:4], self.station_h_modes, *self.station_shapes_kernel[4:6],
+            self.station_a_modes,
             self.aero_mode, s.linearised_aero, self.U, self.wind_u, self.wind_w, self.dt_wind, self.wind_t0,
             *self.W_compressed[0], *self.W_compressed[1], *self.W_compressed[2], self.wweights, self.rho, self.B,
             self.offs, self.alpha_s,
             self.grid, self.cd, self.cl, self.cm, self.c0, self.c1, self.D0, self.L0, self.M0,
-            f.active, f.force_only, f.ndof, f.nw, f.Ainv, f.Zw, f.M, f.C, f.g, f.wdof, f.behind, f.left, f.kt, f.ct,
+            f.active, f.force_only, f.ndof, f.nw, f.PT, f.RT, f.cg, f.AwT, f.Zw, f.wdof, f.behind, f.left, f.kt, f.ct,
             f.fstat, f.dsign, f.x0, f.v0, f.x1, f.v1, f.y0, f.y1, f.u, f.ud, f.ua, f.fc_last, f.on_deck,
             self.deck_length,
-            self.road.x0, self.road.dx, self.road.y_lines, self.road.height, self.road.slope,
+            self.road.x0, self.road.dx, self.road.y_lines, self.road.height, self.road.slope, self.wline,
             self.env_shapes[0], self.env_shapes[1], self.env_shapes[2], self.env_modes[0], self.env_modes[1],
             self.env_modes[2], self.env_min, self.env_max, f.fc_min_ratio, f.acc_peak, self.acc_dofs, f.lift_steps,
             s.tolerance, s.max_iterations, self.q_limit,
-            self.wphi, self.wdphi, self.wr0, self.ws0, self.wv,
+            self.wk, self.wb, self.wr0, self.ws0,
         )
         self.iterations_max = max(self.iterations_max, its)
         if status == NOT_CONVERGED:
