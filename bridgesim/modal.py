@@ -83,9 +83,11 @@ class ModalModel:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.x = np.asarray(self.x, dtype=float)
+        # the model owns writable, C-ordered copies: arrays read from Parquet are read-only
+        # views, and numba compiles (and caches) a separate kernel for every such variant
+        self.x = np.array(self.x, dtype=float)
         ns = self.x.size
-        self.f_hz = np.atleast_1d(np.asarray(self.f_hz, dtype=float))
+        self.f_hz = np.atleast_1d(np.array(self.f_hz, dtype=float))
         nm = self.f_hz.size
         self.zeta = np.broadcast_to(np.asarray(self.zeta, dtype=float), (nm,)).copy()
         self.m = np.broadcast_to(np.asarray(self.m, dtype=float), (ns,)).copy()
@@ -94,7 +96,8 @@ class ModalModel:
             value = getattr(self, name)
             if value is None:
                 continue
-            value = np.asarray(value, dtype=float).reshape(ns, -1) if np.size(value) else np.zeros((ns, nm))
+            value = np.array(np.asarray(value, dtype=float).reshape(ns, -1), order="C") if np.size(value) \
+                else np.zeros((ns, nm))
             if value.shape != (ns, nm):
                 raise ModalModelError(f"{name} has shape {value.shape}, expected (stations, modes) = {(ns, nm)}")
             setattr(self, name, value)

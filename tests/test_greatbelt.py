@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from bridgesim import greatbelt as G
+from bridgesim import modal
 from bridgesim import parameters as P
 
 
@@ -173,3 +174,21 @@ def test_static_deflection_under_main_span_load_modal_truncation(par, model):
     _, F = G.static_vertical(par, load)
     u_all = vals @ ((phi.T @ F) / (2 * np.pi * f_all) ** 2)
     np.testing.assert_allclose(u_all, u_direct, rtol=1e-8, atol=1e-8 * np.abs(u_direct).max())
+
+
+def test_disk_cached_model_is_the_built_model(tmp_path):
+    """The on-disk copy gives back exactly the model that build() computes (Parquet keeps
+    float64 exactly), and a damaged cache file is rebuilt rather than trusted."""
+    built = G.build_cached(n_modes=12, cache_dir=tmp_path)
+    (path,) = tmp_path.glob("greatbelt-12-*.parquet")
+    again = G.build_cached(n_modes=12, cache_dir=tmp_path)
+    for name in ("x", "f_hz", "zeta", "h", "p", "alpha", "m", "I", "dh", "dp"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(built, name), err_msg=name)
+    assert again.kind == built.kind
+    path.write_bytes(b"not parquet")
+    rebuilt = G.build_cached(n_modes=12, cache_dir=tmp_path)
+    np.testing.assert_array_equal(rebuilt.h, built.h)
+    assert modal.load(path).n_modes == 12
+    # owned, writable, C-ordered arrays: the kernels see one type whatever the source
+    assert all(getattr(again, n).flags.writeable and getattr(again, n).flags.c_contiguous
+               for n in ("x", "h", "p", "alpha", "dh", "dp"))
