@@ -133,21 +133,24 @@ def _ar1_coefficients(f, x_sorted, decay, mean_speed):
 def _records_ar1(x_sorted, f, df, spectrum, phases, decay, mean_speed, n_samples):
     amplitude = np.sqrt(2 * spectrum * df)  # (Nf,), equal at every point (uniform U)
     rho = _ar1_coefficients(f, x_sorted, decay, mean_speed)
-    out = np.empty((x_sorted.size, n_samples))
-    z = np.exp(1j * phases[0])
-    for i in range(x_sorted.size):
-        if i > 0:
-            r = rho[i - 1]
-            z = r * z + np.sqrt(1 - r * r) * np.exp(1j * phases[i])
-        out[i] = _to_time(amplitude * z, n_samples)
-    return out
+    innovation = np.exp(1j * phases)
+    innovation[1:] *= np.sqrt(1 - rho * rho)
+    coef = np.empty((x_sorted.size, f.size), dtype=complex)
+    coef[0] = innovation[0]
+    for i in range(1, x_sorted.size):  # the recursion runs along the points
+        np.multiply(rho[i - 1], coef[i - 1], out=coef[i])
+        coef[i] += innovation[i]
+    coef *= amplitude
+    return _to_time(coef, n_samples)
 
 
 def _to_time(coefficients, n_samples):
-    """u(t_n) = Re sum_k c_k exp(2 pi i k n / N), k = 1..N/2-1, by one inverse real FFT."""
-    spec = np.zeros(n_samples // 2 + 1, dtype=complex)
-    spec[1:n_samples // 2] = coefficients
-    return np.fft.irfft(spec, n=n_samples) * (n_samples / 2)
+    """u(t_n) = Re sum_k c_k exp(2 pi i k n / N), k = 1..N/2-1, by one inverse real FFT per
+    row (all rows in one call: few interpreter round trips while SUMO may hold the lock)."""
+    coefficients = np.atleast_2d(coefficients)
+    spec = np.zeros((coefficients.shape[0], n_samples // 2 + 1), dtype=complex)
+    spec[:, 1:n_samples // 2] = coefficients
+    return np.fft.irfft(spec, n=n_samples, axis=1) * (n_samples / 2)
 
 
 def _records_cholesky(x_sorted, f, df, spectra_fn, phases, coherence, mean_speed, n_samples, chunk=256):
@@ -174,7 +177,7 @@ def _records_cholesky(x_sorted, f, df, spectra_fn, phases, coherence, mean_speed
                         "points (coincident points, or a function that is not positive definite)") from None
             raise
         coef[:, start:start + chunk] = np.sqrt(2 * df) * np.einsum("kij,jk->ik", factor, xi[:, start:start + chunk])
-    return np.stack([_to_time(coef[i], n_samples) for i in range(n_pts)])
+    return _to_time(coef, n_samples)
 
 
 def generate(x, mean_speed: float, duration_s: float, dt: float, rng: np.random.Generator,
