@@ -45,7 +45,7 @@ import numpy as np
 
 from . import parameters as P
 from .aero import linearised_forces, quasi_steady_forces
-from .roughness import road_point_near as _road
+from .roughness import road_bracket, road_point_bracketed
 from .traffic import TrafficFrame as Frame
 
 NDOF_MAX = 14
@@ -201,7 +201,8 @@ def _deck_slope(k, wb, H, G, A):
             + wb[10] * (A[k + 1] - A[k]))
 
 
-@numba.njit(cache=True, error_model="numpy")
+# nogil: SUMO may step in another thread meanwhile (bridgesim.traffic.SteppedAhead)
+@numba.njit(cache=True, error_model="numpy", nogil=True)
 def advance_kernel(
     n_sub, dt, dt_traffic, t_start,
     # bridge
@@ -333,16 +334,19 @@ def advance_kernel(
             deck = False
             on = False
             k = 0
+            ir, tr = 0, 0.0
             for w in range(nw[i]):
                 xw = xf - dsign[i] * behind[i, w]
                 yw = yv + dsign[i] * left[i, w]
-                r0, s0, line = _road(xw, yw, wline[i, w], road_x0, road_dx, y_lines, rheight, rslope)
+                # the left and right wheels of an axle are at one x: one road bracket and
+                # one element search serve both
+                if w == 0 or behind[i, w] != behind[i, w - 1]:
+                    ir, tr = road_bracket(xw, road_x0, road_dx, rheight.shape[1])
+                    k, on = _element_basis(xw, xs, basis)
+                r0, s0, line = road_point_bracketed(ir, tr, yw, wline[i, w], y_lines, rheight, rslope)
                 wline[i, w] = line
                 wr0[i, w] = r0
                 ws0[i, w] = s0
-                # the left and right wheels of an axle are at one x: one element search
-                if w == 0 or behind[i, w] != behind[i, w - 1]:
-                    k, on = _element_basis(xw, xs, basis)
                 wk[i, w] = k
                 _wheel_weights(basis, yw, wb[i, w])
                 deck = deck or (on and xw >= 0.0 and xw <= deck_length)
@@ -358,12 +362,11 @@ def advance_kernel(
             for r in range(n):
                 upred[i, r] = cg[i, r]
             for c in range(n):
-                pc = PT[i, c]
-                rc = RT[i, c]
+                base = c * n
                 vac = va[c]
                 vcc = vc[c]
                 for r in range(n):
-                    upred[i, r] += pc[r] * vac + rc[r] * vcc
+                    upred[i, r] += PT[i, base + r] * vac + RT[i, base + r] * vcc
             for w in range(nw[i]):
                 w0[i, w] = upred[i, wdof[i, w]]
         # bridge
@@ -423,7 +426,7 @@ def advance_kernel(
                     for w in range(nw[i]):
                         acc = w0[i, w]
                         for w2 in range(nw[i]):
-                            acc += Zw[i, w, w2] * gw[i, w2]
+                            acc += Zw[i, w * nw[i] + w2] * gw[i, w2]
                         d = wdof[i, w]
                         wdot = a1 * (acc - u[i, d]) - ud[i, d]
                         fc[i, w] = kt[i, w] * (r_w[w] - acc) + ct[i, w] * (rd_w[w] - wdot)
@@ -457,7 +460,10 @@ def advance_kernel(
             # a-posteriori error of a linearly contracting fixed point: with the contraction
             # rho estimated from two successive changes, the distance to the solution is at
             # most change * rho / (1 - rho) (rho ~ 5e-4 here, so this saves the pass that
-            # would only confirm the previous one)
+            # would only confirm the previous one). Accepting after one pass with the rate of
+            # an earlier step was tried and rejected: at tolerance 1e-8 it moved a 180 s
+            # Case 3 response by 5e-4 relative, far beyond what the tolerance promises, while
+            # this rule stays within 1e-8 of a 1e-13 solution; so every step measures its own.
             remaining = change
             if it > 0 and change < change_prev:
                 contraction = change / change_prev  # (not ``rho``: that is the air density here)
@@ -483,10 +489,10 @@ def advance_kernel(
             if not force_only[i]:
                 # u_new = u_pred + A^-1 B_t g_w (the wheel columns of the effective inverse)
                 for w in range(nw[i]):
-                    col = AwT[i, w]
+                    base = w * n
                     g_ = gw[i, w]
                     for r_ in range(n):
-                        upred[i, r_] += col[r_] * g_
+                        upred[i, r_] += AwT[i, base + r_] * g_
                 for r_ in range(n):
                     un = upred[i, r_]
                     ua_new = a0 * (un - u[i, r_]) - 4.0 / dt * ud[i, r_] - ua[i, r_]
@@ -586,11 +592,12 @@ class Fleet:
         self.ndof = np.zeros(c, dtype=np.int64)
         self.nw = np.zeros(c, dtype=np.int64)
         self.Ainv = np.zeros((c, NDOF_MAX, NDOF_MAX))
-        self.Zw = np.zeros((c, NWHEEL_MAX, NWHEEL_MAX))  # wheel rows/columns of Ainv
-        self.PT = np.zeros((c, NDOF_MAX, NDOF_MAX))  # (Ainv M)^T
-        self.RT = np.zeros((c, NDOF_MAX, NDOF_MAX))  # (Ainv C)^T
+        # packed per vehicle at its own size (see CoupledRun._enter)
+        self.Zw = np.zeros((c, NWHEEL_MAX * NWHEEL_MAX))  # wheel rows/columns of Ainv
+        self.PT = np.zeros((c, NDOF_MAX * NDOF_MAX))  # (Ainv M)^T
+        self.RT = np.zeros((c, NDOF_MAX * NDOF_MAX))  # (Ainv C)^T
         self.cg = np.zeros((c, NDOF_MAX))  # Ainv g
-        self.AwT = np.zeros((c, NWHEEL_MAX, NDOF_MAX))  # wheel columns of Ainv, as rows
+        self.AwT = np.zeros((c, NWHEEL_MAX * NDOF_MAX))  # wheel columns of Ainv, as rows
         self.M = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.C = np.zeros((c, NDOF_MAX, NDOF_MAX))
         self.g = np.zeros((c, NDOF_MAX))
@@ -881,19 +888,21 @@ class CoupledRun:
         Ainv = np.linalg.inv(A)
         f.Ainv[slot, :n, :n] = Ainv
         f.Zw[slot] = 0.0
-        f.Zw[slot, :nw, :nw] = Ainv[np.ix_(m.wheel_dof, m.wheel_dof)]
+        f.Zw[slot, :nw * nw] = Ainv[np.ix_(m.wheel_dof, m.wheel_dof)].ravel()
         f.g[slot] = 0.0
         f.g[slot, :n] = g
         # the kernel's Newmark operators: u_new = A^-1 g + (A^-1 M) va + (A^-1 C) vc + A^-1 B_t g_w,
-        # stored column-major per vehicle so the kernel's loops run over contiguous rows
+        # column-major and packed at the vehicle's own size (a car's 7 x 7 in 49 contiguous
+        # values, not spread over a 14 x 14 block), so the kernel's loops read contiguous
+        # memory and a step's vehicle data stays in cache beside the road
         f.PT[slot] = 0.0
         f.RT[slot] = 0.0
         f.cg[slot] = 0.0
         f.AwT[slot] = 0.0
-        f.PT[slot, :n, :n] = (Ainv @ M).T
-        f.RT[slot, :n, :n] = (Ainv @ m.C).T
+        f.PT[slot, :n * n] = (Ainv @ M).T.ravel()
+        f.RT[slot, :n * n] = (Ainv @ m.C).T.ravel()
         f.cg[slot, :n] = Ainv @ g
-        f.AwT[slot, :nw, :n] = Ainv[:, m.wheel_dof].T
+        f.AwT[slot, :nw * n] = Ainv[:, m.wheel_dof].T.ravel()
         f.wdof[slot, :nw] = m.wheel_dof
         f.behind[slot, :nw] = m.wheel_behind_front
         f.left[slot, :nw] = m.wheel_left_offset

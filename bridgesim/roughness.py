@@ -116,19 +116,24 @@ def _line_below(y, y_lines, hint):
     return np.searchsorted(y_lines, y) - 1
 
 
-@numba.njit(cache=True, inline="always")  # a call per wheel per step: inlined, 3x cheaper
-def road_point_near(x, y, line_hint, x0, dx, y_lines, height, slope):
-    """(height, slope, line) at one point: linear in x on the grid, linear in y between
-    lines, held at the edges; ``line`` is the line below y, the hint for the next call."""
-    n_lines, n_x = height.shape
+@numba.njit(cache=True, inline="always")
+def road_bracket(x, x0, dx, n_x):
+    """(i, tx): x lies at fraction tx between grid samples i and i + 1 (held at the ends).
+    Both wheels of an axle share it."""
     fx = (x - x0) / dx
     i = int(np.floor(fx))
     if i < 0:
-        i, tx = 0, 0.0
-    elif i >= n_x - 1:
-        i, tx = n_x - 2, 1.0
-    else:
-        tx = fx - i
+        return 0, 0.0
+    if i >= n_x - 1:
+        return n_x - 2, 1.0
+    return i, fx - i
+
+
+@numba.njit(cache=True, inline="always")
+def road_point_bracketed(i, tx, y, line_hint, y_lines, height, slope):
+    """(height, slope, line) at grid bracket (i, tx) and lateral position y: linear in y
+    between lines, held beyond the outer ones; ``line`` is the hint for the next call."""
+    n_lines = height.shape[0]
     line = 0
     if n_lines == 1:
         j, j1, ty = 0, 0, 0.0
@@ -151,8 +156,10 @@ def road_point_near(x, y, line_hint, x0, dx, y_lines, height, slope):
 
 @numba.njit(cache=True)
 def road_point(x, y, x0, dx, y_lines, height, slope):
-    """(height, slope) at one point (see :func:`road_point_near`)."""
-    r, s, _ = road_point_near(x, y, -1, x0, dx, y_lines, height, slope)
+    """(height, slope) at one point: linear in x on the grid, linear in y between lines,
+    held at the edges (the kernel calls the two halves itself, with a line hint)."""
+    i, tx = road_bracket(x, x0, dx, height.shape[1])
+    r, s, _ = road_point_bracketed(i, tx, y, -1, y_lines, height, slope)
     return r, s
 
 
