@@ -291,6 +291,9 @@ class SolverConfig(_Section):
     vehicle_model: Literal["dynamic", "moving_force"] = "dynamic"
     #: initial size of the vehicle pool; it doubles when full (the deck window holds ~100-200)
     vehicle_capacity: Annotated[int, Field(ge=1, le=100_000)] = 256
+    #: SUMO in a thread of its own, one step ahead of the solver (same results): "auto" uses
+    #: it when there are two cores per concurrent run (bridgesim.study.traffic_thread_wanted)
+    traffic_thread: Literal["auto", "on", "off"] = "auto"
 
 
 class OutputConfig(_Section):

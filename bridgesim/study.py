@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import subprocess
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -29,13 +30,17 @@ from .config import Scenario, ScenarioError, realisation_seeds
 from .results import PART_NAME, TableWriter, partition_dir, run_complete, save_model
 
 SCENARIOS = ("W", "T", "WT")
+#: turbulence components the deck forces use: the 2-D quasi-steady section sees the
+#: along-wind u and vertical w only (the v phases are still drawn, so u and w are the
+#: same records whether v is generated or not)
+AERO_COMPONENTS = ("u", "w")
 
 
 @functools.lru_cache(maxsize=4)
 def _default_bridge(n_modes: int):
-    from .greatbelt import build
+    from .greatbelt import build_cached
 
-    return build(n_modes=n_modes)
+    return build_cached(n_modes=n_modes)
 
 
 def bridge_model(scenario: Scenario):
@@ -136,21 +141,40 @@ def _empty_frame(t: float):
     return TrafficFrame(t=t, vehicle_id=z, vclass=z, direction=z, lane=z, y=e, x=e, speed=e)
 
 
-def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, progress: bool = False) -> dict:
+def traffic_thread_wanted(setting: str, concurrent_runs: int = 1) -> bool:
+    """Whether SUMO gets a thread of its own (``solver.traffic_thread``).
+
+    ``auto``: yes when the process may use at least two cores per concurrent run; a study
+    with a worker per core gains nothing from it (the cores are already busy).
+    """
+    if setting != "auto":
+        return setting == "on"
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return cores >= 2 * max(int(concurrent_runs), 1)
+
+
+def run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, progress: bool = False,
+                    concurrent_runs: int = 1) -> dict:
     """Run one realisation of scenario ``name`` and write its partitions under ``out_dir``.
 
     BLAS runs single-threaded meanwhile, so results do not depend on the machine's cores.
+    ``concurrent_runs``: how many runs share the machine (for ``solver.traffic_thread = auto``).
     """
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
-        return _run_realisation(scenario, name, realisation, out_dir, progress)
+        return _run_realisation(scenario, name, realisation, out_dir, progress,
+                                traffic_thread_wanted(scenario.solver.traffic_thread, concurrent_runs))
 
 
-def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, progress: bool) -> dict:
+def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, progress: bool,
+                     threaded: bool) -> dict:
     from .coupling import CoupledRun, SolverSettings, AERO_FULL, AERO_OFF
     from .roughness import RoadSurface, default_track_lines, generate as generate_road
-    from .traffic import TrafficSession
+    from .traffic import SteppedAhead, TrafficSession
     from .turbulence import generate as generate_wind
 
     wall0 = time.perf_counter()
@@ -158,68 +182,77 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
     sc = scenario
     seeds = realisation_seeds(sc.seed, realisation).spawn(5)
     _, wind_seq, traffic_seq, road_seq, vehicle_seq = seeds
-    model = bridge_model(sc)
     run_up, duration = sc.solver.run_up_s, sc.duration_s
     total = run_up + duration
-    timing = dict(wind=0.0, road=0.0, traffic=0.0, sync=0.0, solve=0.0, output=0.0)
-
-    t0 = time.perf_counter()
-    wind = aero = None
-    if pl.has_wind:
-        x_wind = np.linspace(0.0, P.DECK_LENGTH_M, sc.turbulence.n_points)
-        n_wind = int(np.ceil(total / sc.turbulence.dt_s)) + 2
-        n_wind += n_wind % 2
-        wind = generate_wind(x_wind, pl.mean_speed, n_wind * sc.turbulence.dt_s, sc.turbulence.dt_s,
-                             np.random.default_rng(wind_seq), sc.turbulence.parameters(), method=sc.turbulence.method)
-        aero = aerodynamics(sc)
-    timing["wind"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    margin = sc.traffic.entry_margin_m + 30.0
-    if pl.has_traffic and sc.road.enabled:
-        road = generate_road(-margin, P.DECK_LENGTH_M + margin, np.random.default_rng(road_seq), sc.road.road_class,
-                             default_track_lines(), sc.road.dx_m, tuple(sc.road.band_cycles_per_m),
-                             contact_length_m=sc.road.contact_length_m)
-    else:
-        road = RoadSurface.flat(-margin, P.DECK_LENGTH_M + margin)
-    timing["road"] = time.perf_counter() - t0
-
-    settings = SolverSettings(dt=sc.solver.dt_s, tolerance=sc.solver.tolerance, max_iterations=sc.solver.max_iterations,
-                              aero_mode=AERO_FULL if pl.has_wind else AERO_OFF,
-                              linearised_aero=sc.aero.linearised, moving_force=sc.solver.vehicle_model == "moving_force",
-                              min_steps_per_period=sc.solver.min_steps_per_period)
-    session = None
+    # seconds per part; with the traffic thread, ``traffic`` is SUMO's own time (it overlaps
+    # the set-up and the solve) and ``traffic_wait`` the time the solver waited for a frame
+    timing = dict(setup=0.0, wind=0.0, road=0.0, traffic=0.0, traffic_wait=0.0, sync=0.0, solve=0.0, output=0.0)
+    session = traffic = writers = None
     n_ids = 1
-    if pl.has_traffic:
-        session = TrafficSession.from_scenario(sc.model_copy(update={"duration_s": total}), pl.speed_limit_kmh,
-                                               traffic_seq, read_accel=False)
-        n_ids = max(len(session.demand), 1)
-    run = CoupledRun(model, settings, sc.traffic.dt_s, vehicle_models(sc) if pl.has_traffic else [], road,
-                     wind=wind, aero=aero, n_ids=n_ids, rng=np.random.default_rng(vehicle_seq),
-                     unsprung_rel_sd=sc.vehicles.unsprung_mass_rel_sd,
-                     suspension_rel_sd=sc.vehicles.suspension_rel_sd, t0=-run_up,
-                     envelope_x=_grid(sc.output.envelope_spacing_m), station_x=_grid(sc.output.station_spacing_m),
-                     capacity=sc.solver.vehicle_capacity)
-    run.wind_t0 = -run_up
-
-    writers = _open_writers(out_dir, sc, name, realisation, model)
-    modal_rows = _ModalRows(writers["modal"], model.n_modes)
-    n_steps = int(round(total / sc.traffic.dt_s))
-    out_every = int(round(sc.output.dt_s / sc.traffic.dt_s))
-    veh_every = int(round(sc.output.vehicle_dt_s / sc.traffic.dt_s))
-    n_run_up = int(round(run_up / sc.traffic.dt_s))
     try:
-        if session is not None:
+        if pl.has_traffic:
+            session = TrafficSession.from_scenario(sc.model_copy(update={"duration_s": total}), pl.speed_limit_kmh,
+                                                   traffic_seq, read_accel=False)
+            n_ids = max(len(session.demand), 1)
+            traffic = SteppedAhead(session, threaded)
+            traffic.start()  # with the thread, SUMO's warm-up runs while the rest is set up
+        model = bridge_model(sc)
+
+        t0 = time.perf_counter()
+        wind = aero = None
+        if pl.has_wind:
+            x_wind = np.linspace(0.0, P.DECK_LENGTH_M, sc.turbulence.n_points)
+            n_wind = int(np.ceil(total / sc.turbulence.dt_s)) + 2
+            n_wind += n_wind % 2
+            wind = generate_wind(x_wind, pl.mean_speed, n_wind * sc.turbulence.dt_s, sc.turbulence.dt_s,
+                                 np.random.default_rng(wind_seq), sc.turbulence.parameters(),
+                                 method=sc.turbulence.method, components=AERO_COMPONENTS)
+            aero = aerodynamics(sc)
+        timing["wind"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        margin = sc.traffic.entry_margin_m + 30.0
+        if pl.has_traffic and sc.road.enabled:
+            road = generate_road(-margin, P.DECK_LENGTH_M + margin, np.random.default_rng(road_seq), sc.road.road_class,
+                                 default_track_lines(), sc.road.dx_m, tuple(sc.road.band_cycles_per_m),
+                                 contact_length_m=sc.road.contact_length_m)
+        else:
+            road = RoadSurface.flat(-margin, P.DECK_LENGTH_M + margin)
+        timing["road"] = time.perf_counter() - t0
+
+        settings = SolverSettings(dt=sc.solver.dt_s, tolerance=sc.solver.tolerance,
+                                  max_iterations=sc.solver.max_iterations,
+                                  aero_mode=AERO_FULL if pl.has_wind else AERO_OFF,
+                                  linearised_aero=sc.aero.linearised,
+                                  moving_force=sc.solver.vehicle_model == "moving_force",
+                                  min_steps_per_period=sc.solver.min_steps_per_period)
+        run = CoupledRun(model, settings, sc.traffic.dt_s, vehicle_models(sc) if pl.has_traffic else [], road,
+                         wind=wind, aero=aero, n_ids=n_ids, rng=np.random.default_rng(vehicle_seq),
+                         unsprung_rel_sd=sc.vehicles.unsprung_mass_rel_sd,
+                         suspension_rel_sd=sc.vehicles.suspension_rel_sd, t0=-run_up,
+                         envelope_x=_grid(sc.output.envelope_spacing_m), station_x=_grid(sc.output.station_spacing_m),
+                         capacity=sc.solver.vehicle_capacity)
+        run.wind_t0 = -run_up
+
+        writers = _open_writers(out_dir, sc, name, realisation, model)
+        modal_rows = _ModalRows(writers["modal"], model.n_modes)
+        station_rows = _StationRows(writers["stations"], run)
+        n_steps = int(round(total / sc.traffic.dt_s))
+        out_every = int(round(sc.output.dt_s / sc.traffic.dt_s))
+        veh_every = int(round(sc.output.vehicle_dt_s / sc.traffic.dt_s))
+        n_run_up = int(round(run_up / sc.traffic.dt_s))
+        if traffic is not None:
             t1 = time.perf_counter()
-            session.start()
-            prev = session.frame()
-            timing["traffic"] += time.perf_counter() - t1
+            prev = traffic.frame()
+            timing["traffic_wait"] += time.perf_counter() - t1
+            traffic.request_step()
         else:
             prev = _empty_frame(0.0)
         run.static_initialise(prev)
         if n_run_up == 0:
             run.reset_records()
-            _write_step(writers, modal_rows, run, 0.0, write_vehicles=sc.output.vehicles)
+            _write_step(writers, modal_rows, station_rows, run, 0.0, write_vehicles=sc.output.vehicles)
+        timing["setup"] = time.perf_counter() - wall0  # wall time before the first step
         bar = None
         if progress:
             from tqdm import tqdm
@@ -227,21 +260,27 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
             bar = tqdm(total=n_steps, desc=f"case {sc.case} {name} r{realisation}", unit="step", mininterval=1.0,
                        disable=None)
         for k in range(1, n_steps + 1):
+            # With the traffic thread, SUMO computes frame k + 1 while the kernel integrates
+            # step k; everything else here runs while that thread is idle (so the
+            # interpreter is not contended and SUMO's console redirection never catches
+            # this thread's output).
             t1 = time.perf_counter()
-            nxt = session.step() if session is not None else _empty_frame(k * sc.traffic.dt_s)
+            nxt = traffic.next_frame() if traffic is not None else _empty_frame(k * sc.traffic.dt_s)
             t2 = time.perf_counter()
             run.sync(prev, nxt)
             t3 = time.perf_counter()
+            if traffic is not None and k < n_steps:
+                traffic.request_step()
             run.advance()
             t4 = time.perf_counter()
-            timing["traffic"] += t2 - t1
+            timing["traffic_wait"] += t2 - t1
             timing["sync"] += t3 - t2
             timing["solve"] += t4 - t3
             if k == n_run_up:
                 run.reset_records()
             rec = k - n_run_up
             if rec >= 0 and rec % out_every == 0:
-                _write_step(writers, modal_rows, run, rec * sc.traffic.dt_s,
+                _write_step(writers, modal_rows, station_rows, run, rec * sc.traffic.dt_s,
                             write_vehicles=sc.output.vehicles and rec % veh_every == 0)
             timing["output"] += time.perf_counter() - t4
             prev = nxt
@@ -251,9 +290,12 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
             bar.close()
         run.retire_all()
         stats = session.stats if session is not None else None
-        if session is not None:
-            session.close()
+        if traffic is not None:
+            traffic.close()
+            timing["traffic"] = traffic.busy_s
+            traffic = None
         modal_rows.flush()
+        station_rows.flush()
         _write_summary(writers, run)
         wall = time.perf_counter() - wall0
         n_vehicles = int(sum(np.count_nonzero(~np.isnan(r["t_enter"])) for r in run.retired))
@@ -270,13 +312,13 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
         writers["runs"].append(**record)
         for key in ("modal", "stations", "envelopes", "vehicles", "vehicle_summary", "runs"):
             writers[key].close()  # runs last: its presence marks the run complete
-        return {**record, "timing": timing, "case": sc.case, "scenario": name, "realisation": realisation,
-                "midspan": _midspan_extremes(run)}
+        return {**record, "timing": timing, "traffic_thread": threaded and session is not None, "case": sc.case,
+                "scenario": name, "realisation": realisation, "midspan": _midspan_extremes(run)}
     except BaseException:
-        for w in writers.values():
+        for w in (writers or {}).values():
             w.abort()
-        if session is not None:
-            session.close()
+        if traffic is not None:
+            traffic.close()
         raise
 
 
@@ -351,12 +393,41 @@ class _ModalRows:
             self.rows = []
 
 
-def _write_step(writers, modal_rows, run, t, write_vehicles):
+class _StationRows:
+    """Buffers the station response (h, p, alpha and their accelerations at every output
+    station) as blocks of steps, written a thousand steps at a time: one table append per
+    step cost more than computing the rows."""
+
+    def __init__(self, writer, run, block=1000):
+        self.writer, self.block = writer, block
+        self.x = run.station_x
+        self.shapes = np.vstack(run.station_shapes)  # (3 stations, modes): h, p, alpha rows
+        self.t = np.empty(block)
+        self.values = np.empty((block, 2, self.shapes.shape[0]))  # displacement, acceleration
+        self.n = 0
+
+    def add(self, t, q, qdd):
+        self.t[self.n] = t
+        self.values[self.n] = (self.shapes @ np.stack((q, qdd), axis=1)).T
+        self.n += 1
+        if self.n == self.block:
+            self.flush()
+
+    def flush(self):
+        if self.n == 0:
+            return
+        ns, n = self.x.size, self.n
+        v = self.values[:n].reshape(n, 2, 3, ns)
+        cols = {name: v[:, kind, comp].ravel() for kind, suffix in ((0, ""), (1, "_acc"))
+                for comp, name in ((0, "h" + suffix), (1, "p" + suffix), (2, "alpha" + suffix))}
+        self.writer.append(t=np.repeat(self.t[:n], ns), x=np.tile(self.x, n), **cols)
+        self.n = 0
+
+
+def _write_step(writers, modal_rows, station_rows, run, t, write_vehicles):
     q, qd, qdd = run.q, run.qd, run.qdd
     modal_rows.add(t, q, qd, qdd)
-    h, p, a = run.station_shapes
-    writers["stations"].append(t=t, x=run.station_x, h=h @ q, p=p @ q, alpha=a @ q, h_acc=h @ qdd, p_acc=p @ qdd,
-                               alpha_acc=a @ qdd)
+    station_rows.add(t, q, qdd)
     if write_vehicles:
         f = run.fleet
         slots = np.flatnonzero(f.active & f.on_deck)
@@ -409,9 +480,9 @@ def parse_realisations(text: str | None, default_count: int) -> list[int]:
 
 
 def _task(args):
-    scenario_json, name, realisation, out_dir = args
+    scenario_json, name, realisation, out_dir, workers = args
     sc = Scenario.model_validate_json(scenario_json)
-    return run_realisation(sc, name, realisation, out_dir, progress=False)
+    return run_realisation(sc, name, realisation, out_dir, progress=False, concurrent_runs=workers)
 
 
 def run_study(scenarios: list[Scenario], names, realisations, out_dir, workers: int = 1, resume: bool = True,
@@ -429,7 +500,7 @@ def run_study(scenarios: list[Scenario], names, realisations, out_dir, workers: 
                 plan(sc, name, r)
                 if resume and run_complete(out_dir, sc.case, name, r):
                     continue
-                tasks.append((sc.model_dump_json(), name, r, str(out_dir)))
+                tasks.append((sc.model_dump_json(), name, r, str(out_dir), workers))
     results = []
     if workers <= 1 or len(tasks) <= 1:
         for t in tasks:

@@ -24,6 +24,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -467,3 +468,92 @@ class TrafficSession:
         for _ in range(n):
             yield self.step()
 
+
+
+class SteppedAhead:
+    """A TrafficSession stepped in a thread of its own, one step ahead of its consumer.
+
+    The coupled solver needs frame k + 1 only after it has integrated up to step k, and its
+    kernel releases the GIL; so SUMO's step k + 1 and the integration of step k can run on
+    two cores, and SUMO's warm-up can run while the solver sets up. Every libsumo call goes
+    through the one thread (libsumo is not documented as safe to call from several). The
+    frames, and therefore the results, are the same as when stepping in line:
+    ``threaded=False`` does exactly that, with the same interface.
+
+    Use: :meth:`start` (returns at once when threaded), :meth:`frame` (the first frame,
+    once started), then per step :meth:`request_step` (returns at once) and
+    :meth:`next_frame` (waits for it); :meth:`close` at the end or on failure.
+    ``busy_s`` is the time spent in libsumo and frame assembly, wherever it ran.
+    """
+
+    def __init__(self, session: TrafficSession, threaded: bool):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.session = session
+        self.threaded = bool(threaded)
+        self.busy_s = 0.0
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sumo") if threaded else None
+        self._pending = None
+        self._switch_interval = None
+        if threaded:
+            # libsumo holds the interpreter lock through each call; by default the waiting
+            # thread gets it back only after 5 ms. 0.5 ms hands it over after about one SUMO
+            # step, so the solver's own Python (set-up, sync, output) is not starved.
+            self._switch_interval = sys.getswitchinterval()
+            sys.setswitchinterval(min(self._switch_interval, P.TRAFFIC_THREAD_SWITCH_INTERVAL_S))
+
+    def _timed(self, fn):
+        t0 = time.perf_counter()
+        try:
+            return fn()
+        finally:
+            self.busy_s += time.perf_counter() - t0
+
+    def _begin(self, fn) -> None:
+        """Run fn in the thread (collected by _finish), or now when in line."""
+        self._finish()
+        if self._pool is None:
+            self._pending = self._timed(fn)
+        else:
+            self._pending = self._pool.submit(self._timed, fn)
+
+    def _finish(self):
+        pending, self._pending = self._pending, None
+        if self._pool is not None and pending is not None:
+            return pending.result()
+        return pending
+
+    def start(self) -> "SteppedAhead":
+        self._begin(self.session.start)
+        return self
+
+    def frame(self) -> TrafficFrame:
+        self._finish()
+        self._begin(self.session.frame)
+        return self._finish()
+
+    def request_step(self) -> None:
+        """Begin the next step (in line: it is taken by next_frame)."""
+        if self._pool is not None:
+            self._begin(self.session.step)
+
+    def next_frame(self) -> TrafficFrame:
+        """The frame after the next step (waits for a requested step to finish)."""
+        if self._pending is None:
+            self._begin(self.session.step)
+        return self._finish()
+
+    def close(self) -> None:
+        try:
+            pending, self._pending = self._pending, None
+            if self._pool is not None and pending is not None:
+                pending.exception()  # a failure elsewhere: let the step finish first
+            self._begin(self.session.close)
+            self._finish()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
+            if self._switch_interval is not None:
+                sys.setswitchinterval(self._switch_interval)
+                self._switch_interval = None

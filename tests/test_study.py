@@ -64,9 +64,11 @@ def test_scenarios_are_the_parts_of_wt(smoke_out):
 
 
 def test_same_seed_same_parquet_values(tmp_path):
-    sc = load_scenario(SMOKE, overrides={"duration_s": 5.0, "solver": {"run_up_s": 2.0}})
-    for d in ("a", "b"):
-        run_realisation(sc, "WT", 0, tmp_path / d)
+    """One seed, one set of numbers: also whether SUMO stepped in its own thread or in line."""
+    for d, thread in (("a", "on"), ("b", "off")):
+        sc = load_scenario(SMOKE, overrides={"duration_s": 5.0, "solver": {"run_up_s": 2.0, "traffic_thread": thread}})
+        res = run_realisation(sc, "WT", 0, tmp_path / d)
+        assert res["traffic_thread"] == (thread == "on")
     for table in ("modal", "stations", "vehicles", "envelopes", "vehicle_summary"):
         a, b = read_table(tmp_path / "a", table), read_table(tmp_path / "b", table)
         pd.testing.assert_frame_equal(a, b, check_exact=True)
@@ -106,6 +108,39 @@ def test_interrupted_run_leaves_no_complete_partition(tmp_path, monkeypatch):
         run_realisation(sc, "W", 0, tmp_path)
     assert not list(tmp_path.rglob("*.parquet")) and not list(tmp_path.rglob("*.tmp"))
     assert not run_complete(tmp_path, 3, "W", 0)
+
+
+def test_failure_while_sumo_steps_ahead_closes_the_session(tmp_path, monkeypatch):
+    """The solver fails while the traffic thread is mid-step: the run leaves nothing
+    complete-looking and libsumo is closed (the next run can open its own)."""
+    from bridgesim import coupling
+
+    calls = {"n": 0}
+    original = coupling.CoupledRun.advance
+
+    def failing(self):
+        calls["n"] += 1
+        if calls["n"] == 15:
+            raise coupling.DivergenceError("injected failure")
+        return original(self)
+
+    monkeypatch.setattr(coupling.CoupledRun, "advance", failing)
+    sc = load_scenario(SMOKE, overrides={"duration_s": 3.0, "solver": {"run_up_s": 0.0, "traffic_thread": "on"}})
+    with pytest.raises(coupling.DivergenceError, match="injected"):
+        run_realisation(sc, "T", 0, tmp_path / "a")
+    assert not run_complete(tmp_path / "a", 3, "T", 0)
+    monkeypatch.setattr(coupling.CoupledRun, "advance", original)
+    assert run_realisation(sc, "T", 0, tmp_path / "b")["n_vehicles"] > 0
+
+
+def test_traffic_thread_setting(monkeypatch):
+    from bridgesim import study
+
+    monkeypatch.setattr(study.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    assert study.traffic_thread_wanted("auto", 1) and not study.traffic_thread_wanted("auto", 2)
+    assert study.traffic_thread_wanted("on", 2) and not study.traffic_thread_wanted("off", 1)
+    with pytest.raises(ScenarioError, match="traffic_thread"):
+        load_scenario(SMOKE, overrides={"solver": {"traffic_thread": "maybe"}})
 
 
 def test_study_resumes_by_skipping_complete_runs(tmp_path):
