@@ -4,14 +4,17 @@ Measures, each in a fresh process (so peak memory is the run's own):
 
 1. SUMO alone: the same TrafficSession (demand, seed, warm-up, lane-change model) stepped
    for run-up + duration, reading the deck window every step exactly as the coupled run does;
-2. the coupled WT realisation (Case 3 by default): wall time, real-time factor, the time in
-   each part (wind generation, road generation, traffic, vehicle sync, coupled solve with
-   aerodynamics, output), peak memory;
-3. the W realisation of the same seed (no vehicles): its solve time is the aerodynamic and
+2. the coupled WT realisation (Case 3 by default) as a user runs it (``solver.traffic_thread
+   = auto``: SUMO in its own thread on a machine with two cores): wall time, real-time
+   factor, CPU time, the time in each part, peak memory;
+3. the same realisation with SUMO stepped in line (``traffic_thread = off``, what each run
+   of a study with a worker per core does): its wall time is the run's whole CPU cost;
+4. the W realisation of the same seed (no vehicles): its solve time is the aerodynamic and
    bridge share of the coupled solve.
 
-Prints ``ratio_to_sumo: X`` = coupled wall time / SUMO-alone wall time, both measured in
-this invocation. The numba kernels are compiled (and cached) by a warm-up run first.
+Prints ``ratio_to_sumo: X`` = coupled wall time (2) / SUMO-alone wall time (1), both
+measured in this invocation, and the in-line and CPU-time ratios beside it. The numba
+kernels are compiled (and cached) by a warm-up run first.
 
 Usage::
 
@@ -35,7 +38,10 @@ def child(mode: str, scenario: str, duration: float, out: str) -> dict:
     from bridgesim.study import plan, run_realisation
     from bridgesim.traffic import TrafficSession
 
-    sc = load_scenario(scenario, overrides={"duration_s": duration})
+    thread = "auto"
+    if mode == "WT-inline":
+        mode, thread = "WT", "off"
+    sc = load_scenario(scenario, overrides={"duration_s": duration, "solver": {"traffic_thread": thread}})
     if mode == "sumo":
         pl = plan(sc, "WT", 0)
         seeds = realisation_seeds(sc.seed, 0).spawn(5)
@@ -55,7 +61,7 @@ def child(mode: str, scenario: str, duration: float, out: str) -> dict:
     res = run_realisation(sc, mode, 0, out)
     wall = time.perf_counter() - t0
     return {"wall_s": wall, "timing": res["timing"], "n_vehicles": res["n_vehicles"], "U": res["U"],
-            "iterations_max": res["iterations_max"]}
+            "iterations_max": res["iterations_max"], "traffic_thread": res["traffic_thread"]}
 
 
 def spawn(mode, args, out):
@@ -76,7 +82,9 @@ def main() -> None:
     args = ap.parse_args()
     if args.child:
         res = child(args.child, args.scenario, args.duration, args.out)
-        res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        res["peak_rss_mb"] = usage.ru_maxrss / 1024
+        res["cpu_s"] = usage.ru_utime + usage.ru_stime  # the whole process, start-up included
         print(json.dumps(res))
         return
     import tempfile
@@ -85,22 +93,35 @@ def main() -> None:
         spawn("WT", argparse.Namespace(scenario=args.scenario, duration=5.0), tmp + "/warm")  # compile + cache
         sumo = spawn("sumo", args, tmp + "/s")
         wt = spawn("WT", args, tmp + "/wt")
+        inline = spawn("WT-inline", args, tmp + "/wt-inline")
         w = spawn("W", args, tmp + "/w")
     sim = args.duration
     print(f"one realisation: {Path(args.scenario).name}, WT, {sim:.0f} s recorded (+ run-up), "
           f"U = {wt['U']:.2f} m/s, {wt['n_vehicles']} vehicles on the deck")
     print(f"  SUMO alone (same demand and seed, window read every step): {sumo['wall_s']:7.2f} s "
           f"({sumo['mean_vehicles_in_window']:.0f} vehicles in the window), peak {sumo['peak_rss_mb']:.0f} MB")
-    print(f"  coupled WT:                                              {wt['wall_s']:7.2f} s, "
-          f"real-time factor {sim / wt['wall_s']:.1f}, peak {wt['peak_rss_mb']:.0f} MB")
-    total = sum(wt["timing"].values())
-    print("  time per part of the coupled run:")
+    mode = "SUMO in its own thread" if wt["traffic_thread"] else "SUMO in line (one core only?)"
+    print(f"  coupled WT ({mode}):{'':>{max(1, 26 - len(mode))}}{wt['wall_s']:7.2f} s, "
+          f"real-time factor {sim / wt['wall_s']:.1f}, CPU {wt['cpu_s']:.1f} s, peak {wt['peak_rss_mb']:.0f} MB")
+    print(f"  coupled WT, SUMO in line (as in a study, a worker per core): {inline['wall_s']:7.2f} s, "
+          f"CPU {inline['cpu_s']:.1f} s")
+    print("  time per part of the coupled run (traffic runs beside setup and solve when threaded;")
+    print("  setup = wall time before the first step, wind and road are inside it):")
     for part, seconds in wt["timing"].items():
-        print(f"    {part:8s} {seconds:7.2f} s  {100 * seconds / total:5.1f} %")
+        print(f"    {part:12s} {seconds:7.2f} s   (in line: {inline['timing'].get(part, float('nan')):6.2f} s)")
     print(f"  W alone (aerodynamics + bridge, no vehicles): solve {w['timing']['solve']:.2f} s, "
           f"wall {w['wall_s']:.2f} s, peak {w['peak_rss_mb']:.0f} MB")
     print(f"  largest fixed-point iteration count in a step: {wt['iterations_max']}")
-    print(f"ratio_to_sumo: {wt['wall_s'] / sumo['wall_s']:.2f}")
+    ratio = wt["wall_s"] / sumo["wall_s"]
+    print(f"  in-line wall / SUMO alone: {inline['wall_s'] / sumo['wall_s']:.2f}; "
+          f"CPU / SUMO-alone CPU: {wt['cpu_s'] / sumo['cpu_s']:.2f} (threaded), "
+          f"{inline['cpu_s'] / sumo['cpu_s']:.2f} (in line)")
+    print(f"ratio_to_sumo: {ratio:.2f}")
+    print(f"RESULT realisation_ratio_to_sumo {ratio:.2f}")
+    print(f"RESULT realisation_wall_s {wt['wall_s']:.2f}")
+    print(f"RESULT realisation_inline_ratio_to_sumo {inline['wall_s'] / sumo['wall_s']:.2f}")
+    print(f"RESULT realisation_real_time_factor {sim / wt['wall_s']:.1f}")
+    print(f"RESULT realisation_peak_mb {wt['peak_rss_mb']:.0f}")
 
 
 if __name__ == "__main__":

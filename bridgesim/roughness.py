@@ -223,12 +223,11 @@ def generate(x0: float, x1: float, rng: np.random.Generator, road_class: str = P
     if contact_length_m > 0:
         # moving average over the contact length: multiply by sinc(n L)
         coef *= np.sinc(n * contact_length_m)[None, :]
-    height = np.empty((y_lines.size, n_samples))
-    slope = np.empty_like(height)
-    for j in range(y_lines.size):
-        spec = np.zeros(n_samples // 2 + 1, dtype=complex)
-        spec[1:n_samples // 2] = coef[j]
-        height[j] = np.fft.irfft(spec, n=n_samples) * (n_samples / 2)
-        spec[1:n_samples // 2] = coef[j] * (2j * np.pi * n)
-        slope[j] = np.fft.irfft(spec, n=n_samples) * (n_samples / 2)
+    # every line in one inverse FFT call (few interpreter round trips: this runs while SUMO's
+    # thread may hold the lock)
+    spec = np.zeros((y_lines.size, n_samples // 2 + 1), dtype=complex)
+    spec[:, 1:n_samples // 2] = coef
+    height = np.fft.irfft(spec, n=n_samples, axis=1) * (n_samples / 2)
+    spec[:, 1:n_samples // 2] = coef * (2j * np.pi * n)
+    slope = np.fft.irfft(spec, n=n_samples, axis=1) * (n_samples / 2)
     return RoadSurface(x0=float(x0), dx=float(dx), y_lines=y_lines, height=height, slope=slope, road_class=road_class)

@@ -190,14 +190,6 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
     session = traffic = writers = None
     n_ids = 1
     try:
-        if pl.has_traffic:
-            session = TrafficSession.from_scenario(sc.model_copy(update={"duration_s": total}), pl.speed_limit_kmh,
-                                                   traffic_seq, read_accel=False)
-            n_ids = max(len(session.demand), 1)
-            traffic = SteppedAhead(session, threaded)
-            traffic.start()  # with the thread, SUMO's warm-up runs while the rest is set up
-        model = bridge_model(sc)
-
         t0 = time.perf_counter()
         wind = aero = None
         if pl.has_wind:
@@ -209,6 +201,16 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
                                  method=sc.turbulence.method, components=AERO_COMPONENTS)
             aero = aerodynamics(sc)
         timing["wind"] = time.perf_counter() - t0
+        if pl.has_traffic:
+            session = TrafficSession.from_scenario(sc.model_copy(update={"duration_s": total}), pl.speed_limit_kmh,
+                                                   traffic_seq, read_accel=False)
+            n_ids = max(len(session.demand), 1)
+            traffic = SteppedAhead(session, threaded)
+            # with the thread, SUMO's warm-up runs while the rest is set up; the wind comes
+            # first because its many small numpy calls would wait on libsumo's lock (1.3 s
+            # beside the warm-up against 0.15 s alone)
+            traffic.start()
+        model = bridge_model(sc)
 
         t0 = time.perf_counter()
         margin = sc.traffic.entry_margin_m + 30.0
