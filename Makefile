@@ -8,7 +8,7 @@ OUT     ?= results
 WORKERS ?= 2
 
 .PHONY: help setup network demo test smoke case1 case2 case3 study notebooks report bench \
-        bench-traffic bench-wind bench-realisation bench-scaling bench-study clean
+        bench-traffic bench-wind bench-solver bench-realisation bench-scaling bench-study clean
 
 help:
 	@echo "make demo     - set up and run a short Case 3 WT realisation on the default bridge"
@@ -73,7 +73,13 @@ bench-scaling: $(STAMP)
 bench-study: $(STAMP)
 	$(PY) benchmarks/bench_study.py --workers $(WORKERS)
 
-bench: bench-traffic bench-wind bench-realisation bench-scaling
+bench-solver: $(STAMP)
+	$(PY) benchmarks/bench_solver.py
+
+# every benchmark in turn, then one table of their headline figures
+bench: $(STAMP)
+	$(PY) benchmarks/run_all.py bench_traffic.py:--access bench_wind.py bench_solver.py bench_realisation.py \
+	    bench_scaling.py
 
 clean:
 	rm -rf $(VENV) sumo_net/build $(OUT) .pytest_cache

@@ -63,8 +63,10 @@ def main() -> None:
         return
     print(f"scaling of one WT realisation ({Path(args.scenario).name}, {args.duration:.0f} s + 10 s run-up each)")
     print(f"{'parameter':>22} {'value':>8} {'wall_s':>7} {'solve/sim-s':>11} {'sumo_s':>7} {'vehicles':>8} {'peak_MB':>8}")
+    rows = {}
     for name in args.sweep.split(","):
         key, values = SWEEPS[name]
+        rows[name] = []
         for v in values:
             dur = float(v) if name == "duration" else args.duration
             out = subprocess.run([sys.executable, __file__, "--child", key, json.dumps(v), "--duration", str(dur),
@@ -75,6 +77,31 @@ def main() -> None:
             r = json.loads(out.stdout.strip().splitlines()[-1])
             print(f"{key:>22} {v!s:>8} {r['wall_s']:7.1f} {r['solve_per_sim_s']:11.4f} {r['traffic_s']:7.1f} "
                   f"{r['n_vehicles']:8d} {r['peak_mb']:8.0f}")
+            rows[name].append((v, r))
+    summarise(rows)
+
+
+def summarise(rows: dict) -> None:
+    """Linearity in vehicles (least-squares fit of solver cost against vehicles, and its
+    worst relative residual) and memory growth with duration."""
+    import numpy as np
+
+    if len(rows.get("volume", [])) >= 3:
+        n = np.array([r["n_vehicles"] for _, r in rows["volume"]], dtype=float)
+        c = np.array([r["solve_per_sim_s"] for _, r in rows["volume"]])
+        slope, intercept = np.polyfit(n, c, 1)
+        worst = np.max(np.abs(np.polyval((slope, intercept), n) - c) / c)
+        print(f"  solver cost against vehicles on the deck: {1e3 * intercept:.2f} ms + {1e6 * slope:.1f} us x vehicles "
+              f"per simulated second; worst deviation from the line {100 * worst:.1f} %")
+        print(f"RESULT scaling_linear_in_vehicles_worst_deviation_pct {100 * worst:.1f}")
+    if len(rows.get("duration", [])) >= 2:
+        d = np.array([v for v, _ in rows["duration"]], dtype=float)
+        m = np.array([r["peak_mb"] for _, r in rows["duration"]])
+        c = np.array([r["solve_per_sim_s"] for _, r in rows["duration"]])
+        growth = np.polyfit(d, m, 1)[0] * 100
+        print(f"  peak memory grows {growth:.1f} MB per 100 s of duration ({m[0]:.0f} -> {m[-1]:.0f} MB over "
+              f"{d[0]:.0f} -> {d[-1]:.0f} s); solver cost per simulated second {c.min():.4f}-{c.max():.4f} s")
+        print(f"RESULT scaling_memory_mb_per_100s {growth:.1f}")
 
 
 if __name__ == "__main__":

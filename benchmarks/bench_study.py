@@ -48,6 +48,7 @@ def main() -> None:
     scale = (6 / args.realisations) * (600.0 / args.duration)
     if scale != 1.0:
         print(f"  linear extrapolation to the full study (6 x 600 s): {wall * scale / 60:.1f} min")
+    print(f"RESULT study_wall_min {wall * scale / 60:.1f}")
 
 
 if __name__ == "__main__":

@@ -87,6 +87,7 @@ def main() -> None:
                              capture_output=True, text=True, check=True)
         r = json.loads(out.stdout.strip().splitlines()[-1])
         print(f"{r['mode']:>14} {r['wall_s']:8.2f} {r['steps_per_s']:9.0f} {r['mean_vehicles_in_window']:14.1f}")
+        print(f"RESULT traffic_{r['mode']}_wall_s {r['wall_s']:.2f}")
 
 
 if __name__ == "__main__":

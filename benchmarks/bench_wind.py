@@ -51,6 +51,8 @@ def main() -> None:
     print(f"  cholesky (general path):         {t_chol:8.3f} s")
     print(f"  ratio cholesky / ar1:            {t_chol / t_ar1:8.1f}")
     print(f"  max |ar1 - cholesky|:            {diff:.2e} m/s")
+    print(f"RESULT wind_ar1_s {t_ar1:.3f}")
+    print(f"RESULT wind_cholesky_over_ar1 {t_chol / t_ar1:.1f}")
     print("  ar1 scaling with points:")
     for n in (50, 135, 250, 500):
         t, _ = timed(lambda: run("ar1", np.linspace(0, P.DECK_LENGTH_M, n)), args.repeat)
