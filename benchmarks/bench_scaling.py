@@ -3,7 +3,9 @@
 Each point is one WT realisation (Case 3 by default, realisation 0) in a fresh process,
 short by default (60 s recorded + 10 s run-up) so that the sweep takes minutes. Prints, per
 point: wall time, the solver's time per simulated second, the SUMO part, vehicles that
-crossed the deck and peak memory (``ru_maxrss``). Memory must stay flat with duration,
+crossed the deck, vehicles present in the dynamic model (mean over the steps: what the
+solver's cost follows; at high volume traffic slows and more are present per crossing)
+and peak memory (``ru_maxrss``). Memory must stay flat with duration,
 cost should grow linearly with vehicles and duration.
 
 Usage::
@@ -47,7 +49,8 @@ def child(key: str, value, duration: float, scenario: str) -> dict:
         wall = time.perf_counter() - t0
     sim = sc.duration_s + sc.solver.run_up_s
     return {"wall_s": wall, "solve_per_sim_s": res["timing"]["solve"] / sim, "traffic_s": res["timing"]["traffic"],
-            "n_vehicles": res["n_vehicles"], "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "n_vehicles": res["n_vehicles"], "mean_vehicles": res["mean_vehicles_in_model"],
+            "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
 def main() -> None:
@@ -62,8 +65,12 @@ def main() -> None:
         print(json.dumps(child(key, value, args.duration, args.scenario)))
         return
     print(f"scaling of one WT realisation ({Path(args.scenario).name}, {args.duration:.0f} s + 10 s run-up each)")
-    print(f"{'parameter':>22} {'value':>8} {'wall_s':>7} {'solve/sim-s':>11} {'sumo_s':>7} {'vehicles':>8} {'peak_MB':>8}")
+    print(f"{'parameter':>22} {'value':>8} {'wall_s':>7} {'solve/sim-s':>11} {'sumo_s':>7} {'crossed':>8} "
+          f"{'in model':>8} {'peak_MB':>8}")
     rows = {}
+    # compile (or load) the kernels once, so that no point pays for it
+    subprocess.run([sys.executable, __file__, "--child", "duration_s", "2.0", "--duration", "2.0",
+                    "--scenario", args.scenario], capture_output=True, text=True, check=True)
     for name in args.sweep.split(","):
         key, values = SWEEPS[name]
         rows[name] = []
@@ -76,7 +83,7 @@ def main() -> None:
                 continue
             r = json.loads(out.stdout.strip().splitlines()[-1])
             print(f"{key:>22} {v!s:>8} {r['wall_s']:7.1f} {r['solve_per_sim_s']:11.4f} {r['traffic_s']:7.1f} "
-                  f"{r['n_vehicles']:8d} {r['peak_mb']:8.0f}")
+                  f"{r['n_vehicles']:8d} {r['mean_vehicles']:8.1f} {r['peak_mb']:8.0f}")
             rows[name].append((v, r))
     summarise(rows)
 
@@ -87,12 +94,12 @@ def summarise(rows: dict) -> None:
     import numpy as np
 
     if len(rows.get("volume", [])) >= 3:
-        n = np.array([r["n_vehicles"] for _, r in rows["volume"]], dtype=float)
+        n = np.array([r["mean_vehicles"] for _, r in rows["volume"]], dtype=float)  # present, not crossed
         c = np.array([r["solve_per_sim_s"] for _, r in rows["volume"]])
         slope, intercept = np.polyfit(n, c, 1)
         worst = np.max(np.abs(np.polyval((slope, intercept), n) - c) / c)
-        print(f"  solver cost against vehicles on the deck: {1e3 * intercept:.2f} ms + {1e6 * slope:.1f} us x vehicles "
-              f"per simulated second; worst deviation from the line {100 * worst:.1f} %")
+        print(f"  solver cost against vehicles in the model (mean present): {1e3 * intercept:.2f} ms + "
+              f"{1e6 * slope:.1f} us x vehicles per simulated second; worst deviation from the line {100 * worst:.1f} %")
         print(f"RESULT scaling_linear_in_vehicles_worst_deviation_pct {100 * worst:.1f}")
     if len(rows.get("duration", [])) >= 2:
         d = np.array([v for v, _ in rows["duration"]], dtype=float)

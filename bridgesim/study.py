@@ -255,6 +255,7 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
             run.reset_records()
             _write_step(writers, modal_rows, station_rows, run, 0.0, write_vehicles=sc.output.vehicles)
         timing["setup"] = time.perf_counter() - wall0  # wall time before the first step
+        vehicle_steps = 0
         bar = None
         if progress:
             from tqdm import tqdm
@@ -275,6 +276,7 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
                 traffic.request_step()
             run.advance()
             t4 = time.perf_counter()
+            vehicle_steps += run.fleet.n_active()
             timing["traffic_wait"] += t2 - t1
             timing["sync"] += t3 - t2
             timing["solve"] += t4 - t3
@@ -314,7 +316,8 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
         writers["runs"].append(**record)
         for key in ("modal", "stations", "envelopes", "vehicles", "vehicle_summary", "runs"):
             writers[key].close()  # runs last: its presence marks the run complete
-        return {**record, "timing": timing, "traffic_thread": threaded and session is not None, "case": sc.case,
+        return {**record, "timing": timing, "traffic_thread": threaded and session is not None,
+                "mean_vehicles_in_model": vehicle_steps / max(n_steps, 1), "case": sc.case,
                 "scenario": name, "realisation": realisation, "midspan": _midspan_extremes(run)}
     except BaseException:
         for w in (writers or {}).values():

@@ -49,6 +49,25 @@ def test_smoke_study_writes_every_table(smoke_out):
     assert (summary["peak_acc_bounce"] < 5.0).all()
 
 
+def test_station_rows_are_the_modal_state_seen_at_the_stations(smoke_out):
+    """The stations table (buffered in blocks) is the modal table's state projected with
+    the run's own modal model, row for row: no step lost, misplaced or shifted."""
+    from bridgesim import modal
+
+    out, _ = smoke_out
+    runs = read_table(out, "runs", scenario="WT")
+    model = modal.load(out / runs["modal_model"].iloc[0])
+    md = read_table(out, "modal", scenario="WT").sort_values("t")
+    st = read_table(out, "stations", scenario="WT").sort_values(["t", "x"])
+    x = np.sort(st["x"].unique())
+    h, _, a = model.shapes(x)
+    q = md[[f"q_{j + 1:02d}" for j in range(model.n_modes)]].to_numpy()
+    qdd = md[[f"qdd_{j + 1:02d}" for j in range(model.n_modes)]].to_numpy()
+    assert len(st) == len(md) * x.size
+    np.testing.assert_allclose(st["h"].to_numpy().reshape(len(md), x.size), q @ h.T, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(st["alpha_acc"].to_numpy().reshape(len(md), x.size), qdd @ a.T, rtol=0, atol=1e-12)
+
+
 def test_scenarios_are_the_parts_of_wt(smoke_out):
     """W has no vehicles and T no wind: W's lateral response comes from drag, T's is zero;
     WT's vertical midspan motion is close to W + T (the non-linear part is small)."""
