@@ -127,8 +127,10 @@ VEHICLE_TYPES = {
 #: SUMO traffic step [s]. [A] 0.1 s, the step the libsumo measurements were made at.
 DT_TRAFFIC_S = 0.1
 #: Interpreter switch interval while SUMO steps in its own thread [s] (Python's default is
-#: 5 ms). [A] 0.5 ms, about one libsumo step at the study demand: measured, a pure-Python
-#: loop beside SUMO's warm-up ran 8.8x slower at 5 ms, 1.8x at 0.2 ms (computing only).
+#: 5 ms). [A] 0.5 ms, about one libsumo step at the study demand. Measured: a pure-Python
+#: loop beside SUMO's warm-up ran 10x slower than alone at 5 ms, 2.8x at 0.5 ms, 1.8x at
+#: 0.2 ms; a 600 s Case 3 WT run's set-up took 2.40 / 2.12 / 2.09 s, the run 12.50 /
+#: 12.25 / 12.31 s (the stepping loop is bound by the solver, not the lock).
 TRAFFIC_THREAD_SWITCH_INTERVAL_S = 0.0005
 #: Duration of a lane change [s]; with it lateral positions move continuously.
 #: [A] sumo-notes.md suggests 3 s.

@@ -498,7 +498,7 @@ class SteppedAhead:
         if threaded:
             # libsumo holds the interpreter lock through each call; by default the waiting
             # thread gets it back only after 5 ms. 0.5 ms hands it over after about one SUMO
-            # step, so the solver's own Python (set-up, sync, output) is not starved.
+            # step, so the solver's own Python (mostly its set-up) is not starved.
             self._switch_interval = sys.getswitchinterval()
             sys.setswitchinterval(min(self._switch_interval, P.TRAFFIC_THREAD_SWITCH_INTERVAL_S))
 
