@@ -16,7 +16,7 @@ help:
 	@echo "make smoke    - W, T, WT smoke study (30 s) into OUT=$(OUT)"
 	@echo "make case1|case2|case3|study - the study cases (W, T, WT x 6 realisations x 600 s)"
 	@echo "make notebooks / report - execute the notebooks on smoke results / export them to HTML"
-	@echo "make bench    - performance benchmarks (prints figures; not tests)"
+	@echo "make bench    - every benchmark, the whole study included (~15 min), then a table of figures"
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -79,7 +79,7 @@ bench-solver: $(STAMP)
 # every benchmark in turn, then one table of their headline figures
 bench: $(STAMP)
 	$(PY) benchmarks/run_all.py bench_traffic.py:--access bench_wind.py bench_solver.py bench_realisation.py \
-	    bench_scaling.py
+	    bench_scaling.py bench_study.py:--workers,$(WORKERS)
 
 clean:
 	rm -rf $(VENV) sumo_net/build $(OUT) .pytest_cache
