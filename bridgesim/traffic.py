@@ -469,7 +469,6 @@ class TrafficSession:
             yield self.step()
 
 
-
 class SteppedAhead:
     """A TrafficSession stepped in a thread of its own, one step ahead of its consumer.
 
@@ -511,7 +510,8 @@ class SteppedAhead:
 
     def _begin(self, fn) -> None:
         """Run fn in the thread (collected by _finish), or now when in line."""
-        self._finish()
+        if self._pending is not None:  # a frame not collected would be a step lost
+            raise RuntimeError("SteppedAhead: the previous call's result was not collected")
         if self._pool is None:
             self._pending = self._timed(fn)
         else:
