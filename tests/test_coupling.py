@@ -322,3 +322,37 @@ def test_vehicle_pool_grows_without_changing_the_result(greatbelt):
     small, large = run(2), run(64)
     assert small.fleet.capacity == 8 and small.fleet.n_active() == 6
     np.testing.assert_array_equal(small.q, large.q)
+
+
+def test_station_field_path_reads_and_loads_the_deck_like_the_mode_shapes():
+    """The kernel reads the deck under a wheel from the station fields (h, h', alpha) and
+    lumps tyre forces onto the same station values; the Python side (statics) uses each
+    mode's shape at the wheel. Both must give the same deck height and slope under the
+    wheel, and a unit tyre force must load the modes by exactly -Phi (the transpose), for
+    any trial state: checked at random points of the default bridge with torsion."""
+    from bridgesim.study import _default_bridge
+
+    model = _default_bridge(30)
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=model.n_modes)
+    fields = [sh @ q for sh in (model.h, model.dh, model.alpha)]
+    vm = np.flatnonzero(np.any(model.h != 0, axis=0) | np.any(model.alpha != 0, axis=0))
+    sh, sdh, sa = (np.ascontiguousarray(a[:, vm]) for a in (model.h, model.dh, model.alpha))
+    phi, dphi, basis, wb = np.zeros(model.n_modes), np.zeros(model.n_modes), np.empty(11), np.empty(11)
+    h_modes = np.flatnonzero(np.any(model.h != 0, axis=0))
+    a_modes = np.flatnonzero(np.any(model.alpha != 0, axis=0))
+    for x, y in zip(rng.uniform(-50.0, model.x[-1] + 50.0, 200), rng.uniform(-7.6, 7.6, 200)):
+        on = Cp.wheel_shapes(x, y, model.x, sh, sdh, sa, vm.astype(np.int64), phi, dphi)
+        k, on_k = Cp._element_basis(x, model.x, basis)
+        Cp._wheel_weights(basis, y, wb)
+        assert on == on_k
+        assert Cp._deck_height(k, wb, *fields) == pytest.approx(phi @ q, rel=1e-12, abs=1e-12)
+        assert Cp._deck_slope(k, wb, *fields) == pytest.approx(dphi @ q, rel=1e-12, abs=1e-14)
+        # a unit force at the wheel, lumped onto stations and projected by the station shapes
+        FH, FG, FA = np.zeros(model.x.size), np.zeros(model.x.size), np.zeros(model.x.size)
+        for field, idx, w in ((FH, k, 0), (FG, k, 1), (FH, k + 1, 2), (FG, k + 1, 3), (FA, k, 4), (FA, k + 1, 5)):
+            field[idx] -= wb[w]
+        Q = np.zeros(model.n_modes)
+        Q[h_modes] += model.h[:, h_modes].T @ FH + model.dh[:, h_modes].T @ FG
+        Q[a_modes] += model.alpha[:, a_modes].T @ FA
+        np.testing.assert_allclose(Q, -phi, rtol=0, atol=1e-12 * max(np.abs(phi).max(), 1e-30))
