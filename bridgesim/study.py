@@ -264,12 +264,13 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
                        disable=None)
         for k in range(1, n_steps + 1):
             # With the traffic thread, SUMO computes frame k + 1 while the kernel integrates
-            # step k; everything else here runs while that thread is idle (so the
-            # interpreter is not contended and SUMO's console redirection never catches
-            # this thread's output).
+            # step k. The progress bar is drawn while that thread is idle: SUMO's step
+            # briefly points stderr at the run's console log, which would swallow it.
             t1 = time.perf_counter()
             nxt = traffic.next_frame() if traffic is not None else _empty_frame(k * sc.traffic.dt_s)
             t2 = time.perf_counter()
+            if bar is not None:
+                bar.update(1)
             run.sync(prev, nxt)
             t3 = time.perf_counter()
             if traffic is not None and k < n_steps:
@@ -288,8 +289,6 @@ def _run_realisation(scenario: Scenario, name: str, realisation: int, out_dir, p
                             write_vehicles=sc.output.vehicles and rec % veh_every == 0)
             timing["output"] += time.perf_counter() - t4
             prev = nxt
-            if bar is not None:
-                bar.update(1)
         if bar is not None:
             bar.close()
         run.retire_all()
