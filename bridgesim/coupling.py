@@ -75,18 +75,19 @@ def _hermite4(xi, length):
     return n0, n1, n2, n3, d0, d1, d2, d3
 
 
-@numba.njit(cache=True)
-def _axle_shapes(x, xs, h, dh, a, hv, hd, av, ad):
-    """Vertical and torsional station shapes (and x-slopes) at x, for the modes whose columns
-    h, dh, a hold; both wheels of an axle share them. Returns whether x is on the stations."""
-    nv = h.shape[1]
+@numba.njit(cache=True, inline="always")
+def _element_basis(x, xs, basis):
+    """Element k of the stations holding x and the weights of its end values, in place.
+
+    ``basis`` gets the cubic Hermite weights of (h_k, h'_k, h_k+1, h'_k+1) for the deck
+    height (0:4) and for its x-slope (4:8), the linear weights of (alpha_k, alpha_k+1)
+    (8:10) and 1/length (10). Off the stations every weight is zero: the deck does not
+    move there. Returns (k, on_stations).
+    """
     if x < xs[0] or x > xs[-1]:
-        for jj in range(nv):
-            hv[jj] = 0.0
-            hd[jj] = 0.0
-            av[jj] = 0.0
-            ad[jj] = 0.0
-        return False
+        for c in range(basis.size):
+            basis[c] = 0.0
+        return 0, False
     k = np.searchsorted(xs, x, side="right") - 1
     if k > xs.size - 2:
         k = xs.size - 2
@@ -95,15 +96,28 @@ def _axle_shapes(x, xs, h, dh, a, hv, hd, av, ad):
     length = xs[k + 1] - xs[k]
     xi = (x - xs[k]) / length
     n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
-    e0 = 1.0 - xi
-    inv = 1.0 / length
+    basis[0], basis[1], basis[2], basis[3] = n0, n1, n2, n3
+    basis[4], basis[5], basis[6], basis[7] = d0, d1, d2, d3
+    basis[8], basis[9], basis[10] = 1.0 - xi, xi, 1.0 / length
+    return k, True
+
+
+@numba.njit(cache=True)
+def _axle_shapes(x, xs, h, dh, a, hv, hd, av, ad):
+    """Vertical and torsional station shapes (and x-slopes) at x, for the modes whose columns
+    h, dh, a hold; both wheels of an axle share them. Returns whether x is on the stations."""
+    basis = np.empty(11)
+    k, on = _element_basis(x, xs, basis)
+    n0, n1, n2, n3 = basis[0], basis[1], basis[2], basis[3]
+    d0, d1, d2, d3 = basis[4], basis[5], basis[6], basis[7]
+    e0, e1, inv = basis[8], basis[9], basis[10]
     h0, h1, g0, g1, a0, a1 = h[k], h[k + 1], dh[k], dh[k + 1], a[k], a[k + 1]
-    for jj in range(nv):
+    for jj in range(h.shape[1]):
         hv[jj] = n0 * h0[jj] + n1 * g0[jj] + n2 * h1[jj] + n3 * g1[jj]
         hd[jj] = d0 * h0[jj] + d1 * g0[jj] + d2 * h1[jj] + d3 * g1[jj]
-        av[jj] = e0 * a0[jj] + xi * a1[jj]
+        av[jj] = e0 * a0[jj] + e1 * a1[jj]
         ad[jj] = (a1[jj] - a0[jj]) * inv
-    return True
+    return on
 
 
 @numba.njit(cache=True, inline="always")
@@ -151,33 +165,6 @@ def _aero_forces(aero_mode, linearised, U, u, w, hd, pd, al, ald, rho, B, offs, 
             D[k] -= D0[k]
             L[k] -= L0[k]
             M[k] -= M0[k]
-
-
-@numba.njit(cache=True, inline="always")
-def _element_basis(x, xs, basis):
-    """Element k of the stations holding x and the weights of its end values, in place.
-
-    ``basis`` gets the cubic Hermite weights of (h_k, h'_k, h_k+1, h'_k+1) for the deck
-    height (0:4) and for its x-slope (4:8), the linear weights of (alpha_k, alpha_k+1)
-    (8:10) and 1/length (10). Off the stations every weight is zero: the deck does not
-    move there. Returns (k, on_stations).
-    """
-    if x < xs[0] or x > xs[-1]:
-        for c in range(basis.size):
-            basis[c] = 0.0
-        return 0, False
-    k = np.searchsorted(xs, x, side="right") - 1
-    if k > xs.size - 2:
-        k = xs.size - 2
-    if k < 0:
-        k = 0
-    length = xs[k + 1] - xs[k]
-    xi = (x - xs[k]) / length
-    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
-    basis[0], basis[1], basis[2], basis[3] = n0, n1, n2, n3
-    basis[4], basis[5], basis[6], basis[7] = d0, d1, d2, d3
-    basis[8], basis[9], basis[10] = 1.0 - xi, xi, 1.0 / length
-    return k, True
 
 
 @numba.njit(cache=True, inline="always")
@@ -591,15 +578,13 @@ class Fleet:
         self.force_only = np.zeros(c, dtype=np.bool_)
         self.ndof = np.zeros(c, dtype=np.int64)
         self.nw = np.zeros(c, dtype=np.int64)
-        self.Ainv = np.zeros((c, NDOF_MAX, NDOF_MAX))
         # packed per vehicle at its own size (see CoupledRun._enter)
         self.Zw = np.zeros((c, NWHEEL_MAX * NWHEEL_MAX))  # wheel rows/columns of Ainv
         self.PT = np.zeros((c, NDOF_MAX * NDOF_MAX))  # (Ainv M)^T
         self.RT = np.zeros((c, NDOF_MAX * NDOF_MAX))  # (Ainv C)^T
         self.cg = np.zeros((c, NDOF_MAX))  # Ainv g
         self.AwT = np.zeros((c, NWHEEL_MAX * NDOF_MAX))  # wheel columns of Ainv, as rows
-        self.M = np.zeros((c, NDOF_MAX, NDOF_MAX))
-        self.C = np.zeros((c, NDOF_MAX, NDOF_MAX))
+        self.M = np.zeros((c, NDOF_MAX, NDOF_MAX))  # for the consistent start acceleration
         self.g = np.zeros((c, NDOF_MAX))
         self.wdof = np.zeros((c, NWHEEL_MAX), dtype=np.int64)
         self.behind = np.zeros((c, NWHEEL_MAX))
@@ -882,11 +867,8 @@ class CoupledRun:
         f.force_only[slot] = self.settings.moving_force
         f.ndof[slot], f.nw[slot] = n, nw
         f.M[slot] = 0.0
-        f.C[slot] = 0.0
-        f.Ainv[slot] = 0.0
-        f.M[slot, :n, :n], f.C[slot, :n, :n] = M, m.C  # K enters only through Ainv
+        f.M[slot, :n, :n] = M
         Ainv = np.linalg.inv(A)
-        f.Ainv[slot, :n, :n] = Ainv
         f.Zw[slot] = 0.0
         f.Zw[slot, :nw * nw] = Ainv[np.ix_(m.wheel_dof, m.wheel_dof)].ravel()
         f.g[slot] = 0.0
