@@ -109,7 +109,9 @@ def test_bad_runs_are_refused_before_any_work(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def test_interrupted_run_leaves_no_complete_partition(tmp_path, monkeypatch):
+def _fail_advance_at(monkeypatch, call: int):
+    """Make CoupledRun.advance raise DivergenceError at its ``call``-th call; returns the
+    original method."""
     from bridgesim import coupling
 
     calls = {"n": 0}
@@ -117,11 +119,18 @@ def test_interrupted_run_leaves_no_complete_partition(tmp_path, monkeypatch):
 
     def failing(self):
         calls["n"] += 1
-        if calls["n"] == 30:
+        if calls["n"] == call:
             raise coupling.DivergenceError("injected failure")
         return original(self)
 
     monkeypatch.setattr(coupling.CoupledRun, "advance", failing)
+    return original
+
+
+def test_interrupted_run_leaves_no_complete_partition(tmp_path, monkeypatch):
+    from bridgesim import coupling
+
+    _fail_advance_at(monkeypatch, 30)
     sc = load_scenario(SMOKE, overrides={"duration_s": 5.0, "solver": {"run_up_s": 0.0}})
     with pytest.raises(coupling.DivergenceError, match="injected"):
         run_realisation(sc, "W", 0, tmp_path)
@@ -134,16 +143,7 @@ def test_failure_while_sumo_steps_ahead_closes_the_session(tmp_path, monkeypatch
     complete-looking and libsumo is closed (the next run can open its own)."""
     from bridgesim import coupling
 
-    calls = {"n": 0}
-    original = coupling.CoupledRun.advance
-
-    def failing(self):
-        calls["n"] += 1
-        if calls["n"] == 15:
-            raise coupling.DivergenceError("injected failure")
-        return original(self)
-
-    monkeypatch.setattr(coupling.CoupledRun, "advance", failing)
+    original = _fail_advance_at(monkeypatch, 15)
     sc = load_scenario(SMOKE, overrides={"duration_s": 3.0, "solver": {"run_up_s": 0.0, "traffic_thread": "on"}})
     with pytest.raises(coupling.DivergenceError, match="injected"):
         run_realisation(sc, "T", 0, tmp_path / "a")
