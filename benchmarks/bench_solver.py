@@ -53,7 +53,12 @@ def record(scenario: str, duration: float, path: Path) -> None:
 
 
 def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dict:
-    """Time sync + advance over the recorded frames (run in a child: --replay)."""
+    """Time sync + advance over the recorded frames (run in a child: --replay).
+
+    The set-up below repeats the realisation's (wind, road, CoupledRun) on purpose: this
+    function also runs against older revisions' packages, so it may use only the APIs those
+    revisions already had, not a helper added later.
+    """
     import numpy as np
 
     from bridgesim import parameters as P
