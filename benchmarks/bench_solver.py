@@ -107,6 +107,8 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
     if "traffic_deck_aerodynamics" in type(sc.mechanisms).model_fields:  # traffic in the deck's wind, on
         deck = sc.mechanisms.model_copy(update={"traffic_deck_aerodynamics": True})
         variants["WT+deck"] = ("WT", sc.model_copy(update={"mechanisms": deck}))
+        every = deck.model_copy(update={"vehicle_aerodynamics": True})  # every new mechanism on
+        variants["WT+all"] = ("WT", sc.model_copy(update={"mechanisms": every}))
     out = {}
     for variant, (name, scenario) in variants.items():
         run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms}))
@@ -124,7 +126,8 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
             "us_per_step": 1e6 * totals.solve_s / substeps,
             "us_per_vehicle_step": 1e6 * totals.solve_s / substeps / vehicles if vehicles else float("nan"),
             "vehicles": vehicles,
-            "q_end": run.q[:3].tolist(),
+            # the whole end state (older copies of this script kept q[:3]; compared on that)
+            "q_end": run.q[:3].tolist() + run.q[3:].tolist() + run.qd.tolist(),
         }
     return out
 
@@ -204,12 +207,19 @@ def main() -> None:
             f"traffic in the deck's wind (mechanisms.traffic_deck_aerodynamics) costs "
             f"{last['WT+deck']['us_per_step'] / last['WT']['us_per_step']:.3f}x the WT step"
         )
+    if "WT+all" in last:
+        ratio = last["WT+all"]["us_per_step"] / last["WT"]["us_per_step"]
+        print(f"every new mechanism on costs {ratio:.3f}x the WT step")
     for code, res in results.items():
         if code != "this tree":
-            same = all(res[v]["q_end"] == last[v]["q_end"] for v in ("WT", "T", "W"))
-            print(f"end state of {code} and this tree: {'bit-identical' if same else 'DIFFERENT'}")
+            shared = [v for v in res if v in last]
+            same = all(res[v]["q_end"] == last[v]["q_end"][: len(res[v]["q_end"])] for v in shared)
+            verdict = "bit-identical" if same else "DIFFERENT"
+            print(f"end state of {code} and this tree ({', '.join(shared)}): {verdict}")
     wt = results["this tree"]["WT"]
     print(f"RESULT solver_us_per_step_WT {wt['us_per_step']:.1f}")
+    if "WT+all" in results["this tree"]:
+        print(f"RESULT solver_us_per_step_WT_all_mechanisms {results['this tree']['WT+all']['us_per_step']:.1f}")
     print(f"RESULT solver_us_per_vehicle_step {results['this tree']['T']['us_per_vehicle_step']:.3f}")
 
 
