@@ -278,6 +278,66 @@ def _interp(alpha, grid, values):
     return _at(lo, t, values)
 
 
+@numba.njit(cache=True, inline="always")
+def _bracket_near(alpha, grid, hint):
+    """:func:`_bracket` trying the interval ``hint`` first (an angle moves little between
+    evaluations at one point). Returns the same (lo, t) as :func:`_bracket` bit for bit:
+    inside the table the interval with grid[lo] <= alpha < grid[lo + 1] is unique, and t is
+    formed the same way."""
+    if 0 <= hint < grid.size - 1 and grid[0] < alpha < grid[grid.size - 1]:
+        if grid[hint] <= alpha < grid[hint + 1]:
+            return hint, (alpha - grid[hint]) / (grid[hint + 1] - grid[hint])
+    return _bracket(alpha, grid)
+
+
+@numba.njit(cache=True, inline="always")
+def _inflow_point(vy, vz, alpha, rho, B, alpha_s):
+    """(effective angle alpha_s + alpha + phi [rad], 1/2 rho U_r^2 B [N/m^2 m], cos phi,
+    sin phi) of the relative flow (vy, vz) [m/s] at one point, when drag, lift and moment
+    share one reference point."""
+    v2 = vy * vy + vz * vz
+    inv_v = 1.0 / np.sqrt(v2)
+    qB = 0.5 * rho * v2 * B
+    return alpha_s + alpha + np.arctan2(vz, vy), qB, vy * inv_v, vz * inv_v
+
+
+@numba.njit(cache=True, inline="always")
+def _forces_point(lo, t, qB, cphi, sphi, B, cd, cl, cm):
+    """(D [N/m], L [N/m], M [N m/m]) at one point from its inflow (:func:`_inflow_point`,
+    bracketed on the tables' grid) and coefficient tables cd, cl, cm; linear in the tables."""
+    f_d = qB * _at(lo, t, cd)
+    f_l = qB * _at(lo, t, cl)
+    return f_d * cphi - f_l * sphi, f_l * cphi + f_d * sphi, qB * B * _at(lo, t, cm)
+
+
+@numba.njit(cache=True)
+def inflow_state(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m, alpha_s, grid, lo, t, qB, cphi, sphi):
+    """The relative flow at each point once, for several coefficient tables on one grid
+    (the bare deck's and the traffic increments', bridgesim.traffic_aero), when drag, lift
+    and moment share the reference point ``m`` [deck widths] (in place).
+
+    Parameters are those of :func:`quasi_steady_forces`; ``lo`` (int) holds each point's
+    table interval, read as the first guess of its search and overwritten; ``t`` the
+    fraction within it, ``qB`` = 1/2 rho U_r^2 B, ``cphi``, ``sphi`` the inflow angle's
+    cosine and sine. :func:`forces_from_inflow` then gives the forces of any table, bit for
+    bit those of :func:`quasi_steady_forces` with that table.
+    """
+    for k in range(u.size):
+        vy = U + u[k] - p_dot[k]
+        angle, qB[k], cphi[k], sphi[k] = _inflow_point(
+            vy, w[k] - h_dot[k] + m * B * alpha_dot[k], alpha[k], rho, B, alpha_s
+        )
+        lo[k], t[k] = _bracket_near(angle, grid, lo[k])
+
+
+@numba.njit(cache=True)
+def forces_from_inflow(lo, t, qB, cphi, sphi, B, cd, cl, cm, out_D, out_L, out_M):
+    """Drag, lift [N/m] and moment [N m/m] at each point from :func:`inflow_state`'s
+    relative flow and the coefficient tables cd, cl, cm (in place)."""
+    for k in range(lo.size):
+        out_D[k], out_L[k], out_M[k] = _forces_point(lo[k], t[k], qB[k], cphi[k], sphi[k], B, cd, cl, cm)
+
+
 @numba.njit(cache=True)
 def quasi_steady_forces(
     U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_L, m_M, alpha_s, grid, cd, cl, cm, out_D, out_L, out_M
@@ -318,18 +378,11 @@ def quasi_steady_forces(
         vy = U + u[k] - p_dot[k]
         if same_point:
             # one reference point for all three forces: one inflow angle and pressure
-            vz = w[k] - h_dot[k] + m_D * B * alpha_dot[k]
-            v2 = vy * vy + vz * vz
-            inv_v = 1.0 / np.sqrt(v2)
-            qB = 0.5 * rho * v2 * B
-            lo, t = _bracket(alpha_s + alpha[k] + np.arctan2(vz, vy), grid)
-            f_d = qB * _at(lo, t, cd)
-            f_l = qB * _at(lo, t, cl)
-            out_M[k] = qB * B * _at(lo, t, cm)
-            cphi = vy * inv_v
-            sphi = vz * inv_v
-            out_D[k] = f_d * cphi - f_l * sphi
-            out_L[k] = f_l * cphi + f_d * sphi
+            angle, qB, cphi, sphi = _inflow_point(
+                vy, w[k] - h_dot[k] + m_D * B * alpha_dot[k], alpha[k], rho, B, alpha_s
+            )
+            lo, t = _bracket(angle, grid)
+            out_D[k], out_L[k], out_M[k] = _forces_point(lo, t, qB, cphi, sphi, B, cd, cl, cm)
             continue
         vz_d = w[k] - h_dot[k] + m_D * B * alpha_dot[k]
         vz_l = w[k] - h_dot[k] + m_L * B * alpha_dot[k]

@@ -61,7 +61,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .aero import linearised_forces, quasi_steady_forces
+from .aero import forces_from_inflow, inflow_state, linearised_forces, quasi_steady_forces
 from .roughness import road_bracket, road_point_bracketed
 from .vehicle_aero import coefficients_at, relative_wind
 
@@ -454,6 +454,14 @@ class Scratch(NamedTuple):
     Mv: np.ndarray
     pddw: np.ndarray  # lateral deck acceleration at the wind points, start of step (comfort)
     addw: np.ndarray  # twist acceleration at the wind points, start of step (comfort)
+    # the relative flow at the wind points of the pass (bridgesim.aero.inflow_state): table
+    # interval (kept between passes as the next search's first guess), fraction in it,
+    # 1/2 rho U_r^2 B, cos and sin of the inflow angle
+    lo_w: np.ndarray
+    t_w: np.ndarray
+    qB_w: np.ndarray
+    cphi_w: np.ndarray
+    sphi_w: np.ndarray
 
 
 class WheelScratch(NamedTuple):
@@ -543,6 +551,11 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
         Mv=np.zeros(n_wind),
         pddw=np.zeros(n_wind),
         addw=np.zeros(n_wind),
+        lo_w=np.zeros(n_wind, dtype=np.int64),
+        t_w=np.zeros(n_wind),
+        qB_w=np.zeros(n_wind),
+        cphi_w=np.zeros(n_wind),
+        sphi_w=np.zeros(n_wind),
     )
 
 
@@ -694,6 +707,22 @@ def _project(WT, modes, q, out):
 
 
 @numba.njit(cache=True, inline="always")
+def _project_pair(WT, modes, q, qd, out, out_d):
+    """out = W q[modes] and out_d = W qd[modes] in one sweep of WT: each output's sum in
+    the order of :func:`_project` (the same numbers), the shapes read once for both."""
+    for k in range(out.size):
+        out[k] = 0.0
+        out_d[k] = 0.0
+    for jj in range(modes.size):
+        qj = q[modes[jj]]
+        qdj = qd[modes[jj]]
+        row = WT[jj]
+        for k in range(out.size):
+            out[k] += row[k] * qj
+            out_d[k] += row[k] * qdj
+
+
+@numba.njit(cache=True, inline="always")
 def _accumulate(W, modes, f, Q, acc):
     """Q[modes] += W^T f, for W (points, len(modes)); ``acc`` is scratch of at least len(modes)."""
     nm = modes.size
@@ -714,6 +743,14 @@ def _expand(P, q, out_a, out_b, out_c):
     _project(P.aT, P.modes_a, q, out_a)
     _project(P.bT, P.modes_b, q, out_b)
     _project(P.cT, P.modes_c, q, out_c)
+
+
+@numba.njit(cache=True, inline="always")
+def _expand_pair(P, q, qd, out_a, out_b, out_c, out_ad, out_bd, out_cd):
+    """The three deck fields of q and of qd at the projection's points (as two _expand)."""
+    _project_pair(P.aT, P.modes_a, q, qd, out_a, out_ad)
+    _project_pair(P.bT, P.modes_b, q, qd, out_b, out_bd)
+    _project_pair(P.cT, P.modes_c, q, qd, out_c, out_cd)
 
 
 @numba.njit(cache=True, inline="always")
@@ -900,14 +937,56 @@ def _section_forces(wind, sc, c0, c1, cd, cl, cm, out_D, out_L, out_M):
 
 
 @numba.njit(cache=True, inline="always")
+def _one_reference_point(wind):
+    """Drag, lift and moment share one reference point and the forces are the non-linear
+    ones: one relative flow per point serves every coefficient table."""
+    offs = wind.offsets
+    return (not wind.linearised) and offs[0] == offs[1] and offs[1] == offs[2]
+
+
+@numba.njit(cache=True, inline="always")
+def _bare_deck_forces(wind, sc):
+    """The bare deck's quasi-steady forces D, L, M at the wind points for the relative wind
+    in the scratch. With one reference point the relative flow is kept in the scratch
+    (``inflow_state``) for the traffic increments of the same pass: the same numbers as a
+    second ``quasi_steady_forces`` call, without its square root, arctangent and search."""
+    if _one_reference_point(wind):
+        inflow_state(
+            wind.U, sc.uw, sc.ww, sc.hdw, sc.pdw, sc.aw, sc.adw, wind.rho, wind.B, wind.offsets[0],
+            wind.static_angle, wind.grid, sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w,
+        )  # fmt: skip
+        forces_from_inflow(
+            sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.cd, wind.cl, wind.cm, sc.D, sc.L, sc.M
+        )
+    else:
+        _section_forces(wind, sc, wind.c0, wind.c1, wind.cd, wind.cl, wind.cm, sc.D, sc.L, sc.M)
+
+
+@numba.njit(cache=True, inline="always")
 def _traffic_increment_forces(wind, sc):
     """D, L, M += phi_s x (the forces of a deck whose coefficients are side s's increments),
     with the same relative wind (the forces are linear in the coefficients;
     bridgesim.traffic_aero)."""
+    shared_flow = _one_reference_point(wind)
     for s_ in range(2):
-        _section_forces(
-            wind, sc, wind.dc0[s_], wind.dc1[s_], wind.dcd[s_], wind.dcl[s_], wind.dcm[s_], wind.tD, wind.tL, wind.tM
-        )
+        if shared_flow:  # the relative flow of _bare_deck_forces in this pass
+            forces_from_inflow(
+                sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.dcd[s_], wind.dcl[s_], wind.dcm[s_],
+                wind.tD, wind.tL, wind.tM,
+            )  # fmt: skip
+        else:
+            _section_forces(
+                wind,
+                sc,
+                wind.dc0[s_],
+                wind.dc1[s_],
+                wind.dcd[s_],
+                wind.dcl[s_],
+                wind.dcm[s_],
+                wind.tD,
+                wind.tL,
+                wind.tM,
+            )
         phi = wind.occupancy[s_]
         for k in range(sc.D.size):
             sc.D[k] += phi[k] * wind.tD[k]
@@ -924,7 +1003,7 @@ def _deck_aero_forces(wind, sc, q_new, a1, with_vehicles):
         sc.hdw[k] = a1 * (sc.hw[k] - sc.hw0[k]) - sc.hdw0[k]
         sc.pdw[k] = a1 * (sc.pw[k] - sc.pw0[k]) - sc.pdw0[k]
         sc.adw[k] = a1 * (sc.aw[k] - sc.aw0[k]) - sc.adw0[k]
-    _section_forces(wind, sc, wind.c0, wind.c1, wind.cd, wind.cl, wind.cm, sc.D, sc.L, sc.M)
+    _bare_deck_forces(wind, sc)
     if wind.traffic:  # the coefficients' traffic increments, side by side
         _traffic_increment_forces(wind, sc)
     if wind.mode == 2:  # motion only: the still-deck forces removed
@@ -1372,11 +1451,9 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         if wind.mode != 0:
             if not _wind_at_points(wind, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
-            _expand(wind.points, q, sc.hw0, sc.pw0, sc.aw0)
-            _expand(wind.points, qd, sc.hdw0, sc.pdw0, sc.adw0)
+            _expand_pair(wind.points, q, qd, sc.hw0, sc.pw0, sc.aw0, sc.hdw0, sc.pdw0, sc.adw0)
         if n_active > 0:
-            _expand(bridge.stations, q, sc.H0, sc.G0, sc.A0)
-            _expand(bridge.stations, qd, sc.Hd0, sc.Gd0, sc.Ad0)
+            _expand_pair(bridge.stations, q, qd, sc.H0, sc.G0, sc.A0, sc.Hd0, sc.Gd0, sc.Ad0)
             if wind.mode != 0:  # the deck's lateral acceleration under the vehicles (comfort)
                 _project(wind.points.bT, wind.points.modes_b, qdd, sc.pddw)
                 _project(wind.points.cT, wind.points.modes_c, qdd, sc.addw)

@@ -214,3 +214,35 @@ def test_one_mode_buffeting_matches_frequency_domain():
     )
     assert zeta_total > 5 * ZETA  # aerodynamic damping dominates: the test exercises it
     assert abs(ratio - 1) < 3 * rel_sd_rms + 0.005
+
+
+def test_inflow_state_gives_the_forces_of_quasi_steady_forces_bit_for_bit():
+    """The kernel's shared relative flow (one evaluation for the bare deck's and the traffic
+    increments' tables) must give exactly the numbers of a quasi_steady_forces call per
+    table: the optimisation promises bit-identical results, so the tolerance is zero. The
+    angles span the table's ends (held values) and exact grid nodes, and the search hints
+    are wrong, right and out of range."""
+    rng = np.random.default_rng(7)
+    n = 400
+    U = 21.7
+    u, w = rng.normal(0.0, 3.0, n), rng.normal(0.0, 3.0, n)
+    h_dot, p_dot = rng.normal(0.0, 0.2, n), rng.normal(0.0, 0.2, n)
+    alpha, alpha_dot = rng.normal(0.0, 0.1, n), rng.normal(0.0, 0.05, n)  # some beyond the table
+    grid = np.deg2rad(np.linspace(-10.0, 10.0, 41))
+    alpha[:5] = grid[[0, 3, 20, 39, 40]] - np.arctan2(w[:5] - h_dot[:5], U + u[:5] - p_dot[:5])  # near nodes
+    tables = [rng.normal(0.0, 1.0, (3, grid.size)) for _ in range(3)]
+    rho, B, m, alpha_s = 1.22, 31.0, 0.1, np.deg2rad(0.5)
+    lo = rng.integers(-3, grid.size + 3, n)  # wrong, right and impossible guesses
+    t, qB, c, s = (np.empty(n) for _ in range(4))
+    for _ in range(2):  # the second call starts from the first call's intervals
+        A.inflow_state(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m, alpha_s, grid, lo, t, qB, c, s)
+        for cd, cl, cm in tables:
+            got = [np.empty(n) for _ in range(3)]
+            A.forces_from_inflow(lo, t, qB, c, s, B, cd, cl, cm, *got)
+            want = [np.empty(n) for _ in range(3)]
+            A.quasi_steady_forces(
+                U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m, m, m, alpha_s, grid, cd, cl, cm, *want
+            )
+            for g, e in zip(got, want):
+                assert np.array_equal(g, e)
+        alpha += rng.normal(0.0, 0.002, n)
