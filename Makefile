@@ -8,7 +8,7 @@ OUT     ?= results
 WORKERS ?= 2
 
 .PHONY: help setup network demo lint test smoke case1 case2 case3 study attribution attribution-smoke worst worst-smoke notebooks report bench \
-        bench-traffic bench-wind bench-solver bench-realisation bench-scaling bench-study bench-dask wheel-check clean
+        bench-traffic bench-wind bench-solver bench-realisation bench-compile bench-scaling bench-study bench-dask wheel-check clean
 
 help:
 	@echo "make demo     - set up and run a short Case 3 WT realisation on the default bridge"
@@ -20,7 +20,7 @@ help:
 	@echo "make worst    - the worst combination: every case under every traffic state, 3 realisations (~30 min)"
 	@echo "make notebooks / report - execute the notebooks on smoke results / export them to HTML"
 	@echo "make wheel-check - build the wheel, install it in a fresh venv, run 10 s of WT from an empty folder"
-	@echo "make bench    - every benchmark, the whole study included (~15 min), then a table of figures"
+	@echo "make bench    - every benchmark, the whole study included (~25 min), then its figures and each performance target beside its figure"
 
 $(STAMP): pyproject.toml requirements/tested.txt
 	$(PYTHON) -m venv $(VENV)
@@ -109,6 +109,9 @@ bench-wind: $(STAMP)
 bench-realisation: $(STAMP)
 	$(PY) benchmarks/bench_realisation.py
 
+bench-compile: $(STAMP)
+	$(PY) benchmarks/bench_compile.py
+
 bench-scaling: $(STAMP)
 	$(PY) benchmarks/bench_scaling.py
 
@@ -123,7 +126,7 @@ bench-solver: $(STAMP)
 
 # every benchmark in turn, then one table of their headline figures
 bench: $(STAMP)
-	$(PY) benchmarks/run_all.py bench_traffic.py:--access bench_wind.py bench_solver.py bench_realisation.py \
+	$(PY) benchmarks/run_all.py bench_traffic.py:--access bench_wind.py bench_solver.py bench_realisation.py bench_compile.py \
 	    bench_scaling.py bench_study.py:--workers,$(WORKERS) bench_dask.py
 
 clean:

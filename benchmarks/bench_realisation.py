@@ -12,13 +12,21 @@ Measures, each in a fresh process (so peak memory is the run's own):
 4. the W realisation of the same seed (no vehicles): its solve time is the aerodynamic and
    bridge share of the coupled solve.
 
+Every new mechanism is on (``--mechanisms all``, the performance targets' condition:
+vehicle aerodynamics and traffic in the deck's wind); ``--mechanisms scenario`` keeps the
+scenario's own switches.
+
 Prints ``ratio_to_sumo: X`` = coupled wall time (2) / SUMO-alone wall time (1), both
-measured in this invocation, and the in-line and CPU-time ratios beside it. The numba
-kernels are compiled (and cached) by a warm-up run first.
+measured in this invocation, the in-line and CPU-time ratios beside it, and each as a
+``TARGET`` line against its target (issue "performance with the new physics"): CPU at most
+1.5 x SUMO's (the larger of the threaded and in-line runs' CPU), wall at most 1.2 x with
+SUMO in its own thread and 1.6 x in line. The numba kernels are compiled (and cached) by a
+warm-up run first.
 
 Usage::
 
     python benchmarks/bench_realisation.py [--scenario scenarios/case3.toml] [--duration 600]
+        [--mechanisms all|scenario]
 """
 
 from __future__ import annotations
@@ -32,9 +40,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+EVERY_MECHANISM = {"vehicle_aerodynamics": True, "traffic_deck_aerodynamics": True}
+#: the targets: CPU / SUMO's CPU, wall / SUMO's wall with SUMO threaded, and in line
+TARGETS = {"cpu_ratio_to_sumo": 1.5, "wall_ratio_to_sumo_threaded": 1.2, "wall_ratio_to_sumo_inline": 1.6}
 
 
-def child(mode: str, scenario: str, duration: float, out: str) -> dict:
+def child(mode: str, scenario: str, duration: float, out: str, mechanisms: str) -> dict:
     from bridgesim.config import load_scenario
     from bridgesim.realisation import plan, run_realisation
     from bridgesim.traffic import session_for
@@ -42,7 +53,10 @@ def child(mode: str, scenario: str, duration: float, out: str) -> dict:
     thread = "auto"
     if mode == "WT-inline":
         mode, thread = "WT", "off"
-    sc = load_scenario(scenario, overrides={"duration_s": duration, "solver": {"traffic_thread": thread}})
+    overrides = {"duration_s": duration, "solver": {"traffic_thread": thread}}
+    if mechanisms == "all":
+        overrides["mechanisms"] = EVERY_MECHANISM
+    sc = load_scenario(scenario, overrides=overrides)
     if mode == "sumo":
         pl = plan(sc, "WT", 0)
         total = sc.solver.run_up_s + sc.duration_s
@@ -82,6 +96,8 @@ def spawn(mode, args, out):
         str(args.duration),
         "--out",
         out,
+        "--mechanisms",
+        args.mechanisms,
     ]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -94,10 +110,11 @@ def main() -> None:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
     ap.add_argument("--duration", type=float, default=600.0)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        res = child(args.child, args.scenario, args.duration, args.out)
+        res = child(args.child, args.scenario, args.duration, args.out, args.mechanisms)
         usage = resource.getrusage(resource.RUSAGE_SELF)
         res["peak_rss_mb"] = usage.ru_maxrss / 1024
         res["cpu_s"] = usage.ru_utime + usage.ru_stime  # the whole process, start-up included
@@ -106,7 +123,8 @@ def main() -> None:
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="bridgesim-bench-") as tmp:
-        spawn("WT", argparse.Namespace(scenario=args.scenario, duration=5.0), tmp + "/warm")  # compile + cache
+        warm = argparse.Namespace(scenario=args.scenario, duration=5.0, mechanisms=args.mechanisms)
+        spawn("WT", warm, tmp + "/warm")  # compile + cache
         sumo = spawn("sumo", args, tmp + "/s")
         wt = spawn("WT", args, tmp + "/wt")
         inline = spawn("WT-inline", args, tmp + "/wt-inline")
@@ -114,7 +132,8 @@ def main() -> None:
     sim = args.duration
     print(
         f"one realisation: {Path(args.scenario).name}, WT, {sim:.0f} s recorded (+ run-up), "
-        f"U = {wt['U']:.2f} m/s, {wt['n_vehicles']} vehicles on the deck"
+        f"U = {wt['U']:.2f} m/s, {wt['n_vehicles']} vehicles on the deck, "
+        + ("every new mechanism on" if args.mechanisms == "all" else "the scenario's mechanisms")
     )
     print(
         f"  SUMO alone (same demand and seed, window read every step): {sumo['wall_s']:7.2f} s "
@@ -150,6 +169,13 @@ def main() -> None:
     print(f"RESULT realisation_inline_ratio_to_sumo {inline['wall_s'] / sumo['wall_s']:.2f}")
     print(f"RESULT realisation_real_time_factor {sim / wt['wall_s']:.1f}")
     print(f"RESULT realisation_peak_mb {wt['peak_rss_mb']:.0f}")
+    figures = {
+        "cpu_ratio_to_sumo": max(wt["cpu_s"], inline["cpu_s"]) / sumo["cpu_s"],
+        "wall_ratio_to_sumo_threaded": ratio,
+        "wall_ratio_to_sumo_inline": inline["wall_s"] / sumo["wall_s"],
+    }
+    for name, value in figures.items():
+        print(f"TARGET {name} {value:.2f} <= {TARGETS[name]:g}")
 
 
 if __name__ == "__main__":

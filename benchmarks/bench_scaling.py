@@ -8,9 +8,17 @@ solver's cost follows; at high volume traffic slows and more are present per cro
 and peak memory (``ru_maxrss``). Memory must stay flat with duration,
 cost should grow linearly with vehicles and duration.
 
+The ``memory`` sweep runs W realisations of 600, 1800 and 3600 s (the wind record is what
+grows with duration; traffic, vehicles and tables stream). Every new mechanism is on
+(``--mechanisms all``, the performance targets' condition). ``TARGET`` lines: the solver's
+cost per vehicle flat from 20 to 200 vehicles present (the best straight line within
+10 %), peak memory from 600 to 3600 s within 5 % ("flat": the target's word, this
+benchmark's number).
+
 Usage::
 
-    python benchmarks/bench_scaling.py [--sweep volume,modes,points,duration] [--duration 60]
+    python benchmarks/bench_scaling.py [--sweep volume,modes,points,duration,memory] [--duration 60]
+        [--mechanisms all|scenario]
 """
 
 from __future__ import annotations
@@ -30,14 +38,20 @@ SWEEPS = {
     "modes": ("bridge.n_modes", [10, 30, 60]),
     "points": ("turbulence.n_points", [50, 135, 250, 500]),
     "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0]),
+    "memory": ("duration_s", [600.0, 1800.0, 3600.0]),
 }
+EVERY_MECHANISM = {"vehicle_aerodynamics": True, "traffic_deck_aerodynamics": True}
+TARGET_LINE_DEVIATION_PCT = 10.0
+TARGET_MEMORY_GROWTH_PCT = 5.0
 
 
-def child(key: str, value, duration: float, scenario: str) -> dict:
+def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms: str) -> dict:
     from bridgesim.config import load_scenario
     from bridgesim.realisation import run_realisation
 
     override: dict = {"duration_s": duration, "solver": {"run_up_s": 10.0}}
+    if mechanisms == "all":
+        override["mechanisms"] = dict(EVERY_MECHANISM)
     node = override
     parts = key.split(".")
     for p in parts[:-1]:
@@ -46,7 +60,7 @@ def child(key: str, value, duration: float, scenario: str) -> dict:
     sc = load_scenario(scenario, overrides=override)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        res = run_realisation(sc, "WT", 0, tmp)
+        res = run_realisation(sc, mode, 0, tmp)
         wall = time.perf_counter() - t0
     sim = sc.duration_s + sc.solver.run_up_s
     return {
@@ -61,16 +75,22 @@ def child(key: str, value, duration: float, scenario: str) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sweep", default="volume,modes,points,duration")
+    ap.add_argument("--sweep", default="volume,modes,points,duration,memory")
+    ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         key, value = args.child[0], json.loads(args.child[1])
-        print(json.dumps(child(key, value, args.duration, args.scenario)))
+        mode = "W" if key == "memory" else "WT"
+        key = "duration_s" if key == "memory" else key
+        print(json.dumps(child(key, value, args.duration, args.scenario, mode, args.mechanisms)))
         return
-    print(f"scaling of one WT realisation ({Path(args.scenario).name}, {args.duration:.0f} s + 10 s run-up each)")
+    print(
+        f"scaling of one WT realisation ({Path(args.scenario).name}, {args.duration:.0f} s + 10 s run-up each; "
+        + ("every new mechanism on)" if args.mechanisms == "all" else "the scenario's mechanisms)")
+    )
     print(
         f"{'parameter':>22} {'value':>8} {'wall_s':>7} {'solve/sim-s':>11} {'sumo_s':>7} {'crossed':>8} "
         f"{'in model':>8} {'peak_MB':>8}"
@@ -78,7 +98,8 @@ def main() -> None:
     rows = {}
     # compile (or load) the kernels once, so that no point pays for it
     subprocess.run(
-        [sys.executable, __file__, "--child", "duration_s", "2.0", "--duration", "2.0", "--scenario", args.scenario],
+        [sys.executable, __file__, "--child", "duration_s", "2.0", "--duration", "2.0", "--scenario", args.scenario]
+        + ["--mechanisms", args.mechanisms],
         capture_output=True,
         text=True,
         check=True,
@@ -87,18 +108,20 @@ def main() -> None:
         key, values = SWEEPS[name]
         rows[name] = []
         for v in values:
-            dur = float(v) if name == "duration" else args.duration
+            dur = float(v) if name in ("duration", "memory") else args.duration
             out = subprocess.run(
                 [
                     sys.executable,
                     __file__,
                     "--child",
-                    key,
+                    "memory" if name == "memory" else key,
                     json.dumps(v),
                     "--duration",
                     str(dur),
                     "--scenario",
                     args.scenario,
+                    "--mechanisms",
+                    args.mechanisms,
                 ],
                 capture_output=True,
                 text=True,
@@ -130,6 +153,8 @@ def summarise(rows: dict) -> None:
             f"{1e6 * slope:.1f} us x vehicles per simulated second; worst deviation from the line {100 * worst:.1f} %"
         )
         print(f"RESULT scaling_linear_in_vehicles_worst_deviation_pct {100 * worst:.1f}")
+        print(f"  vehicles present over the sweep: {n.min():.0f}-{n.max():.0f} (the target's range: 20-200)")
+        print(f"TARGET per_vehicle_cost_line_deviation_pct {100 * worst:.1f} <= {TARGET_LINE_DEVIATION_PCT:g}")
     if len(rows.get("duration", [])) >= 2:
         d = np.array([v for v, _ in rows["duration"]], dtype=float)
         m = np.array([r["peak_mb"] for _, r in rows["duration"]])
@@ -140,6 +165,13 @@ def summarise(rows: dict) -> None:
             f"{d[0]:.0f} -> {d[-1]:.0f} s); solver cost per simulated second {c.min():.4f}-{c.max():.4f} s"
         )
         print(f"RESULT scaling_memory_mb_per_100s {growth:.1f}")
+    if len(rows.get("memory", [])) >= 2:
+        d = np.array([v for v, _ in rows["memory"]], dtype=float)
+        m = np.array([r["peak_mb"] for _, r in rows["memory"]])
+        pct = 100.0 * (m[-1] - m[0]) / m[0]
+        print(f"  W realisation peak memory {m[0]:.0f} MB at {d[0]:.0f} s -> {m[-1]:.0f} MB at {d[-1]:.0f} s")
+        print(f"  (+{pct:.1f} %)")
+        print(f"TARGET memory_growth_600_to_3600_s_pct {pct:.1f} <= {TARGET_MEMORY_GROWTH_PCT:g}")
 
 
 if __name__ == "__main__":
