@@ -37,11 +37,11 @@ EVERY_MECHANISM = {"vehicle_aerodynamics": True, "traffic_deck_aerodynamics": Tr
 
 def child(scenario: str) -> dict:
     t0 = time.perf_counter()
-    import numba
-
-    import bridgesim
+    import bridgesim  # first: it points numba's cache at the user cache before numba reads its config
     from bridgesim.config import load_scenario
     from bridgesim.realisation import run_realisation
+
+    numba = sys.modules["numba"]  # imported by bridgesim, after it set the cache folder
 
     sc = load_scenario(
         scenario, overrides={"duration_s": 5.0, "solver": {"run_up_s": 5.0}, "mechanisms": EVERY_MECHANISM}

@@ -59,6 +59,11 @@ START_GRID = {"n_log": 1000, "per_mode": 80}
 #: --grid-study) decays within about a minute of the torsional modes' damping
 START_MAX_WIND_POINTS = 269
 
+#: elements of the (frequencies, modes, wind points) arrays formed at once (16 MB): the
+#: start's covariance took 2.0 s with chunks of 160 MB and 0.6 s with these, measured on
+#: this project's 2-core machine (docs/performance.md); the numbers are the same
+SPECTRA_CHUNK_ELEMENTS = 2_000_000
+
 #: lowest frequency of the stationary spectra [Hz] (below it the response is static and
 #: its energy negligible: S(0) f_min)
 F_MIN_HZ = 1.0e-4
@@ -158,17 +163,25 @@ def frequency_grid(model, f_lo: float = F_MIN_HZ, f_hi: float = 5.0, n_log: int 
 
 def _coherent_projection(G, f, x, decay: float, U: float):
     """(G L) for every frequency: L the Cholesky factor of exp(-decay f |dx| / U) over the
-    sorted points x (AR(1) along the line): shape (Nf, Nm, Nw)."""
+    sorted points x (AR(1) along the line): shape (Nf, Nm, Nw).
+
+    The recursion runs point by point, so it works on a (Nw, Nf, Nm) array whose slice per
+    point is contiguous (the (Nf, Nm, Nw) layout's was strided by Nw: three times slower
+    for the start's covariance), and hands back the (Nf, Nm, Nw) C-ordered array the
+    products downstream expect; the numbers are the same element by element."""
     dx = np.diff(x)
     rho = np.exp(-decay * f[:, None] * dx[None, :] / U)  # (Nf, Nw-1)
     nf, (nm, nw) = f.size, G.shape
-    A = np.empty((nf, nm, nw))
-    A[:, :, -1] = G[None, :, -1]
+    G_by_point = np.ascontiguousarray(G.T)  # (Nw, Nm)
+    rho_by_point = np.ascontiguousarray(rho.T)[:, :, None]  # (Nw-1, Nf, 1)
+    A = np.empty((nw, nf, nm))
+    A[-1] = G_by_point[-1]
     for k in range(nw - 2, -1, -1):  # A_k = G_k + rho_(k+1) A_(k+1)
-        A[:, :, k] = G[None, :, k] + rho[:, k, None] * A[:, :, k + 1]
+        np.multiply(rho_by_point[k], A[k + 1], out=A[k])
+        A[k] += G_by_point[k]
     scale = np.ones((nf, nw))
     scale[:, 1:] = np.sqrt(np.maximum(1.0 - rho**2, 0.0))
-    return A * scale[:, None, :]
+    return np.ascontiguousarray(A.transpose(1, 2, 0)) * scale[:, None, :]
 
 
 @dataclass
@@ -238,7 +251,9 @@ def _spectra(model, U, turbulence, aero, x_wind, f):
             'wind speed (or, for a time-domain run, solver.start = "static")'
         )
     S_qq = np.empty((f.size, nm, nm), dtype=complex)
-    step = max(16, int(2e7 // (nm * x.size)))  # chunks bound the (Nf, Nm, Nw) arrays to ~160 MB
+    # frequencies in chunks of SPECTRA_CHUNK_ELEMENTS (Nf, Nm, Nw) elements: the results do
+    # not depend on the chunk (each frequency is computed on its own), the time does
+    step = max(16, int(SPECTRA_CHUNK_ELEMENTS // (nm * x.size)))
     for lo in range(0, f.size, step):
         fc = f[lo : lo + step]
         S_QQ = np.zeros((fc.size, nm, nm))
