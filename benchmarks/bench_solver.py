@@ -110,14 +110,18 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
         every = deck.model_copy(update={"vehicle_aerodynamics": True})  # every new mechanism on
         variants["WT+all"] = ("WT", sc.model_copy(update={"mechanisms": every}))
     out = {}
-    for variant, (name, scenario) in variants.items():
+    for name, scenario in variants.values():
         run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms}))
-        best = None
-        for _ in range(repeat):
+    # round robin over the variants, the fastest replay of each counting: a slow spell of
+    # the machine (this one shares its cores) then costs every variant alike
+    best = {}
+    for _ in range(repeat):
+        for variant, (name, scenario) in variants.items():
             totals, run = run_once(name, scenario)
-            if best is None or totals.solve_s < best[0].solve_s:
-                best = (totals, run)
-        totals, run = best
+            if variant not in best or totals.solve_s < best[variant][0].solve_s:
+                best[variant] = (totals, run)
+    for variant in variants:
+        totals, run = best[variant]
         vehicles = totals.vehicle_steps / totals.steps
         substeps = totals.steps * run.n_sub
         out[variant] = {
@@ -164,7 +168,7 @@ def main() -> None:
         default=None,
         help="git revisions (comma-separated, oldest first) to compare with, in the same invocation",
     )
-    ap.add_argument("--repeat", type=int, default=2, help="replays per variant; the fastest counts")
+    ap.add_argument("--repeat", type=int, default=2, help="replays per variant and revision; the fastest counts")
     ap.add_argument("--replay", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--root", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -175,15 +179,28 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bridgesim-bench-solver-") as tmp:
         frames = Path(tmp) / "frames.npz"
         record(args.scenario, args.duration, frames)
-        results = {}
-        for k, rev in enumerate(args.against.split(",") if args.against else []):
-            tree = Path(tmp) / f"rev{k}"
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree), rev], check=True)
-            try:
-                results[rev] = spawn_replay(tree, args, frames)
-            finally:
-                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
-        results["this tree"] = spawn_replay(ROOT, args, frames)
+        trees = {}
+        try:
+            for k, rev in enumerate(args.against.split(",") if args.against else []):
+                trees[rev] = Path(tmp) / f"rev{k}"
+                git = ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(trees[rev]), rev]
+                subprocess.run(git, check=True)
+            trees["this tree"] = ROOT
+            # the revisions take turns, one replay of each variant a turn, and each
+            # variant's fastest counts: a slow spell of the machine costs them alike
+            once = argparse.Namespace(**{**vars(args), "repeat": 1})
+            results = {}
+            for _ in range(args.repeat):
+                for code, tree in trees.items():
+                    res = spawn_replay(tree, once, frames)
+                    best = results.setdefault(code, res)
+                    for variant, r in res.items():
+                        if r["us_per_step"] < best[variant]["us_per_step"]:
+                            best[variant] = r
+        finally:
+            for code, tree in trees.items():
+                if code != "this tree":
+                    subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
     print(
         f"coupled solver on recorded traffic: {Path(args.scenario).name}, {args.duration:.0f} s + run-up, "
         f"best of {args.repeat}"
