@@ -707,22 +707,6 @@ def _project(WT, modes, q, out):
 
 
 @numba.njit(cache=True, inline="always")
-def _project_pair(WT, modes, q, qd, out, out_d):
-    """out = W q[modes] and out_d = W qd[modes] in one sweep of WT: each output's sum in
-    the order of :func:`_project` (the same numbers), the shapes read once for both."""
-    for k in range(out.size):
-        out[k] = 0.0
-        out_d[k] = 0.0
-    for jj in range(modes.size):
-        qj = q[modes[jj]]
-        qdj = qd[modes[jj]]
-        row = WT[jj]
-        for k in range(out.size):
-            out[k] += row[k] * qj
-            out_d[k] += row[k] * qdj
-
-
-@numba.njit(cache=True, inline="always")
 def _accumulate(W, modes, f, Q, acc):
     """Q[modes] += W^T f, for W (points, len(modes)); ``acc`` is scratch of at least len(modes)."""
     nm = modes.size
@@ -743,14 +727,6 @@ def _expand(P, q, out_a, out_b, out_c):
     _project(P.aT, P.modes_a, q, out_a)
     _project(P.bT, P.modes_b, q, out_b)
     _project(P.cT, P.modes_c, q, out_c)
-
-
-@numba.njit(cache=True, inline="always")
-def _expand_pair(P, q, qd, out_a, out_b, out_c, out_ad, out_bd, out_cd):
-    """The three deck fields of q and of qd at the projection's points (as two _expand)."""
-    _project_pair(P.aT, P.modes_a, q, qd, out_a, out_ad)
-    _project_pair(P.bT, P.modes_b, q, qd, out_b, out_bd)
-    _project_pair(P.cT, P.modes_c, q, qd, out_c, out_cd)
 
 
 @numba.njit(cache=True, inline="always")
@@ -1451,9 +1427,11 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         if wind.mode != 0:
             if not _wind_at_points(wind, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
-            _expand_pair(wind.points, q, qd, sc.hw0, sc.pw0, sc.aw0, sc.hdw0, sc.pdw0, sc.adw0)
+            _expand(wind.points, q, sc.hw0, sc.pw0, sc.aw0)
+            _expand(wind.points, qd, sc.hdw0, sc.pdw0, sc.adw0)
         if n_active > 0:
-            _expand_pair(bridge.stations, q, qd, sc.H0, sc.G0, sc.A0, sc.Hd0, sc.Gd0, sc.Ad0)
+            _expand(bridge.stations, q, sc.H0, sc.G0, sc.A0)
+            _expand(bridge.stations, qd, sc.Hd0, sc.Gd0, sc.Ad0)
             if wind.mode != 0:  # the deck's lateral acceleration under the vehicles (comfort)
                 _project(wind.points.bT, wind.points.modes_b, qdd, sc.pddw)
                 _project(wind.points.cT, wind.points.modes_c, qdd, sc.addw)
