@@ -88,8 +88,11 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
 
     data = np.load(frames_path)
     bounds = np.concatenate(([0], np.cumsum(data["counts"])))
+    # each data[name] reads the whole array from the file: read once (slices of a fresh
+    # copy per frame kept 1,800 copies alive, 10 GB for a 120 s replay)
+    columns = {n: data[n] for n in FIELDS}
     frames = [
-        TrafficFrame(t=float(t), accel=None, **{n: data[n][a:b] for n in FIELDS})
+        TrafficFrame(t=float(t), accel=None, **{n: columns[n][a:b] for n in FIELDS})
         for t, a, b in zip(data["t"], bounds[:-1], bounds[1:])
     ]
     sc = load_scenario(scenario, overrides={"duration_s": duration})
@@ -114,25 +117,23 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
         run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms}))
     # round robin over the variants, the fastest replay of each counting: a slow spell of
     # the machine (this one shares its cores) then costs every variant alike
-    best = {}
     for _ in range(repeat):
         for variant, (name, scenario) in variants.items():
             totals, run = run_once(name, scenario)
-            if variant not in best or totals.solve_s < best[variant][0].solve_s:
-                best[variant] = (totals, run)
-    for variant in variants:
-        totals, run = best[variant]
-        vehicles = totals.vehicle_steps / totals.steps
-        substeps = totals.steps * run.n_sub
-        out[variant] = {
-            "solve_s": totals.solve_s,
-            "sync_s": totals.sync_s,
-            "us_per_step": 1e6 * totals.solve_s / substeps,
-            "us_per_vehicle_step": 1e6 * totals.solve_s / substeps / vehicles if vehicles else float("nan"),
-            "vehicles": vehicles,
-            # the whole end state (older copies of this script kept q[:3]; compared on that)
-            "q_end": run.q[:3].tolist() + run.q[3:].tolist() + run.qd.tolist(),
-        }
+            vehicles = totals.vehicle_steps / totals.steps
+            substeps = totals.steps * run.n_sub
+            figures = {
+                "solve_s": totals.solve_s,
+                "sync_s": totals.sync_s,
+                "us_per_step": 1e6 * totals.solve_s / substeps,
+                "us_per_vehicle_step": 1e6 * totals.solve_s / substeps / vehicles if vehicles else float("nan"),
+                "vehicles": vehicles,
+                # the whole end state (older copies of this script kept q[:3]; compared on that)
+                "q_end": run.q[:3].tolist() + run.q[3:].tolist() + run.qd.tolist(),
+            }
+            del run  # (a run holds its wind record: keep figures only)
+            if variant not in out or figures["solve_s"] < out[variant]["solve_s"]:
+                out[variant] = figures
     return out
 
 
