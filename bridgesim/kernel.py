@@ -16,8 +16,10 @@ they do:
    aerodynamics ``_vehicle_aero_loads`` adds the relative wind's loads to that state and
    the side forces to the wind points;
 4. fixed-point passes: ``_deck_aero_forces`` (quasi-steady forces with the trial deck
-   motion, projected onto the modes; with traffic in the deck's wind
-   ``_traffic_increment_forces`` adds the occupancy-weighted coefficient increments),
+   motion, projected onto the modes: ``_bare_deck_forces``; with traffic in the deck's
+   wind ``_traffic_increment_forces`` adds the occupancy-weighted coefficient increments,
+   from the same relative flow per point when drag, lift and moment share a reference
+   point),
    ``_tyre_forces_and_lumping`` (every wheel's road
    input and tyre force, with unilateral contact ``_release_lifted_wheels`` for a vehicle
    whose tyre would pull, lumped onto the station fields and projected),
