@@ -30,9 +30,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from targets import every_mechanism, target_line
+
 ROOT = Path(__file__).resolve().parent.parent
-TARGET_COMPILE_S = 45.0
-EVERY_MECHANISM = {"vehicle_aerodynamics": True, "traffic_deck_aerodynamics": True}
 
 
 def child(scenario: str) -> dict:
@@ -44,7 +44,7 @@ def child(scenario: str) -> dict:
     numba = sys.modules["numba"]  # imported by bridgesim, after it set the cache folder
 
     sc = load_scenario(
-        scenario, overrides={"duration_s": 5.0, "solver": {"run_up_s": 5.0}, "mechanisms": EVERY_MECHANISM}
+        scenario, overrides={"duration_s": 5.0, "solver": {"run_up_s": 5.0}, "mechanisms": every_mechanism()}
     )
     with tempfile.TemporaryDirectory() as tmp:
         run_realisation(sc, "WT", 0, tmp)
@@ -97,7 +97,7 @@ def main() -> None:
     print(f"  compiled specialisations in the process: {cold['specialisations']}")
     print(f"RESULT compile_s {compile_s:.1f}")
     print(f"RESULT first_run_overhead_s {new['wall_s'] - warm['wall_s']:.1f}")
-    print(f"TARGET first_run_compile_s {compile_s:.1f} <= {TARGET_COMPILE_S:g}")
+    print(target_line("first_run_compile_s", compile_s))
 
 
 if __name__ == "__main__":

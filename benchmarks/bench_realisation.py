@@ -39,10 +39,9 @@ import sys
 import time
 from pathlib import Path
 
+from targets import every_mechanism, target_line
+
 ROOT = Path(__file__).resolve().parent.parent
-EVERY_MECHANISM = {"vehicle_aerodynamics": True, "traffic_deck_aerodynamics": True}
-#: the targets: CPU / SUMO's CPU, wall / SUMO's wall with SUMO threaded, and in line
-TARGETS = {"cpu_ratio_to_sumo": 1.5, "wall_ratio_to_sumo_threaded": 1.2, "wall_ratio_to_sumo_inline": 1.6}
 
 
 def child(mode: str, scenario: str, duration: float, out: str, mechanisms: str) -> dict:
@@ -55,7 +54,7 @@ def child(mode: str, scenario: str, duration: float, out: str, mechanisms: str) 
         mode, thread = "WT", "off"
     overrides = {"duration_s": duration, "solver": {"traffic_thread": thread}}
     if mechanisms == "all":
-        overrides["mechanisms"] = EVERY_MECHANISM
+        overrides["mechanisms"] = every_mechanism()
     sc = load_scenario(scenario, overrides=overrides)
     if mode == "sumo":
         pl = plan(sc, "WT", 0)
@@ -175,7 +174,7 @@ def main() -> None:
         "wall_ratio_to_sumo_inline": inline["wall_s"] / sumo["wall_s"],
     }
     for name, value in figures.items():
-        print(f"TARGET {name} {value:.2f} <= {TARGETS[name]:g}")
+        print(target_line(name, value))
 
 
 if __name__ == "__main__":

@@ -32,6 +32,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from targets import every_mechanism, target_line
+
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = {
     "volume": ("traffic.daily_volume", [10_000, 28_000, 56_000, 100_000]),
@@ -40,9 +42,6 @@ SWEEPS = {
     "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0]),
     "memory": ("duration_s", [600.0, 1800.0, 3600.0]),
 }
-EVERY_MECHANISM = {"vehicle_aerodynamics": True, "traffic_deck_aerodynamics": True}
-TARGET_LINE_DEVIATION_PCT = 10.0
-TARGET_MEMORY_GROWTH_PCT = 5.0
 
 
 def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms: str) -> dict:
@@ -51,7 +50,7 @@ def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms
 
     override: dict = {"duration_s": duration, "solver": {"run_up_s": 10.0}}
     if mechanisms == "all":
-        override["mechanisms"] = dict(EVERY_MECHANISM)
+        override["mechanisms"] = every_mechanism()
     node = override
     parts = key.split(".")
     for p in parts[:-1]:
@@ -154,7 +153,7 @@ def summarise(rows: dict) -> None:
         )
         print(f"RESULT scaling_linear_in_vehicles_worst_deviation_pct {100 * worst:.1f}")
         print(f"  vehicles present over the sweep: {n.min():.0f}-{n.max():.0f} (the target's range: 20-200)")
-        print(f"TARGET per_vehicle_cost_line_deviation_pct {100 * worst:.1f} <= {TARGET_LINE_DEVIATION_PCT:g}")
+        print(target_line("per_vehicle_cost_line_deviation_pct", 100 * worst))
     if len(rows.get("duration", [])) >= 2:
         d = np.array([v for v, _ in rows["duration"]], dtype=float)
         m = np.array([r["peak_mb"] for _, r in rows["duration"]])
@@ -171,7 +170,7 @@ def summarise(rows: dict) -> None:
         pct = 100.0 * (m[-1] - m[0]) / m[0]
         print(f"  W realisation peak memory {m[0]:.0f} MB at {d[0]:.0f} s -> {m[-1]:.0f} MB at {d[-1]:.0f} s")
         print(f"  (+{pct:.1f} %)")
-        print(f"TARGET memory_growth_600_to_3600_s_pct {pct:.1f} <= {TARGET_MEMORY_GROWTH_PCT:g}")
+        print(target_line("memory_growth_600_to_3600_s_pct", pct))
 
 
 if __name__ == "__main__":

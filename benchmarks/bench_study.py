@@ -21,9 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from targets import every_mechanism, target_line
+
 ROOT = Path(__file__).resolve().parent.parent
-EVERY_MECHANISM = {"vehicle_aerodynamics": True, "traffic_deck_aerodynamics": True}
-TARGET_STUDY_MIN = 3.5
 
 
 def main() -> None:
@@ -38,7 +38,7 @@ def main() -> None:
 
     overrides: dict = {"duration_s": args.duration}
     if args.mechanisms == "all":
-        overrides["mechanisms"] = EVERY_MECHANISM
+        overrides["mechanisms"] = every_mechanism()
     scenarios = [load_scenario(ROOT / "scenarios" / f"case{c}.toml", overrides=overrides) for c in (1, 2, 3)]
     # compile the kernels once before timing (cached per machine)
     with tempfile.TemporaryDirectory() as tmp:
@@ -68,7 +68,7 @@ def main() -> None:
         print(f"  linear extrapolation to the full study (6 x 600 s): {wall * scale / 60:.1f} min")
     print(f"RESULT study_wall_min {wall * scale / 60:.1f}")
     if args.workers == 2:
-        print(f"TARGET default_study_min_2_workers {wall * scale / 60:.2f} <= {TARGET_STUDY_MIN:g}")
+        print(target_line("default_study_min_2_workers", wall * scale / 60))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,36 @@
+"""The performance targets (issue "performance with the new physics") and the condition
+they are measured in: every mechanism switch of ``[mechanisms]`` on.
+
+The benchmarks print each as ``TARGET name value <= limit``; ``run_all.py`` gathers them
+into one table, met or not (``make bench``).
+"""
+
+from __future__ import annotations
+
+#: name -> upper limit
+TARGETS = {
+    # a 600 s Case 3 WT realisation against SUMO alone on the same demand and seed
+    "cpu_ratio_to_sumo": 1.5,  # CPU time, the larger of the threaded and in-line runs'
+    "wall_ratio_to_sumo_threaded": 1.2,  # SUMO in its own thread
+    "wall_ratio_to_sumo_inline": 1.6,  # SUMO in line (each run of a study)
+    # the best straight line of solver cost against vehicles present, 20-200 present [%]
+    "per_vehicle_cost_line_deviation_pct": 10.0,
+    # peak memory of a realisation from 600 to 3600 s simulated ("flat") [%]
+    "memory_growth_600_to_3600_s_pct": 5.0,
+    # the default study (3 cases x W, T, WT x 6 x 600 s) on 2 workers [min]
+    "default_study_min_2_workers": 3.5,
+    # compiling the kernels on a first run [s]
+    "first_run_compile_s": 45.0,
+}
+
+
+def every_mechanism() -> dict:
+    """``[mechanisms]`` overrides that switch every mechanism on (each boolean key true)."""
+    from bridgesim.config import MechanismsConfig
+
+    return {name: True for name, field in MechanismsConfig.model_fields.items() if field.annotation is bool}
+
+
+def target_line(name: str, value: float) -> str:
+    """The line ``run_all.py`` reads: ``TARGET name value <= limit``."""
+    return f"TARGET {name} {value:.2f} <= {TARGETS[name]:g}"
