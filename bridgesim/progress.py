@@ -4,7 +4,7 @@
   (:func:`kernels_cold`), one line on stderr says the first run compiles them, once per
   process.
 - :class:`StepBar`: a tqdm bar over a realisation's traffic steps that shows neither rate
-  nor ETA until the first step is done: that step compiles the kernel (about 30 s on a new
+  nor ETA until the first step is done: that step compiles the kernel (about a minute on a new
   machine), and an ETA from it would read hours.
 - :class:`StudyBars`: a study on a process pool draws, in the main process, one bar over
   the runs and one bar per running realisation (a slot per worker), and a line per finished
@@ -34,7 +34,7 @@ __all__ = [
     "step_bar",
 ]
 
-COMPILE_NOTICE = "bridgesim: compiling the numerical kernels for this machine (once, about 30 s)..."
+COMPILE_NOTICE = "bridgesim: compiling the numerical kernels for this machine (once, about a minute)..."
 
 #: the bar's format until the first step is done: no rate, no ETA
 WAITING_FORMAT = "{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]"
