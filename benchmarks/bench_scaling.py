@@ -35,12 +35,13 @@ from pathlib import Path
 from targets import every_mechanism, target_line
 
 ROOT = Path(__file__).resolve().parent.parent
+#: sweep -> (scenario key, values, realisation); a duration_s sweep sets the duration itself
 SWEEPS = {
-    "volume": ("traffic.daily_volume", [10_000, 28_000, 56_000, 100_000]),
-    "modes": ("bridge.n_modes", [10, 30, 60]),
-    "points": ("turbulence.n_points", [50, 135, 250, 500]),
-    "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0]),
-    "memory": ("duration_s", [600.0, 1800.0, 3600.0]),
+    "volume": ("traffic.daily_volume", [10_000, 28_000, 56_000, 100_000], "WT"),
+    "modes": ("bridge.n_modes", [10, 30, 60], "WT"),
+    "points": ("turbulence.n_points", [50, 135, 250, 500], "WT"),
+    "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0], "WT"),
+    "memory": ("duration_s", [600.0, 1800.0, 3600.0], "W"),
 }
 
 
@@ -79,12 +80,11 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--mode", default="WT", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         key, value = args.child[0], json.loads(args.child[1])
-        mode = "W" if key == "memory" else "WT"
-        key = "duration_s" if key == "memory" else key
-        print(json.dumps(child(key, value, args.duration, args.scenario, mode, args.mechanisms)))
+        print(json.dumps(child(key, value, args.duration, args.scenario, args.mode, args.mechanisms)))
         return
     print(
         f"scaling of one WT realisation ({Path(args.scenario).name}, {args.duration:.0f} s + 10 s run-up each; "
@@ -104,17 +104,19 @@ def main() -> None:
         check=True,
     )
     for name in args.sweep.split(","):
-        key, values = SWEEPS[name]
+        key, values, mode = SWEEPS[name]
         rows[name] = []
         for v in values:
-            dur = float(v) if name in ("duration", "memory") else args.duration
+            dur = float(v) if key == "duration_s" else args.duration
             out = subprocess.run(
                 [
                     sys.executable,
                     __file__,
                     "--child",
-                    "memory" if name == "memory" else key,
+                    key,
                     json.dumps(v),
+                    "--mode",
+                    mode,
                     "--duration",
                     str(dur),
                     "--scenario",

@@ -27,6 +27,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from targets import every_mechanism
+
 ROOT = Path(__file__).resolve().parent.parent
 FIELDS = ("vehicle_id", "vclass", "direction", "lane", "y", "x", "speed")
 
@@ -110,7 +112,7 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
     if "traffic_deck_aerodynamics" in type(sc.mechanisms).model_fields:  # traffic in the deck's wind, on
         deck = sc.mechanisms.model_copy(update={"traffic_deck_aerodynamics": True})
         variants["WT+deck"] = ("WT", sc.model_copy(update={"mechanisms": deck}))
-        every = deck.model_copy(update={"vehicle_aerodynamics": True})  # every new mechanism on
+        every = sc.mechanisms.model_copy(update=every_mechanism())
         variants["WT+all"] = ("WT", sc.model_copy(update={"mechanisms": every}))
     out = {}
     for name, scenario in variants.values():
