@@ -222,12 +222,23 @@ def _records_ar1(x_sorted, f, df, spectrum, phases, decay, mean_speed, n_samples
     # 1 .. N/2-1; 0 and Nyquist stay zero), so a record costs one complex array, not three
     spec = _spectrum_array(x_sorted.size, n_samples)
     coef = spec[:, 1 : n_samples // 2]
-    coef[...] = np.exp(1j * phases)  # computed contiguous, as the ufunc's fast path sees it
-    coef[1:] *= np.sqrt(1 - rho * rho)
+    # a block of rows at a time: the temporaries are a block's, not the record's (two
+    # complex and two real arrays of the record's size were the synthesis' peak); each
+    # block is computed contiguous, as the ufunc's fast path sees it
+    for lo in range(0, x_sorted.size, _ROWS_PER_BLOCK):
+        hi = lo + _ROWS_PER_BLOCK
+        coef[lo:hi] = np.exp(1j * phases[lo:hi])
+        if hi > 1:
+            r = rho[max(lo, 1) - 1 : hi - 1]
+            coef[max(lo, 1) : hi] *= np.sqrt(1 - r * r)
     for i in range(1, x_sorted.size):  # the recursion runs along the points
         coef[i] += rho[i - 1] * coef[i - 1]
     coef *= amplitude
     return _to_time(spec, n_samples)
+
+
+#: rows (points) of the synthesis' element-wise steps taken at once [-]
+_ROWS_PER_BLOCK = 32
 
 
 def _spectrum_array(n_rows: int, n_samples: int) -> np.ndarray:
