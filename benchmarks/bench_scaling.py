@@ -8,16 +8,19 @@ solver's cost follows; at high volume traffic slows and more are present per cro
 and peak memory (``ru_maxrss``). Memory must stay flat with duration,
 cost should grow linearly with vehicles and duration.
 
-The ``memory`` sweep runs W realisations of 600, 1800 and 3600 s (the wind record is what
-grows with duration; traffic, vehicles and tables stream). Every new mechanism is on
-(``--mechanisms all``, the performance targets' condition). ``TARGET`` lines: the solver's
-cost per vehicle flat from 20 to 200 vehicles present (the best straight line within
-10 %), peak memory from 600 to 3600 s within 5 % ("flat": the target's word, this
-benchmark's number).
+The ``memory`` sweep runs W realisations of 600, 1800 and 3600 s with the turbulence
+record generated whole (the default: it is what grows with duration; traffic, vehicles
+and tables stream), ``memory_segmented`` the same with the record generated in 600 s
+segments (``turbulence.segment_s = 600``, bridgesim.turbulence.SegmentedWind). Every new
+mechanism is on (``--mechanisms all``, the performance targets' condition). ``TARGET``
+lines: the solver's cost per vehicle flat from 20 to 200 vehicles present (the best
+straight line within 10 %), peak memory from 600 to 3600 s within 5 % ("flat": the
+target's word, this benchmark's number) with segments (the whole record's growth is
+printed beside it).
 
 Usage::
 
-    python benchmarks/bench_scaling.py [--sweep volume,modes,points,duration,memory] [--duration 60]
+    python benchmarks/bench_scaling.py [--sweep volume,modes,points,duration,memory,memory_segmented] [--duration 60]
         [--mechanisms all|scenario]
 """
 
@@ -35,21 +38,23 @@ from pathlib import Path
 from targets import every_mechanism, target_line
 
 ROOT = Path(__file__).resolve().parent.parent
-#: sweep -> (scenario key, values, realisation); a duration_s sweep sets the duration itself
+#: sweep -> (scenario key, values, realisation, further overrides); a duration_s sweep sets
+#: the duration itself
 SWEEPS = {
-    "volume": ("traffic.daily_volume", [10_000, 28_000, 56_000, 100_000], "WT"),
-    "modes": ("bridge.n_modes", [10, 30, 60], "WT"),
-    "points": ("turbulence.n_points", [50, 135, 250, 500], "WT"),
-    "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0], "WT"),
-    "memory": ("duration_s", [600.0, 1800.0, 3600.0], "W"),
+    "volume": ("traffic.daily_volume", [10_000, 28_000, 56_000, 100_000], "WT", {}),
+    "modes": ("bridge.n_modes", [10, 30, 60], "WT", {}),
+    "points": ("turbulence.n_points", [50, 135, 250, 500], "WT", {}),
+    "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0], "WT", {}),
+    "memory": ("duration_s", [600.0, 1800.0, 3600.0], "W", {}),
+    "memory_segmented": ("duration_s", [600.0, 1800.0, 3600.0], "W", {"turbulence": {"segment_s": 600.0}}),
 }
 
 
-def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms: str) -> dict:
-    from bridgesim.config import load_scenario
+def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms: str, extra: dict) -> dict:
+    from bridgesim.config import load_scenario, merge
     from bridgesim.realisation import run_realisation
 
-    override: dict = {"duration_s": duration, "solver": {"run_up_s": 10.0}}
+    override: dict = merge({"duration_s": duration, "solver": {"run_up_s": 10.0}}, extra)
     if mechanisms == "all":
         override["mechanisms"] = every_mechanism()
     node = override
@@ -75,16 +80,18 @@ def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sweep", default="volume,modes,points,duration,memory")
+    ap.add_argument("--sweep", default="volume,modes,points,duration,memory,memory_segmented")
     ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--mode", default="WT", help=argparse.SUPPRESS)
+    ap.add_argument("--extra", default="{}", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         key, value = args.child[0], json.loads(args.child[1])
-        print(json.dumps(child(key, value, args.duration, args.scenario, args.mode, args.mechanisms)))
+        extra = json.loads(args.extra)
+        print(json.dumps(child(key, value, args.duration, args.scenario, args.mode, args.mechanisms, extra)))
         return
     print(
         f"scaling of one WT realisation ({Path(args.scenario).name}, {args.duration:.0f} s + 10 s run-up each; "
@@ -104,7 +111,7 @@ def main() -> None:
         check=True,
     )
     for name in args.sweep.split(","):
-        key, values, mode = SWEEPS[name]
+        key, values, mode, extra = SWEEPS[name]
         rows[name] = []
         for v in values:
             dur = float(v) if key == "duration_s" else args.duration
@@ -123,6 +130,8 @@ def main() -> None:
                     args.scenario,
                     "--mechanisms",
                     args.mechanisms,
+                    "--extra",
+                    json.dumps(extra),
                 ],
                 capture_output=True,
                 text=True,
@@ -166,13 +175,18 @@ def summarise(rows: dict) -> None:
             f"{d[0]:.0f} -> {d[-1]:.0f} s); solver cost per simulated second {c.min():.4f}-{c.max():.4f} s"
         )
         print(f"RESULT scaling_memory_mb_per_100s {growth:.1f}")
-    if len(rows.get("memory", [])) >= 2:
-        d = np.array([v for v, _ in rows["memory"]], dtype=float)
-        m = np.array([r["peak_mb"] for _, r in rows["memory"]])
+    for name, how in (("memory", "record whole"), ("memory_segmented", "record in 600 s segments")):
+        if len(rows.get(name, [])) < 2:
+            continue
+        d = np.array([v for v, _ in rows[name]], dtype=float)
+        m = np.array([r["peak_mb"] for _, r in rows[name]])
         pct = 100.0 * (m[-1] - m[0]) / m[0]
-        print(f"  W realisation peak memory {m[0]:.0f} MB at {d[0]:.0f} s -> {m[-1]:.0f} MB at {d[-1]:.0f} s")
-        print(f"  (+{pct:.1f} %)")
-        print(target_line("memory_growth_600_to_3600_s_pct", pct))
+        print(
+            f"  W realisation peak memory, turbulence {how}: {m[0]:.0f} MB at {d[0]:.0f} s -> {m[-1]:.0f} MB at "
+            f"{d[-1]:.0f} s ({pct:+.1f} %)"
+        )
+        if name == "memory_segmented":
+            print(target_line("memory_growth_600_to_3600_s_pct", pct))
 
 
 if __name__ == "__main__":

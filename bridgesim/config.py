@@ -285,6 +285,36 @@ class TurbulenceConfig(_Section):
     n_points: Annotated[int, Field(ge=2, le=5000)] = P.N_WIND_POINTS
     dt_s: Annotated[float, Field(gt=0.0, le=1.0)] = P.DT_WIND_S
     method: Literal["ar1", "cholesky"] = "ar1"
+    segment_s: Annotated[float, Field(ge=0.0, le=7200.0)] = P.TURBULENCE_SEGMENT_S
+    segment_overlap_s: Annotated[float, Field(gt=0.0, le=3600.0)] = P.TURBULENCE_SEGMENT_OVERLAP_S
+
+    @model_validator(mode="after")
+    def _segments_fit(self):
+        if self.segment_s == 0:
+            return self
+        for name, value in (("segment_s", self.segment_s), ("segment_overlap_s", self.segment_overlap_s)):
+            ratio = value / self.dt_s
+            if abs(ratio - round(ratio)) > 1e-6:
+                raise ValueError(
+                    f"turbulence.{name} = {value:g} s must be a whole number of wind steps (turbulence.dt_s = "
+                    f"{self.dt_s:g} s)"
+                )
+        if self.overlap_samples >= self.segment_samples:
+            raise ValueError(
+                f"turbulence.segment_overlap_s = {self.segment_overlap_s:g} s must be shorter than "
+                f"turbulence.segment_s = {self.segment_s:g} s (allowed 0 < segment_overlap_s < segment_s)"
+            )
+        return self
+
+    @property
+    def segment_samples(self) -> int:
+        """Segment length B in wind steps [-] (0: the record is generated whole)."""
+        return int(round(self.segment_s / self.dt_s))
+
+    @property
+    def overlap_samples(self) -> int:
+        """Fade length O in wind steps [-]."""
+        return int(round(self.segment_overlap_s / self.dt_s))
 
     def parameters(self):
         from .turbulence import TurbulenceParameters
@@ -625,6 +655,16 @@ class Scenario(_Section):
             ratio = value / self.traffic.dt_s
             if abs(ratio - round(ratio)) > 1e-6:
                 raise ValueError(f"{name} ({value} s) must be a whole number of traffic steps ({self.traffic.dt_s} s)")
+        from .turbulence import window_margin
+
+        tb = self.turbulence
+        margin = window_margin(self.traffic.dt_s, tb.dt_s)
+        if tb.segment_s > 0 and tb.overlap_samples + margin > tb.segment_samples:
+            raise ValueError(
+                f"turbulence.segment_s = {tb.segment_s:g} s leaves no room beside the fade "
+                f"(turbulence.segment_overlap_s = {tb.segment_overlap_s:g} s) for one traffic step "
+                f"({self.traffic.dt_s:g} s): allowed segment_s >= segment_overlap_s + {margin * tb.dt_s:g} s"
+            )
         op = self.operation
         if op.wind_responsive and not self.wind.enabled:
             raise ValueError(

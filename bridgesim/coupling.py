@@ -53,6 +53,7 @@ from .kernel import (
     Status,
     wheel_shapes,
 )
+from .turbulence import SegmentedWind
 
 __all__ = [
     "AeroMode",
@@ -242,8 +243,9 @@ class CoupledRun:
         Indexed by class index (may be empty: no traffic).
     road : RoadSurface
         Under the wheels (flat if roughness is off).
-    wind : WindField or None
-        Turbulence at the wind points; its ``mean_speed`` is U [m/s].
+    wind : WindField, SegmentedWind or None
+        Turbulence at the wind points; its ``mean_speed`` is U [m/s]. A segmented record
+        is read window by window as the run advances (bridgesim.turbulence.SegmentedWind).
     aero : DeckAerodynamics or None
     wind_t0 : float or None
         Structural time [s] of the wind record's first sample; required with ``wind``.
@@ -313,6 +315,7 @@ class CoupledRun:
         self.vehicle_models = list(vehicle_models)
         self.road = road
         self.wind = wind
+        self._windows = None  # the windows of a segmented record, taken in turn
         self.aero = aero
         self.wind_t0 = float(wind_t0) if wind_t0 is not None else 0.0
         self.rng = rng or np.random.default_rng(0)
@@ -352,6 +355,7 @@ class CoupledRun:
             self.wind_shapes = (np.zeros((2, nm)),) * 3
             self.wweights = np.zeros(2)
             self.wind_u = self.wind_v = self.wind_w = np.zeros((2, 2))
+            self.wind_first, self.wind_length = 0, 2
             self.dt_wind, self.U = 1.0, 1.0
             self.D0 = self.L0 = self.M0 = np.zeros(2)
             return
@@ -361,14 +365,52 @@ class CoupledRun:
         self.wind_x = self.wind.x
         self.wind_shapes = tuple(np.ascontiguousarray(a) for a in self.model.shapes(self.wind.x))
         self.wweights = trapezoid_weights(self.wind.x)
-        self.wind_u, self.wind_w = self.wind.u, self.wind.w
-        # the along-span component only reaches the vehicles
-        self.wind_v = self.wind.v if self.settings.vehicle_aero else np.zeros((2, 2))
         self.dt_wind, self.U = self.wind.dt, float(self.wind.mean_speed)
+        if isinstance(self.wind, SegmentedWind):  # the record comes window by window
+            self._windows = self.wind.windows()
+            self._take_window(next(self._windows))
+        else:
+            self._take_window(self.wind)
         zero = np.zeros(self.wind.x.size)
         self.D0, self.L0, self.M0 = (
             np.ascontiguousarray(f) for f in self.aero.forces(self.U, zero, zero, zero, zero, zero, zero)
         )
+
+    def _take_window(self, window):
+        """Hold the wind arrays of ``window`` (a WindField: the whole record; a WindWindow:
+        one window of a segmented record)."""
+        self.wind_first = int(getattr(window, "first", 0))
+        self.wind_length = int(getattr(window, "length", window.u.shape[1]))
+        self.wind_u, self.wind_w = window.u, window.w
+        # the along-span component only reaches the vehicles
+        self.wind_v = window.v if self.settings.vehicle_aero else np.zeros((2, 2))
+
+    def wind_column(self) -> int:
+        """Column of the held wind arrays nearest the time ``self.t`` (the Python-side
+        static start and vehicle entries read the wind there)."""
+        n = int(round((self.t - self.wind_t0) / self.dt_wind))
+        if self._windows is None:
+            return n % self.wind_u.shape[1]
+        return n - self.wind_first
+
+    def _slide_wind(self):
+        """Move to the next window of a segmented record when this traffic step would read
+        past the present one, keeping a sample to spare for the round-off of the substeps'
+        times (windows share ``margin`` samples, a step's and two more). The present window
+        is let go first, so one segment is held at a time."""
+        end = (self.t + self.dt_traffic - self.wind_t0) / self.dt_wind + 1.0
+        if end <= self.wind_first + self.wind_length - 1:
+            return
+        held = np.zeros((self.wind_x.size, 1))
+        self._wind = self._wind._replace(u=held, v=held, w=held)
+        self.wind_u = self.wind_v = self.wind_w = held
+        self.wind_length = 1
+        for window in self._windows:
+            self._take_window(window)
+            if end <= self.wind_first + self.wind_length - 1:
+                break
+        # past the record's end the kernel reports the time outside it
+        self._wind = self._wind._replace(u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first)
 
     def _wind_bundle(self) -> K.Wind:
         if self.aero_mode == AeroMode.OFF:
@@ -382,6 +424,7 @@ class CoupledRun:
                 w=self.wind_w,
                 dt=1.0,
                 t0=0.0,
+                first_sample=0,
                 points=K.projection(self.wind_shapes),
                 weights=self.wweights,
                 rho=0.0,
@@ -409,6 +452,7 @@ class CoupledRun:
             w=self.wind_w,
             dt=float(self.dt_wind),
             t0=self.wind_t0,
+            first_sample=self.wind_first,
             points=K.projection(self.wind_shapes),
             weights=self.wweights,
             rho=float(pr.air_density),
@@ -744,6 +788,8 @@ class CoupledRun:
     def advance(self):
         """Integrate one traffic step from ``self.t``; raises DivergenceError naming the time."""
         s = self.settings
+        if self._windows is not None:
+            self._slide_wind()
         status, sub, its = K.advance(
             self.t,
             self._num,
@@ -775,7 +821,8 @@ class CoupledRun:
                 "consistent set of wheels on the road"
             )
         if status == Status.WIND_OUT_OF_RECORD:
-            end = self.wind_t0 + (self.wind_u.shape[1] - 1) * self.dt_wind
+            n = self.wind.n_samples if self._windows is not None else self.wind_u.shape[1]
+            end = self.wind_t0 + (n - 1) * self.dt_wind
             raise DivergenceError(f"t = {t_fail:.3f} s is outside the wind record ({self.wind_t0:.3f} to {end:.3f} s)")
         self.t = round(self.t + self.dt_traffic, 9)
         f = self.fleet

@@ -284,6 +284,7 @@ class Wind(NamedTuple):
     w: np.ndarray  # vertical turbulence (points, samples) [m/s]
     dt: float  # record sample interval [s]
     t0: float  # structural time of the record's first sample [s]
+    first_sample: int  # index in the record of these arrays' first sample (a window of a segmented record; else 0)
     points: Projection  # (h, p, alpha) at the wind points
     weights: np.ndarray  # trapezoid weights of the wind points [m]
     rho: float  # air density [kg/m^3]
@@ -764,8 +765,9 @@ def _envelope(ET, modes, q, lo, hi, acc):
 def _wind_at_points(wind, t, uw, ww, vw, with_v):
     """Turbulence at the wind points at time t, linear between samples (zero in
     motion-only mode); the along-span v too when ``with_v``. Returns False when t is
-    outside the record."""
-    ft = (t - wind.t0) / wind.dt
+    outside the record (or the window of it the arrays hold: subtracting the window's
+    first index is exact, so a window gives the same samples and weights as the whole)."""
+    ft = (t - wind.t0) / wind.dt - wind.first_sample
     nt = wind.u.shape[1]
     if ft < 0.0 or ft > nt - 1:
         return False

@@ -417,6 +417,18 @@ DT_WIND_S = 0.1
 #: falls well below the vertical turbulence length scale (xL_w = 16.7 m). The earlier
 #: default, 135 points (20 m), overstated the torsional RMS by 9-23 % (against 2.5 m).
 N_WIND_POINTS = 537
+#: Segments of the turbulence record [s]; 0 (the default) generates the record whole.
+#: [A] A segmented record (bridgesim.turbulence.SegmentedWind) holds one segment at a time,
+#: so a realisation's memory no longer grows with its duration; its lowest frequency is
+#: 1/(segment + fade) instead of 1/(run-up + duration), and it is a different realisation of
+#: the same spectra and coherence, so it is off unless asked for. 600 s, the averaging time of
+#: the mean wind speed, is the natural choice when it is on.
+TURBULENCE_SEGMENT_S = 0.0
+#: Fade from one segment into the next [s]. [A] The correlation of two samples tau apart
+#: inside a fade is R(tau) cos(pi tau / (2 fade)): at the along-wind integral time
+#: xL_u / U (10 s at 20 m/s, 20 s at 10 m/s) a 120 s fade keeps 99.1 % / 96.6 % of it, and
+#: beyond the fade the two segments are uncorrelated where R(120 s) < exp(-6) at 20 m/s.
+TURBULENCE_SEGMENT_OVERLAP_S = 120.0
 
 # ---------------------------------------------------------------------------
 # Deck aerodynamics (bridgesim.aero)

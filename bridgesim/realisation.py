@@ -352,23 +352,47 @@ def vehicle_aero_setup(scenario: Scenario):
 
 
 def wind_record(pl: Plan):
-    """The turbulence record of a realisation: u and w at the wind points over run-up and duration."""
-    from .turbulence import generate
+    """The turbulence record of a realisation: u and w (and v with the vehicles'
+    aerodynamics) at the wind points over run-up and duration.
+
+    Returns
+    -------
+    WindField or SegmentedWind
+        The whole record, or with ``turbulence.segment_s > 0`` the record generated segment
+        by segment as the run asks for it (bridgesim.turbulence.SegmentedWind).
+    """
+    from .turbulence import SegmentedWind, generate, window_margin
 
     sc = pl.scenario
+    tb = sc.turbulence
     total = sc.solver.run_up_s + sc.duration_s
-    x_wind = np.linspace(0.0, P.DECK_LENGTH_M, sc.turbulence.n_points)
-    n_wind = int(np.ceil(total / sc.turbulence.dt_s)) + 2
+    x_wind = np.linspace(0.0, P.DECK_LENGTH_M, tb.n_points)
+    n_wind = int(np.ceil(total / tb.dt_s)) + 2
     n_wind += n_wind % 2
+    components = AERO_COMPONENTS + (("v",) if sc.mechanisms.vehicle_aerodynamics else ())
+    if tb.segment_s > 0:
+        return SegmentedWind(
+            x_wind,
+            pl.mean_speed,
+            n_wind,
+            tb.dt_s,
+            lambda: pl.streams.rng("turbulence"),
+            tb.segment_samples,
+            tb.overlap_samples,
+            margin=window_margin(sc.traffic.dt_s, tb.dt_s),
+            params=tb.parameters(),
+            method=tb.method,
+            components=components,
+        )
     return generate(
         x_wind,
         pl.mean_speed,
-        n_wind * sc.turbulence.dt_s,
-        sc.turbulence.dt_s,
+        n_wind * tb.dt_s,
+        tb.dt_s,
         pl.streams.rng("turbulence"),
-        sc.turbulence.parameters(),
-        method=sc.turbulence.method,
-        components=AERO_COMPONENTS + (("v",) if sc.mechanisms.vehicle_aerodynamics else ()),
+        tb.parameters(),
+        method=tb.method,
+        components=components,
     )
 
 
@@ -604,10 +628,13 @@ def operation_schedule(pl: Plan, wind=None):
     if not (op.wind_responsive and pl.has_traffic):
         return None
     from .operation import initial_bans, schedule
+    from .turbulence import SegmentedWind
 
     record = wind if wind is not None else wind_record(pl)
     k = int(np.argmin(np.abs(record.x - op.anemometer_x_m)))
-    speed = pl.mean_speed + record.u[k]
+    # a segmented record is read once more here, point k only (the run draws it again)
+    u_k = record.point_record("u", k) if isinstance(record, SegmentedWind) else record.u[k]
+    speed = pl.mean_speed + u_k
     t_record = np.arange(speed.size) * record.dt  # the record starts with the run-up: session time 0
     step_times = np.arange(traffic_steps(sc)) * sc.traffic.dt_s
     rules = [(r.lower_ms, r.upper_ms, r.limit_kmh) for r in sc.wind.speed_rules]

@@ -80,7 +80,7 @@ def vehicle_aero_loads(run, slot: int, x: float, y: float, speed: float, qd=None
     k, fr = -1, 0.0
     if run.aero_mode != AeroMode.OFF:
         kk, fr = _wind_point_bracket(xc, va, run.wind_x.size)
-        col = int(round((run.t - run.wind_t0) / run.dt_wind)) % run.wind_u.shape[1]
+        col = run.wind_column()
         turbulence = 1.0 if run.aero_mode == AeroMode.FULL else 0.0
         u = run.wind_u[:, col] * turbulence
         crosswind = run.U + u[kk] * (1 - fr) + u[kk + 1] * fr
@@ -149,7 +149,7 @@ def deck_aero_modal_forces(run, q, qd, turbulence: bool) -> np.ndarray:
         return Q
     nw = run.wind_x.size
     if turbulence and run.aero_mode == AeroMode.FULL:
-        col = int(round((run.t - run.wind_t0) / run.dt_wind)) % run.wind_u.shape[1]
+        col = run.wind_column()
         u, w = run.wind_u[:, col], run.wind_w[:, col]
     else:
         u = w = np.zeros(nw)

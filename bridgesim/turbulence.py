@@ -401,3 +401,224 @@ def target_variance(
     """
     f, df = _frequencies(n_samples, dt)
     return float(np.sum(params.spectrum(component, f, mean_speed)) * df)
+
+
+# ---------------------------------------------------------------------------------------
+# Segmented records: memory bounded by the segment, not by the duration
+# ---------------------------------------------------------------------------------------
+def _release_freed_memory() -> None:
+    """Hand the C heap's free pages back to the system: glibc's ``malloc_trim(0)``; a no-op
+    where the C library has none.
+
+    glibc serves a block above its mmap threshold by its own mapping, returned when freed,
+    but raises the threshold to the size of each such block freed (up to 32 MB). A
+    segment's arrays (537 points x 7,204 samples: 31 MB each) then come from the heap, and
+    the pages freed between live blocks stay resident: measured, a W run's resident size
+    rose 30 MB a segment (485 -> 515 -> 545 MB). ``malloc_trim`` (glibc >= 2.8) releases
+    free pages inside the heap as well (man 3 malloc_trim; Dask's worker documentation
+    gives the same remedy for memory not released to the system)."""
+    global _MALLOC_TRIM
+    if _MALLOC_TRIM is None:
+        import ctypes
+        import ctypes.util
+
+        try:
+            _MALLOC_TRIM = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
+        except (OSError, AttributeError):
+            _MALLOC_TRIM = False
+    if _MALLOC_TRIM:
+        _MALLOC_TRIM(0)
+
+
+_MALLOC_TRIM = None
+
+
+def window_margin(step_s: float, dt: float) -> int:
+    """Samples consecutive windows of a segmented record share so that one step of
+    ``step_s`` [s] (the traffic step, over which the kernel reads the wind) always lies
+    inside one window: the step's samples and the one after, with a sample to spare for
+    round-off [-]."""
+    return int(np.ceil(step_s / dt - 1e-9)) + 2
+
+
+@dataclass
+class WindWindow:
+    """Samples ``first .. first + length - 1`` of a segmented record.
+
+    Attributes
+    ----------
+    first : int
+        Index of the window's first sample in the whole record [-].
+    length : int
+        Samples of the window [-]: the first ``length`` columns of each array.
+    u, v, w : ndarray
+        (points, columns >= length) [m/s], C-contiguous (the segment's own arrays, so
+        that the compiled step sees the layout of a whole record and needs no second
+        specialisation); columns from ``length`` on are not the record's. A component not
+        generated is zeros.
+    """
+
+    first: int
+    length: int
+    u: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+
+    def component(self, name: str) -> np.ndarray:
+        return getattr(self, name)
+
+
+@dataclass
+class SegmentedWind:
+    """Turbulence generated segment by segment and handed out in windows.
+
+    The whole-record synthesis (:func:`generate`) holds every sample of every point, so its
+    memory grows with the duration (537 points x 3 components x 10 Hz: 0.13 MB per
+    simulated second, and the synthesis' spectra beside it). Here the record is joined from
+    independent records of :func:`generate` (segments ``s_j`` of ``L >= B + m + O``
+    samples, ``L`` even, each with its own phases drawn from the stream after the previous
+    segment's), each faded into the next over ``O`` samples:
+
+    .. math::
+
+        r(n) = s_(j-1)(n - (j-1)B),                                jB <= n < jB + m
+        r(n) = cos(theta) s_(j-1)(n - (j-1)B) + sin(theta) s_j(n - jB),
+                                                                   jB + m <= n < jB + m + O
+        r(n) = s_j(n - jB),                                        jB + m + O <= n < (j+1)B
+
+    with ``theta = pi/2 (n - jB - m)/O``; segment 0 is taken as it is up to ``B + m``.
+    The fade keeps, at every sample, the variance and the cross-covariance of any two
+    points (the equal-time coherence) of the segments exactly, because
+    ``cos^2 + sin^2 = 1`` and the segments are independent; the correlation of two samples
+    ``tau`` apart inside a fade is ``R(tau) cos(pi tau / 2O)``, and it is zero between two
+    segments' own parts (a crossfade of independent stationary records, weights of
+    constant power). The lowest frequency a segment represents is ``1/(L dt)``, as a whole
+    record of that length would.
+
+    Window j holds samples ``[jB, (j+1)B + m]``: consecutive windows share ``m + 1``
+    samples, so a traffic step of at most ``m`` samples never straddles two. A window is
+    its segment's own array, faded in place: besides it the generator keeps only the
+    segment's last ``m + O`` samples for the next fade, so a consumer that drops a window
+    before asking for the next (bridgesim.coupling does) holds one segment at a time,
+    whatever the duration.
+
+    Parameters
+    ----------
+    x : ndarray
+        Points along the deck [m].
+    mean_speed : float
+        Mean wind speed U [m/s].
+    n_samples : int
+        Samples of the whole record [-].
+    dt : float
+        Time step [s].
+    rng_factory : callable
+        Returns a fresh ``numpy.random.Generator`` on the record's stream; called once per
+        pass over the record, so every pass gives the same numbers.
+    segment_samples, overlap_samples : int
+        ``B`` and ``O`` [-]; ``O >= 1``, ``O + margin <= B``.
+    margin : int
+        ``m``, samples shared by consecutive windows [-], at least 1
+        (:func:`window_margin` of the traffic step).
+    params, method, coherence, components
+        As :func:`generate`.
+    """
+
+    x: np.ndarray
+    mean_speed: float
+    n_samples: int
+    dt: float
+    rng_factory: Callable[[], np.random.Generator]
+    segment_samples: int
+    overlap_samples: int
+    margin: int = 3
+    params: TurbulenceParameters | None = None
+    method: str = "ar1"
+    coherence: dict | None = None
+    components: tuple = COMPONENTS
+
+    def __post_init__(self):
+        B, O, m = self.segment_samples, self.overlap_samples, self.margin
+        if O < 1 or m < 1 or O + m > B:
+            raise TurbulenceError(
+                f"segments of {B} samples with fades of {O} and windows sharing {m}: need O >= 1, "
+                "margin >= 1 and O + margin <= B"
+            )
+        self.x = np.asarray(self.x, dtype=float)
+        self.components = tuple(self.components)
+
+    @property
+    def segment_length(self) -> int:
+        """Samples L of each segment's synthesis: B + m + O, made even [-]."""
+        n = self.segment_samples + self.margin + self.overlap_samples
+        return n + n % 2
+
+    @property
+    def n_windows(self) -> int:
+        """Windows covering samples 0 .. n_samples - 1."""
+        return max(1, -(-(self.n_samples - 1 - self.margin) // self.segment_samples))
+
+    def fade(self) -> tuple[np.ndarray, np.ndarray]:
+        """cos(theta) and sin(theta) over a fade's ``O`` samples."""
+        theta = 0.5 * np.pi * np.arange(self.overlap_samples) / self.overlap_samples
+        return np.cos(theta), np.sin(theta)
+
+    def windows(self):
+        """The windows in order (a generator: each segment is drawn when its window is
+        asked for).
+
+        Yields
+        ------
+        WindWindow
+        """
+        B, O, m = self.segment_samples, self.overlap_samples, self.margin
+        rng = self.rng_factory()
+        cos_w, sin_w = self.fade()
+        tails = None  # the previous segment's samples B .. B + m + O - 1, per component
+        for j in range(self.n_windows):
+            seg = generate(
+                self.x,
+                self.mean_speed,
+                self.segment_length * self.dt,
+                self.dt,
+                rng,
+                self.params,
+                method=self.method,
+                coherence=self.coherence,
+                components=self.components,
+            )
+            length = min(B + m, self.n_samples - 1 - j * B) + 1
+            out, new_tails = {}, {}
+            for comp in COMPONENTS:
+                s = seg.component(comp)
+                if j > 0:  # in place: the window is the segment's array
+                    prev = tails[comp]
+                    s[:, :m] = prev[:, :m]  # the previous segment goes on
+                    fade = s[:, m : m + O]
+                    fade *= sin_w
+                    fade += cos_w * prev[:, m:]
+                    del fade  # a view: it would hold the segment past its window
+                new_tails[comp] = s[:, B : B + m + O].copy()
+                out[comp] = s
+            del seg, s
+            tails = new_tails
+            _release_freed_memory()  # the synthesis' work arrays, and the window let go before
+            yield WindWindow(first=j * B, length=length, **out)
+            del out  # held by the consumer only, who may drop it before the next segment
+
+    def record(self) -> WindField:
+        """The whole record, joined from the windows (for tests and small records: it
+        holds every sample)."""
+        out = {comp: np.empty((self.x.size, self.n_samples)) for comp in COMPONENTS}
+        for win in self.windows():
+            for comp in COMPONENTS:
+                out[comp][:, win.first : win.first + win.length] = win.component(comp)[:, : win.length]
+        return WindField(x=self.x, dt=self.dt, mean_speed=float(self.mean_speed), **out)
+
+    def point_record(self, component: str, k: int) -> np.ndarray:
+        """Component ``component`` at point ``k`` over the whole record [m/s] (one pass
+        over the segments; holds one point's samples)."""
+        out = np.empty(self.n_samples)
+        for win in self.windows():
+            out[win.first : win.first + win.length] = win.component(component)[k, : win.length]
+        return out

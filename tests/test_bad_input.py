@@ -126,6 +126,12 @@ def inputs(tmp_path_factory):
         d, "odd_ban", smoke + '\n[operation]\nwind_responsive = true\nbans = [{vclass = "caravan", above_ms = 15.0}]\n'
     )
     _toml(d, "negative_traffic_scale", smoke + "\n[mechanisms]\ntraffic_deck_aero_scale = -1.0\n")
+    for name, seg, fade in (
+        ("segment_steps", 600.05, 120.0),
+        ("segment_fade", 300.0, 300.0),
+        ("segment_room", 120.2, 120.0),
+    ):
+        _toml(d, name, smoke + f"\n[turbulence]\nsegment_s = {seg}\nsegment_overlap_s = {fade}\n")
     _toml(d, "truss", smoke.replace("[wind]", '[bridge]\nstructure = "truss"\n\n[wind]'))
     _toml(d, "buffers_open", smoke.replace("[wind]", '[bridge]\nlongitudinal_buffers = "open"\n\n[wind]'))
     (d / "odd_coefficients.csv").write_text("class,yaw_deg,C_S,C_L,C_R,C_P\nvan,0,0.2,0.1,0,0\nvan,90,0.8,0.5,0.4,0\n")
@@ -279,6 +285,12 @@ BAD = [
         "traffic.incidents[0] stands in lane 0 at 1050 m while traffic.lane_closures[0]",
     ),
     (["run", "{tmp}/flow_negative.toml"], "traffic.hourly_flow_veh_h.1: Input should be greater than or equal to 0"),
+    (["run", "{tmp}/segment_steps.toml"], "turbulence.segment_s = 600.05 s must be a whole number of wind steps"),
+    (
+        ["run", "{tmp}/segment_fade.toml"],
+        "turbulence.segment_overlap_s = 300 s must be shorter than turbulence.segment_s",
+    ),
+    (["run", "{tmp}/segment_room.toml"], "turbulence.segment_s = 120.2 s leaves no room beside the fade"),
     (["run", "{tmp}/long_gust.toml"], "operation.gust_window_s = 3 s is longer than operation.mean_window_s = 2 s"),
     (["run", "{tmp}/odd_ban.toml"], "operation.bans.0.vclass: Input should be 'car', 'van', 'bus', 'truck_unloaded'"),
     (["traffic", "{tmp}/operated.toml"], "operation.wind_responsive = true: `bridgesim traffic` runs SUMO without"),
