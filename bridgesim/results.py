@@ -404,10 +404,29 @@ def open_table(
     )
 
 
-class TableWriter:
-    """Buffered, streaming writer of one partition; memory bounded by ``rows_per_group``."""
+#: Bytes a table buffers before it writes a row group [B]. A budget in bytes, not rows: the
+#: modal table's rows are ~1 kB (q, q', q'' of every mode), so 50,000 rows (the earlier
+#: fixed count) held 50 MB and an hour's run (36,000 rows at 0.1 s) never wrote one early:
+#: its buffer was what still grew with duration once the wind came in segments (4 MB per
+#: 600 s, measured with tracemalloc). 4 MiB groups stay large enough for column readers.
+ROW_GROUP_BYTES = 4 * 2**20
+#: Bounds of the rows of a group [-]: narrow tables keep the earlier 50,000.
+ROW_GROUP_ROWS = (1_000, 50_000)
 
-    def __init__(self, path: Path, columns: dict, rows_per_group: int = 50_000, metadata: dict | None = None):
+
+def group_rows(columns: dict) -> int:
+    """Rows of ``columns`` (name -> numpy dtype name; strings counted as 16 bytes) that fill
+    :data:`ROW_GROUP_BYTES`, within :data:`ROW_GROUP_ROWS`."""
+    row = sum(16 if dtype == "string" else np.dtype(dtype).itemsize for dtype in columns.values())
+    lo, hi = ROW_GROUP_ROWS
+    return int(min(hi, max(lo, ROW_GROUP_BYTES // max(row, 1))))
+
+
+class TableWriter:
+    """Buffered, streaming writer of one partition; memory bounded by ``rows_per_group``
+    (default: :func:`group_rows`, about :data:`ROW_GROUP_BYTES`)."""
+
+    def __init__(self, path: Path, columns: dict, rows_per_group: int | None = None, metadata: dict | None = None):
         """``columns``: name -> :class:`Column` (or a bare numpy dtype name: no unit)."""
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -424,7 +443,7 @@ class TableWriter:
         ]
         meta = {k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode() for k, v in (metadata or {}).items()}
         self.schema = pa.schema(fields, metadata=meta or None)
-        self.rows_per_group = rows_per_group
+        self.rows_per_group = rows_per_group or group_rows(self.columns)
         self._buf = {n: [] for n in self.columns}
         self._n = 0
         self._writer = None
