@@ -16,11 +16,14 @@ mechanism is on (``--mechanisms all``, the performance targets' condition). ``TA
 lines: the solver's cost per vehicle flat from 20 to 200 vehicles present (the best
 straight line within 10 %), peak memory from 600 to 3600 s within 5 % ("flat": the
 target's word, this benchmark's number) with segments (the whole record's growth is
-printed beside it).
+printed beside it). ``--repeat N`` runs every point N times, the points taking turns, and
+the fastest solver of each point counts: one run a point could not settle a 10 % line on a
+machine whose speed wanders by more between runs.
 
 Usage::
 
     python benchmarks/bench_scaling.py [--sweep volume,modes,points,duration,memory,memory_segmented] [--duration 60]
+        [--repeat 1]
         [--mechanisms all|scenario]
 """
 
@@ -41,7 +44,8 @@ ROOT = Path(__file__).resolve().parent.parent
 #: sweep -> (scenario key, values, realisation, further overrides); a duration_s sweep sets
 #: the duration itself
 SWEEPS = {
-    "volume": ("traffic.daily_volume", [10_000, 28_000, 56_000, 100_000], "WT", {}),
+    # 14,000-120,000 vehicles a day: about 20-200 present, the per-vehicle target's range
+    "volume": ("traffic.daily_volume", [14_000, 28_000, 56_000, 84_000, 120_000], "WT", {}),
     "modes": ("bridge.n_modes", [10, 30, 60], "WT", {}),
     "points": ("turbulence.n_points", [50, 135, 250, 500], "WT", {}),
     "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0], "WT", {}),
@@ -83,6 +87,7 @@ def main() -> None:
     ap.add_argument("--sweep", default="volume,modes,points,duration,memory,memory_segmented")
     ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
     ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each point, in turns; the fastest solver counts")
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--mode", default="WT", help=argparse.SUPPRESS)
@@ -112,39 +117,45 @@ def main() -> None:
     )
     for name in args.sweep.split(","):
         key, values, mode, extra = SWEEPS[name]
-        rows[name] = []
-        for v in values:
-            dur = float(v) if key == "duration_s" else args.duration
-            out = subprocess.run(
-                [
-                    sys.executable,
-                    __file__,
-                    "--child",
-                    key,
-                    json.dumps(v),
-                    "--mode",
-                    mode,
-                    "--duration",
-                    str(dur),
-                    "--scenario",
-                    args.scenario,
-                    "--mechanisms",
-                    args.mechanisms,
-                    "--extra",
-                    json.dumps(extra),
-                ],
-                capture_output=True,
-                text=True,
-            )
-            if out.returncode != 0:
-                print(f"{key:>22} {v!s:>8} failed: {out.stderr.strip().splitlines()[-1]}")
-                continue
-            r = json.loads(out.stdout.strip().splitlines()[-1])
-            print(
-                f"{key:>22} {v!s:>8} {r['wall_s']:7.1f} {r['solve_per_sim_s']:11.4f} {r['traffic_s']:7.1f} "
-                f"{r['n_vehicles']:8d} {r['mean_vehicles']:8.1f} {r['peak_mb']:8.0f}"
-            )
-            rows[name].append((v, r))
+        best = {}
+        # the points take turns (one run each a turn) and the fastest solver of each counts:
+        # a slow spell of the machine then falls on every point alike
+        for turn in range(args.repeat):
+            for v in values:
+                dur = float(v) if key == "duration_s" else args.duration
+                out = subprocess.run(
+                    [
+                        sys.executable,
+                        __file__,
+                        "--child",
+                        key,
+                        json.dumps(v),
+                        "--mode",
+                        mode,
+                        "--duration",
+                        str(dur),
+                        "--scenario",
+                        args.scenario,
+                        "--mechanisms",
+                        args.mechanisms,
+                        "--extra",
+                        json.dumps(extra),
+                    ],
+                    capture_output=True,
+                    text=True,
+                )
+                if out.returncode != 0:
+                    print(f"{key:>22} {v!s:>8} failed: {out.stderr.strip().splitlines()[-1]}")
+                    continue
+                r = json.loads(out.stdout.strip().splitlines()[-1])
+                print(
+                    f"{key:>22} {v!s:>8} {r['wall_s']:7.1f} {r['solve_per_sim_s']:11.4f} {r['traffic_s']:7.1f} "
+                    f"{r['n_vehicles']:8d} {r['mean_vehicles']:8.1f} {r['peak_mb']:8.0f}"
+                    + (f"  (turn {turn + 1})" if args.repeat > 1 else "")
+                )
+                if v not in best or r["solve_per_sim_s"] < best[v]["solve_per_sim_s"]:
+                    best[v] = r
+        rows[name] = [(v, best[v]) for v in values if v in best]
     summarise(rows)
 
 
