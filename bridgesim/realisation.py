@@ -376,7 +376,7 @@ def wind_record(pl: Plan):
             pl.mean_speed,
             n_wind,
             tb.dt_s,
-            lambda: pl.streams.rng("turbulence"),
+            functools.partial(pl.streams.rng, "turbulence"),  # a fresh stream each pass; picklable
             tb.segment_samples,
             tb.overlap_samples,
             margin=window_margin(sc.traffic.dt_s, tb.dt_s),

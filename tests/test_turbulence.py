@@ -306,6 +306,7 @@ def test_a_run_reads_the_windows_as_it_would_the_joined_record(monkeypatch, name
     WT with the vehicles' aerodynamics and traffic in the deck's wind: the kernel reads
     u, v, w from the window, and each entering vehicle is settled in the wind of the
     window's column (static_start through CoupledRun.wind_column)."""
+    import pickle
     from pathlib import Path
 
     from bridgesim import realisation as R
@@ -318,7 +319,10 @@ def test_a_run_reads_the_windows_as_it_would_the_joined_record(monkeypatch, name
     sc = load_scenario(smoke, override)
     windowed = R.run_realisation(sc, name, 0)
     original = R.wind_record
-    assert isinstance(original(R.plan(sc, name, 0)), T.SegmentedWind)
+    record = original(R.plan(sc, name, 0))
+    assert isinstance(record, T.SegmentedWind)
+    # picklable, with its stream (prepared inputs may go to another process): same numbers
+    assert np.array_equal(pickle.loads(pickle.dumps(record)).record().w, record.record().w)
     monkeypatch.setattr(R, "wind_record", lambda pl: original(pl).record())
     joined = R.run_realisation(sc, name, 0)
     for a, b in zip(windowed.history.arrays(), joined.history.arrays()):
