@@ -628,13 +628,11 @@ def operation_schedule(pl: Plan, wind=None):
     if not (op.wind_responsive and pl.has_traffic):
         return None
     from .operation import initial_bans, schedule
-    from .turbulence import SegmentedWind
 
     record = wind if wind is not None else wind_record(pl)
     k = int(np.argmin(np.abs(record.x - op.anemometer_x_m)))
     # a segmented record is read once more here, point k only (the run draws it again)
-    u_k = record.point_record("u", k) if isinstance(record, SegmentedWind) else record.u[k]
-    speed = pl.mean_speed + u_k
+    speed = pl.mean_speed + record.point_record("u", k)
     t_record = np.arange(speed.size) * record.dt  # the record starts with the run-up: session time 0
     step_times = np.arange(traffic_steps(sc)) * sc.traffic.dt_s
     rules = [(r.lower_ms, r.upper_ms, r.limit_kmh) for r in sc.wind.speed_rules]

@@ -201,6 +201,11 @@ class WindField:
         """The records of component ``name`` ("u", "v" or "w") [m/s]."""
         return getattr(self, name)
 
+    def point_record(self, component: str, k: int) -> np.ndarray:
+        """Component ``component`` at point ``k`` over the whole record [m/s] (as
+        :meth:`SegmentedWind.point_record`)."""
+        return self.component(component)[k]
+
 
 def _frequencies(n_samples: int, dt: float):
     if n_samples < 4 or n_samples % 2:
@@ -228,9 +233,8 @@ def _records_ar1(x_sorted, f, df, spectrum, phases, decay, mean_speed, n_samples
     for lo in range(0, x_sorted.size, _ROWS_PER_BLOCK):
         hi = lo + _ROWS_PER_BLOCK
         coef[lo:hi] = np.exp(1j * phases[lo:hi])
-        if hi > 1:
-            r = rho[max(lo, 1) - 1 : hi - 1]
-            coef[max(lo, 1) : hi] *= np.sqrt(1 - r * r)
+        r = rho[max(lo, 1) - 1 : hi - 1]  # point 0 has no mixing weight
+        coef[max(lo, 1) : hi] *= np.sqrt(1 - r * r)
     for i in range(1, x_sorted.size):  # the recursion runs along the points
         coef[i] += rho[i - 1] * coef[i - 1]
     coef *= amplitude
