@@ -20,11 +20,17 @@ printed beside it). ``--repeat N`` runs every point N times, the points taking t
 the fastest solver of each point counts: one run a point could not settle a 10 % line on a
 machine whose speed wanders by more between runs.
 
+The per-vehicle target's line comes from ``volume_replayed`` (the default's first sweep):
+SUMO records the deck window's frames at each volume once, then one process replays each
+recording through the solver alone (bench_solver's method: no SUMO, no output beside it),
+the volumes taking turns ``--replays`` times, the fastest of each counting. The ``volume``
+sweep (whole realisations, SUMO beside the solver) prints its line too, without the target:
+runs a minute apart moved by 25-60 % here, several times the target's margin.
+
 Usage::
 
-    python benchmarks/bench_scaling.py [--sweep volume,modes,points,duration,memory,memory_segmented] [--duration 60]
-        [--repeat 1]
-        [--mechanisms all|scenario]
+    python benchmarks/bench_scaling.py [--sweep volume_replayed,volume,modes,points,duration,memory,memory_segmented]
+        [--duration 60] [--repeat 1] [--replays 3] [--mechanisms all|scenario]
 """
 
 from __future__ import annotations
@@ -41,11 +47,12 @@ from pathlib import Path
 from targets import every_mechanism, target_line
 
 ROOT = Path(__file__).resolve().parent.parent
+#: 14,000-120,000 vehicles a day: about 20-200 present, the per-vehicle target's range
+VOLUMES = [14_000, 28_000, 56_000, 84_000, 120_000]
 #: sweep -> (scenario key, values, realisation, further overrides); a duration_s sweep sets
-#: the duration itself
+#: the duration itself; ``volume_replayed`` is :func:`replayed_volumes` (not a run a point)
 SWEEPS = {
-    # 14,000-120,000 vehicles a day: about 20-200 present, the per-vehicle target's range
-    "volume": ("traffic.daily_volume", [14_000, 28_000, 56_000, 84_000, 120_000], "WT", {}),
+    "volume": ("traffic.daily_volume", VOLUMES, "WT", {}),
     "modes": ("bridge.n_modes", [10, 30, 60], "WT", {}),
     "points": ("turbulence.n_points", [50, 135, 250, 500], "WT", {}),
     "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0], "WT", {}),
@@ -54,9 +61,9 @@ SWEEPS = {
 }
 
 
-def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms: str, extra: dict) -> dict:
-    from bridgesim.config import load_scenario, merge
-    from bridgesim.realisation import run_realisation
+def overrides_for(key: str, value, duration: float, mechanisms: str, extra: dict) -> dict:
+    """The scenario overrides of one point: ``key`` (dotted) set to ``value``, a 10 s run-up."""
+    from bridgesim.config import merge
 
     override: dict = merge({"duration_s": duration, "solver": {"run_up_s": 10.0}}, extra)
     if mechanisms == "all":
@@ -66,7 +73,14 @@ def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms
     for p in parts[:-1]:
         node = node.setdefault(p, {})
     node[parts[-1]] = value
-    sc = load_scenario(scenario, overrides=override)
+    return override
+
+
+def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms: str, extra: dict) -> dict:
+    from bridgesim.config import load_scenario
+    from bridgesim.realisation import run_realisation
+
+    sc = load_scenario(scenario, overrides=overrides_for(key, value, duration, mechanisms, extra))
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         res = run_realisation(sc, mode, 0, tmp)
@@ -82,17 +96,97 @@ def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms
     }
 
 
+def record_volume(value: int, duration: float, scenario: str, mechanisms: str, path: str) -> None:
+    """(child) SUMO's frames of the deck window at one daily volume, stored for the replays."""
+    from bench_solver import record
+
+    record(scenario, duration, Path(path), overrides_for("traffic.daily_volume", value, duration, mechanisms, {}))
+
+
+def replay_volumes(paths: dict, duration: float, scenario: str, mechanisms: str, repeat: int) -> dict:
+    """(child) Each volume's recorded frames through the solver alone (bench_solver's method:
+    nothing else in the process), the volumes taking turns ``repeat`` times; per volume the
+    fastest turn's solver seconds per simulated second and the mean vehicles present."""
+    from bench_solver import RecordedFrames, load_frames
+
+    from bridgesim.config import load_scenario
+    from bridgesim.realisation import build_run, integrate, prepare_inputs
+
+    loaded = {}
+    for value, path in paths.items():
+        override = overrides_for("traffic.daily_volume", int(value), duration, mechanisms, {})
+        sc = load_scenario(scenario, overrides=override)
+        loaded[value] = (sc, *load_frames(path))
+
+    def replay_once(sc, frames, n_ids):
+        inputs = prepare_inputs(sc, "WT", 0)
+        run = build_run(inputs, n_ids)
+        totals = integrate(run, RecordedFrames(frames), inputs)
+        return totals.solve_s / (sc.duration_s + sc.solver.run_up_s), totals.vehicle_steps / totals.steps
+
+    first = next(iter(loaded.values()))
+    replay_once(first[0].model_copy(update={"duration_s": 2.0}), *first[1:])  # the kernels load from the cache
+    out = {value: {"turns": []} for value in loaded}
+    for _ in range(repeat):
+        for value, (sc, frames, n_ids) in loaded.items():
+            cost, present = replay_once(sc, frames, n_ids)
+            out[value]["turns"].append(cost)
+            out[value]["mean_vehicles"] = present
+    for r in out.values():
+        r["solve_per_sim_s"] = min(r["turns"])
+    return out
+
+
+def replayed_volumes(args) -> list:
+    """The volume sweep on recorded traffic: SUMO records each volume once (a child each),
+    then one child replays them all in turns; rows as the sweeps' (value, figures)."""
+    common = ["--duration", str(args.duration), "--scenario", args.scenario, "--mechanisms", args.mechanisms]
+    with tempfile.TemporaryDirectory(prefix="bridgesim-bench-scaling-") as tmp:
+        paths = {}
+        for v in VOLUMES:
+            paths[v] = str(Path(tmp) / f"frames-{v}.npz")
+            cmd = [sys.executable, __file__, "--record-volume", str(v), paths[v]] + common
+            out = subprocess.run(cmd, capture_output=True, text=True)
+            if out.returncode != 0:
+                raise SystemExit(f"recording {v} veh/day failed:\n{out.stderr[-3000:]}")
+        cmd = [sys.executable, __file__, "--replay-volumes", json.dumps(paths), "--replays", str(args.replays)] + common
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        if out.returncode != 0:
+            raise SystemExit(f"replays failed:\n{out.stderr[-3000:]}")
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    rows = []
+    for v in VOLUMES:
+        r = res[str(v)]
+        turns = " ".join(f"{c:.4f}" for c in r["turns"])
+        print(
+            f"{'daily_volume (replay)':>22} {v!s:>8} {'':>7} {r['solve_per_sim_s']:11.4f} {'':>7} {'':>8} "
+            f"{r['mean_vehicles']:8.1f} {'':>8}  (turns {turns})"
+        )
+        rows.append((v, r))
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sweep", default="volume,modes,points,duration,memory,memory_segmented")
+    ap.add_argument("--sweep", default="volume_replayed,modes,points,duration,memory,memory_segmented")
     ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--repeat", type=int, default=1, help="runs of each point, in turns; the fastest solver counts")
+    ap.add_argument("--replays", type=int, default=3, help="replays of each volume (volume_replayed), in turns")
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--record-volume", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--replay-volumes", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--mode", default="WT", help=argparse.SUPPRESS)
     ap.add_argument("--extra", default="{}", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.record_volume:
+        record_volume(int(args.record_volume[0]), args.duration, args.scenario, args.mechanisms, args.record_volume[1])
+        return
+    if args.replay_volumes:
+        paths = json.loads(args.replay_volumes)
+        print(json.dumps(replay_volumes(paths, args.duration, args.scenario, args.mechanisms, args.replays)))
+        return
     if args.child:
         key, value = args.child[0], json.loads(args.child[1])
         extra = json.loads(args.extra)
@@ -116,6 +210,9 @@ def main() -> None:
         check=True,
     )
     for name in args.sweep.split(","):
+        if name == "volume_replayed":
+            rows[name] = replayed_volumes(args)
+            continue
         key, values, mode, extra = SWEEPS[name]
         best = {}
         # the points take turns (one run each a turn) and the fastest solver of each counts:
@@ -164,18 +261,21 @@ def summarise(rows: dict) -> None:
     worst relative residual) and memory growth with duration."""
     import numpy as np
 
-    if len(rows.get("volume", [])) >= 3:
-        n = np.array([r["mean_vehicles"] for _, r in rows["volume"]], dtype=float)  # present, not crossed
-        c = np.array([r["solve_per_sim_s"] for _, r in rows["volume"]])
+    for name, how in (("volume", "realisations, SUMO beside"), ("volume_replayed", "replays of recorded traffic")):
+        if len(rows.get(name, [])) < 3:
+            continue
+        n = np.array([r["mean_vehicles"] for _, r in rows[name]], dtype=float)  # present, not crossed
+        c = np.array([r["solve_per_sim_s"] for _, r in rows[name]])
         slope, intercept = np.polyfit(n, c, 1)
         worst = np.max(np.abs(np.polyval((slope, intercept), n) - c) / c)
         print(
-            f"  solver cost against vehicles in the model (mean present): {1e3 * intercept:.2f} ms + "
+            f"  solver cost against vehicles in the model (mean present; {how}): {1e3 * intercept:.2f} ms + "
             f"{1e6 * slope:.1f} us x vehicles per simulated second; worst deviation from the line {100 * worst:.1f} %"
         )
-        print(f"RESULT scaling_linear_in_vehicles_worst_deviation_pct {100 * worst:.1f}")
         print(f"  vehicles present over the sweep: {n.min():.0f}-{n.max():.0f} (the target's range: 20-200)")
-        print(target_line("per_vehicle_cost_line_deviation_pct", 100 * worst))
+        if name == "volume_replayed":  # the solver alone: what the target is about
+            print(f"RESULT scaling_linear_in_vehicles_worst_deviation_pct {100 * worst:.1f}")
+            print(target_line("per_vehicle_cost_line_deviation_pct", 100 * worst))
     if len(rows.get("duration", [])) >= 2:
         d = np.array([v for v, _ in rows["duration"]], dtype=float)
         m = np.array([r["peak_mb"] for _, r in rows["duration"]])

@@ -33,14 +33,15 @@ ROOT = Path(__file__).resolve().parent.parent
 FIELDS = ("vehicle_id", "vclass", "direction", "lane", "y", "x", "speed")
 
 
-def record(scenario: str, duration: float, path: Path) -> None:
-    """Run SUMO as a realisation does and store every frame of the deck window."""
+def record(scenario: str, duration: float, path: Path, overrides: dict | None = None) -> None:
+    """Run SUMO as a realisation does and store every frame of the deck window
+    (``overrides`` of the scenario beside the duration: the same must be given to the replay)."""
     import numpy as np
 
-    from bridgesim.config import load_scenario
+    from bridgesim.config import load_scenario, merge
     from bridgesim.realisation import prepare_inputs, sumo_traffic
 
-    sc = load_scenario(scenario, overrides={"duration_s": duration})
+    sc = load_scenario(scenario, overrides=merge({"duration_s": duration}, overrides or {}))
     inputs = prepare_inputs(sc, "WT", 0)
     traffic = sumo_traffic(inputs, threaded=False)
     try:
@@ -75,18 +76,11 @@ class RecordedFrames:
         pass
 
 
-def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dict:
-    """Time the compiled step over the recorded frames (run in a child: --replay).
-
-    The realisation's own steps are used (prepare_inputs, build_run, integrate): only the
-    frame source differs. Older revisions are replayed by their own copy of this script
-    (``--against``), so this function may use today's API.
-    """
+def load_frames(frames_path) -> tuple[list, int]:
+    """The recorded frames and the number of vehicle ids SUMO handed out (the pool's size)."""
     import numpy as np
 
-    from bridgesim.config import load_scenario
     from bridgesim.frames import TrafficFrame
-    from bridgesim.realisation import NoTraffic, build_run, integrate, prepare_inputs
 
     data = np.load(frames_path)
     bounds = np.concatenate(([0], np.cumsum(data["counts"])))
@@ -97,6 +91,20 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
         TrafficFrame(t=float(t), accel=None, **{n: columns[n][a:b] for n in FIELDS})
         for t, a, b in zip(data["t"], bounds[:-1], bounds[1:])
     ]
+    return frames, int(data["n_ids"])
+
+
+def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dict:
+    """Time the compiled step over the recorded frames (run in a child: --replay).
+
+    The realisation's own steps are used (prepare_inputs, build_run, integrate): only the
+    frame source differs. Older revisions are replayed by their own copy of this script
+    (``--against``), so this function may use today's API.
+    """
+    from bridgesim.config import load_scenario
+    from bridgesim.realisation import NoTraffic, build_run, integrate, prepare_inputs
+
+    frames, n_ids = load_frames(frames_path)
     sc = load_scenario(scenario, overrides={"duration_s": duration})
     # the kernels are loaded or compiled on a short realisation first
     short = sc.model_copy(update={"duration_s": 2.0})
@@ -104,7 +112,7 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
     def run_once(name: str, scenario):
         inputs = prepare_inputs(scenario, name, 0)
         source = RecordedFrames(frames) if "T" in name else NoTraffic(scenario.traffic.dt_s)
-        run = build_run(inputs, int(data["n_ids"]))
+        run = build_run(inputs, n_ids)
         totals = integrate(run, source, inputs)
         return totals, run
 
