@@ -563,8 +563,7 @@ class CoupledRun:
             x0=float(r.x0),
             dx=float(r.dx),
             y_lines=r.y_lines,
-            height=r.height,
-            slope=r.slope,
+            profiles=r.profiles,
             deck_length=self.deck_length,
         )
         self.envelopes = K.Envelopes(
