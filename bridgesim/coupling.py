@@ -563,7 +563,8 @@ class CoupledRun:
             x0=float(r.x0),
             dx=float(r.dx),
             y_lines=r.y_lines,
-            profiles=r.profiles,
+            height=r.height,
+            slope=r.slope,
             deck_length=self.deck_length,
         )
         self.envelopes = K.Envelopes(

@@ -384,7 +384,8 @@ class Road(NamedTuple):
     x0: float  # first sample [m]
     dx: float  # sample spacing [m]
     y_lines: np.ndarray  # lateral positions of the profile lines [m]
-    profiles: np.ndarray  # (lines, samples, 2): height [m] and d height / dx [-] (bridgesim.roughness.RoadSurface)
+    height: np.ndarray  # (lines, samples) [m]
+    slope: np.ndarray  # d height / dx [-]
     deck_length: float  # [m]; wheels outside [0, deck_length] are off the deck
 
 
@@ -804,9 +805,9 @@ def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau):
         # the left and right wheels of an axle are at one x: one road bracket and
         # one element search serve both
         if w == 0 or veh.behind[i, w] != veh.behind[i, w - 1]:
-            ir, tr = road_bracket(xw, road.x0, road.dx, road.profiles.shape[1])
+            ir, tr = road_bracket(xw, road.x0, road.dx, road.height.shape[1])
             k, on = element_basis(xw, xs, sc.basis)
-        r0, s0, line = road_point_bracketed(ir, tr, yw, ws.wline[i, w], road.y_lines, road.profiles)
+        r0, s0, line = road_point_bracketed(ir, tr, yw, ws.wline[i, w], road.y_lines, road.height, road.slope)
         ws.wline[i, w] = line
         ws.wr0[i, w] = r0
         ws.ws0[i, w] = s0

@@ -169,11 +169,10 @@ class RoadSurface:
         Sampling interval [m].
     y_lines : ndarray
         Lateral positions of the track lines [m], increasing.
-    profiles : ndarray
-        (lines, samples, 2): the road height (up +) [m] and its x-derivative [-] side by
-        side, C-contiguous. A wheel reads both at two samples of two lines each step, so
-        with them interleaved it touches two cache lines where separate arrays took four
-        (the profiles, 23 MB for the default deck, do not stay in a core's cache).
+    height : ndarray
+        Road height (up +) [m], (lines, samples).
+    slope : ndarray
+        Its x-derivative [-], (lines, samples).
     road_class : str
         ISO 8608 class, or "flat".
     """
@@ -181,29 +180,14 @@ class RoadSurface:
     x0: float
     dx: float
     y_lines: np.ndarray
-    profiles: np.ndarray
+    height: np.ndarray
+    slope: np.ndarray
     road_class: str = P.ROAD_CLASS
-
-    @classmethod
-    def from_height_and_slope(cls, x0: float, dx: float, y_lines, height, slope, road_class: str = P.ROAD_CLASS):
-        """A surface from its height [m] and slope [-] arrays, (lines, samples) each."""
-        profiles = np.stack((np.asarray(height, dtype=float), np.asarray(slope, dtype=float)), axis=-1)
-        return cls(float(x0), float(dx), np.asarray(y_lines, dtype=float), profiles, road_class=road_class)
-
-    @property
-    def height(self) -> np.ndarray:
-        """Road height (up +) [m], (lines, samples) (a view of ``profiles``)."""
-        return self.profiles[..., 0]
-
-    @property
-    def slope(self) -> np.ndarray:
-        """Its x-derivative [-], (lines, samples) (a view of ``profiles``)."""
-        return self.profiles[..., 1]
 
     @property
     def x(self) -> np.ndarray:
         """Sample positions along the deck [m]."""
-        return self.x0 + self.dx * np.arange(self.profiles.shape[1])
+        return self.x0 + self.dx * np.arange(self.height.shape[1])
 
     def at(self, x, y):
         """Height and slope at points (x, y).
@@ -221,7 +205,7 @@ class RoadSurface:
         x = np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), np.broadcast(x, y).shape)).ravel()
         y = np.ascontiguousarray(np.broadcast_to(np.asarray(y, dtype=float), x.shape)).ravel()
         r, s = np.empty(x.size), np.empty(x.size)
-        road_at(x, y, self.x0, self.dx, self.y_lines, self.profiles, r, s)
+        road_at(x, y, self.x0, self.dx, self.y_lines, self.height, self.slope, r, s)
         return r, s
 
     @classmethod
@@ -243,7 +227,8 @@ class RoadSurface:
         """
         y_lines = default_track_lines() if y_lines is None else np.asarray(y_lines, dtype=float)
         n = int(np.ceil((x1 - x0) / dx)) + 1
-        return cls(x0, dx, y_lines, np.zeros((y_lines.size, n, 2)), road_class="flat")
+        z = np.zeros((y_lines.size, n))
+        return cls(x0, dx, y_lines, z, z.copy(), road_class="flat")
 
 
 @numba.njit(cache=True, inline="always")
@@ -273,13 +258,12 @@ def road_bracket(x, x0, dx, n_x):
 
 
 @numba.njit(cache=True, inline="always")
-def road_point_bracketed(i, tx, y, line_hint, y_lines, profiles):
-    """(height [m], slope [-], line) at grid bracket (i, tx) and lateral position y [m]
-    of the interleaved ``profiles`` (:class:`RoadSurface`).
+def road_point_bracketed(i, tx, y, line_hint, y_lines, height, slope):
+    """(height [m], slope [-], line) at grid bracket (i, tx) and lateral position y [m].
 
     Linear in y between lines, held beyond the outer ones; ``line`` is the hint for the
     next call (``line_hint`` the previous one, or -1)."""
-    n_lines = profiles.shape[0]
+    n_lines = height.shape[0]
     line = 0
     if n_lines == 1:
         j, j1, ty = 0, 0, 0.0
@@ -293,29 +277,29 @@ def road_point_bracketed(i, tx, y, line_hint, y_lines, profiles):
         else:
             ty = (y - y_lines[j]) / (y_lines[j + 1] - y_lines[j])
         j1 = j + 1
-    r0 = profiles[j, i, 0] * (1 - tx) + profiles[j, i + 1, 0] * tx
-    r1 = profiles[j1, i, 0] * (1 - tx) + profiles[j1, i + 1, 0] * tx
-    s0 = profiles[j, i, 1] * (1 - tx) + profiles[j, i + 1, 1] * tx
-    s1 = profiles[j1, i, 1] * (1 - tx) + profiles[j1, i + 1, 1] * tx
+    r0 = height[j, i] * (1 - tx) + height[j, i + 1] * tx
+    r1 = height[j1, i] * (1 - tx) + height[j1, i + 1] * tx
+    s0 = slope[j, i] * (1 - tx) + slope[j, i + 1] * tx
+    s1 = slope[j1, i] * (1 - tx) + slope[j1, i + 1] * tx
     return r0 * (1 - ty) + r1 * ty, s0 * (1 - ty) + s1 * ty, line
 
 
 @numba.njit(cache=True)
-def road_point(x, y, x0, dx, y_lines, profiles):
-    """(height [m], slope [-]) at one point (x, y) [m] of the interleaved ``profiles``.
+def road_point(x, y, x0, dx, y_lines, height, slope):
+    """(height [m], slope [-]) at one point (x, y) [m].
 
     Linear in x on the grid, linear in y between lines, held at the edges (the kernel
     calls the two halves itself, with a line hint)."""
-    i, tx = road_bracket(x, x0, dx, profiles.shape[1])
-    r, s, _ = road_point_bracketed(i, tx, y, -1, y_lines, profiles)
+    i, tx = road_bracket(x, x0, dx, height.shape[1])
+    r, s, _ = road_point_bracketed(i, tx, y, -1, y_lines, height, slope)
     return r, s
 
 
 @numba.njit(cache=True)
-def road_at(x, y, x0, dx, y_lines, profiles, out_r, out_s):
+def road_at(x, y, x0, dx, y_lines, height, slope, out_r, out_s):
     """Height [m] and slope [-] at points (x, y) [m] into out_r, out_s (see :func:`road_point`)."""
     for k in range(x.size):
-        out_r[k], out_s[k] = road_point(x[k], y[k], x0, dx, y_lines, profiles)
+        out_r[k], out_s[k] = road_point(x[k], y[k], x0, dx, y_lines, height, slope)
 
 
 def generate(
@@ -407,11 +391,7 @@ def generate(
     # thread may hold the lock)
     spec = np.zeros((y_lines.size, n_samples // 2 + 1), dtype=complex)
     spec[:, 1 : n_samples // 2] = coef
-    # height and slope written straight into their interleaved places (RoadSurface.profiles)
-    profiles = np.empty((y_lines.size, n_samples, 2))
-    height = np.fft.irfft(spec, n=n_samples, axis=1, out=profiles[..., 0])
-    height *= n_samples / 2
+    height = np.fft.irfft(spec, n=n_samples, axis=1) * (n_samples / 2)
     spec[:, 1 : n_samples // 2] = coef * (2j * np.pi * n)
-    slope = np.fft.irfft(spec, n=n_samples, axis=1, out=profiles[..., 1])
-    slope *= n_samples / 2
-    return RoadSurface(x0=float(x0), dx=float(dx), y_lines=y_lines, profiles=profiles, road_class=road_class)
+    slope = np.fft.irfft(spec, n=n_samples, axis=1) * (n_samples / 2)
+    return RoadSurface(x0=float(x0), dx=float(dx), y_lines=y_lines, height=height, slope=slope, road_class=road_class)

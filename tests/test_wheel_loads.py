@@ -44,7 +44,7 @@ def harmonic_road(amplitude, x0=-200.0, x1=DECK + 50.0, dx=0.002):
     k = 2 * np.pi / WAVELENGTH
     height = amplitude * np.sin(k * x)[None, :]
     slope = amplitude * k * np.cos(k * x)[None, :]
-    return RoadSurface.from_height_and_slope(x0, dx, np.array([0.0]), height, slope, road_class="harmonic")
+    return RoadSurface(x0, dx, np.array([0.0]), height, slope, road_class="harmonic")
 
 
 def frames_at_speed(x_start, t_end, dt_traffic):
