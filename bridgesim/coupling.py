@@ -573,7 +573,7 @@ class CoupledRun:
             hi=np.full((3, self.envelope_x.size), -np.inf),
         )
         self._scratch = K.scratch(m.n_modes, self.wind_x.size, m.x.size, self.envelope_x.size)
-        self._wheels = K.wheel_scratch(self.fleet.capacity)
+        self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
         self._veh = self.fleet.bundle()
         self._vaero = self._vehicle_aero_bundle()
         self._comfort = K.Comfort(
@@ -622,7 +622,7 @@ class CoupledRun:
         """Double the vehicle pool and the per-wheel scratch (rare)."""
         old = self._wheels
         self.fleet = self.fleet.grown()
-        self._wheels = K.wheel_scratch(self.fleet.capacity)
+        self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
         for new, kept in zip(self._wheels, old):
             new[: kept.shape[0]] = kept
         self._veh = self.fleet.bundle()

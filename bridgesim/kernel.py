@@ -483,6 +483,7 @@ class WheelScratch(NamedTuple):
     wr0: np.ndarray  # roughness height under each wheel
     ws0: np.ndarray  # roughness slope
     wline: np.ndarray  # road line hint
+    road: np.ndarray  # (slots, substeps, wheels, 2): roughness height and slope of this traffic step (_road_sweep)
     wr: np.ndarray  # road height under each wheel (roughness + deck) of the last pass
     lift: np.ndarray  # wheel off the road in the last pass (unilateral contact)
     xf: np.ndarray  # front bumper at the substep [m]
@@ -562,8 +563,9 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
     )
 
 
-def wheel_scratch(capacity: int) -> WheelScratch:
-    """Per-wheel work arrays for a vehicle pool of ``capacity`` slots (zeros)."""
+def wheel_scratch(capacity: int, n_sub: int) -> WheelScratch:
+    """Per-wheel work arrays for a vehicle pool of ``capacity`` slots and traffic steps of
+    ``n_sub`` structural steps (zeros)."""
     shape = (capacity, NWHEEL_MAX)
     return WheelScratch(
         upred=np.zeros((capacity, NDOF_MAX)),
@@ -579,6 +581,7 @@ def wheel_scratch(capacity: int) -> WheelScratch:
         wr0=np.zeros(shape),
         ws0=np.zeros(shape),
         wline=np.zeros(shape, dtype=np.int64),
+        road=np.zeros((capacity, n_sub, NWHEEL_MAX, 2)),
         wr=np.zeros(shape),
         lift=np.zeros(shape, dtype=np.bool_),
         xf=np.zeros(capacity),
@@ -785,32 +788,78 @@ def _wind_at_points(wind, t, uw, ww, vw, with_v):
 
 
 @numba.njit(cache=True, inline="always")
-def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau):
-    """Position and speed of vehicle i at the substep (cubic Hermite between the traffic
-    frames; lateral position linear), and each wheel's element, station weights, roughness
-    height and slope, and the deck height and rate under it at the start of the step."""
-    h00, h10, h01, h11, g00, g10, g01, g11 = hermite
+def _hermite_weights(tau, dt_traffic):
+    """Cubic Hermite weights at the fraction ``tau`` of a traffic step of ``dt_traffic`` [s]:
+    of (x0, dt v0, x1, dt v1) for the position, then of (x0, v0, x1, v1) for the speed."""
+    return (
+        2 * tau**3 - 3 * tau**2 + 1,
+        tau**3 - 2 * tau**2 + tau,
+        -2 * tau**3 + 3 * tau**2,
+        tau**3 - tau**2,
+        (6 * tau**2 - 6 * tau) / dt_traffic,
+        3 * tau**2 - 4 * tau + 1,
+        (-6 * tau**2 + 6 * tau) / dt_traffic,
+        3 * tau**2 - 2 * tau,
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _front_and_lateral(veh, i, hermite, dt_traffic, tau):
+    """Vehicle i's front bumper x [m] (cubic Hermite between the traffic frames) and lateral
+    position [m] (linear) at the substep."""
+    h00, h10, h01, h11 = hermite[0], hermite[1], hermite[2], hermite[3]
     xf = h00 * veh.x0[i] + h10 * dt_traffic * veh.v0[i] + h01 * veh.x1[i] + h11 * dt_traffic * veh.v1[i]
+    return xf, (1 - tau) * veh.y0[i] + tau * veh.y1[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
+    """Roughness height and slope under each wheel of vehicle i at every substep of this
+    traffic step, into ``ws.road``: one sweep along the vehicle's path before the substeps.
+
+    The profiles (23 MB for the default deck) do not stay in a core's cache, and read
+    substep by substep each wheel's read waited for its memory among the step's other work
+    (a quarter of the kernel's samples in a profile); here a wheel's reads of the whole
+    traffic step follow one another, independent, so they overlap. The same positions and
+    interpolation as a read at the substep (same expressions), so the same numbers."""
+    for s in range(n_sub):
+        tau = (s + 1) / n_sub
+        xf, yv = _front_and_lateral(veh, i, _hermite_weights(tau, dt_traffic), dt_traffic, tau)
+        ir, tr = 0, 0.0
+        for w in range(veh.nw[i]):
+            xw = xf - veh.dsign[i] * veh.behind[i, w]
+            yw = yv + veh.dsign[i] * veh.left[i, w]
+            # the left and right wheels of an axle are at one x: one road bracket serves both
+            if w == 0 or veh.behind[i, w] != veh.behind[i, w - 1]:
+                ir, tr = road_bracket(xw, road.x0, road.dx, road.height.shape[1])
+            r0, s0, line = road_point_bracketed(ir, tr, yw, ws.wline[i, w], road.y_lines, road.height, road.slope)
+            ws.wline[i, w] = line
+            ws.road[i, s, w, 0] = r0
+            ws.road[i, s, w, 1] = s0
+
+
+@numba.njit(cache=True, inline="always")
+def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
+    """Position and speed of vehicle i at substep s (cubic Hermite between the traffic
+    frames; lateral position linear), and each wheel's element, station weights, roughness
+    height and slope (from :func:`_road_sweep`), and the deck height and rate under it at
+    the start of the step."""
+    g00, g10, g01, g11 = hermite[4], hermite[5], hermite[6], hermite[7]
+    xf, yv = _front_and_lateral(veh, i, hermite, dt_traffic, tau)
     ws.vel[i] = g00 * veh.x0[i] + g10 * veh.v0[i] + g01 * veh.x1[i] + g11 * veh.v1[i]
-    yv = (1 - tau) * veh.y0[i] + tau * veh.y1[i]
     ws.xf[i] = xf
     ws.yv[i] = yv
     deck = False
     on = False
     k = 0
-    ir, tr = 0, 0.0
     for w in range(veh.nw[i]):
         xw = xf - veh.dsign[i] * veh.behind[i, w]
         yw = yv + veh.dsign[i] * veh.left[i, w]
-        # the left and right wheels of an axle are at one x: one road bracket and
-        # one element search serve both
+        # the left and right wheels of an axle are at one x: one element search serves both
         if w == 0 or veh.behind[i, w] != veh.behind[i, w - 1]:
-            ir, tr = road_bracket(xw, road.x0, road.dx, road.height.shape[1])
             k, on = element_basis(xw, xs, sc.basis)
-        r0, s0, line = road_point_bracketed(ir, tr, yw, ws.wline[i, w], road.y_lines, road.height, road.slope)
-        ws.wline[i, w] = line
-        ws.wr0[i, w] = r0
-        ws.ws0[i, w] = s0
+        ws.wr0[i, w] = ws.road[i, s, w, 0]
+        ws.ws0[i, w] = ws.road[i, s, w, 1]
         ws.wk[i, w] = k
         _wheel_weights(sc.basis, yw, ws.wb[i, w])
         deck = deck or (on and xw >= 0.0 and xw <= road.deck_length)
@@ -1423,6 +1472,10 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         if veh.active[i]:
             n_active += 1
     it_max = 0
+    # the road under every wheel for the whole traffic step, vehicle by vehicle
+    for i in range(nv):
+        if veh.active[i]:
+            _road_sweep(veh, road, ws, i, n_sub, dt_traffic)
     for s in range(n_sub):
         t = t_start + (s + 1) * dt
         tau = (s + 1) / n_sub
@@ -1440,16 +1493,7 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
                 _project(wind.points.bT, wind.points.modes_b, qdd, sc.pddw)
                 _project(wind.points.cT, wind.points.modes_c, qdd, sc.addw)
         # 3. vehicles: kinematics at this substep, wheel geometry, Newmark predictor
-        hermite = (
-            2 * tau**3 - 3 * tau**2 + 1,
-            tau**3 - 2 * tau**2 + tau,
-            -2 * tau**3 + 3 * tau**2,
-            tau**3 - tau**2,
-            (6 * tau**2 - 6 * tau) / dt_traffic,
-            3 * tau**2 - 4 * tau + 1,
-            (-6 * tau**2 + 6 * tau) / dt_traffic,
-            3 * tau**2 - 2 * tau,
-        )
+        hermite = _hermite_weights(tau, dt_traffic)
         if with_vehicle_loads:
             for k in range(sc.Dv.size):
                 sc.Dv[k] = 0.0
@@ -1457,7 +1501,7 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         for i in range(nv):
             if not veh.active[i]:
                 continue
-            _vehicle_kinematics(veh, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau)
+            _vehicle_kinematics(veh, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
             _vehicle_predictor(veh, sc, ws, i, a0, a1, dt)
             if num.vehicle_aero and not veh.force_only[i]:
                 _vehicle_aero_loads(veh, wind, va, sc, ws, i, road.deck_length)
