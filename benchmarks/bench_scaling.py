@@ -25,7 +25,8 @@ SUMO records the deck window's frames at each volume once, then one process repl
 recording through the solver alone (bench_solver's method: no SUMO, no output beside it),
 the volumes taking turns ``--replays`` times, the fastest of each counting. The ``volume``
 sweep (whole realisations, SUMO beside the solver) prints its line too, without the target:
-runs a minute apart moved by 25-60 % here, several times the target's margin.
+with SUMO in its own thread a realisation's solve time holds the wait for the interpreter
+lock that libsumo keeps through each step, so it follows SUMO as much as the solver.
 
 Usage::
 

@@ -5,7 +5,9 @@ step in another thread meanwhile) and keeps Python out of the loop. Its inputs c
 named bundles (:class:`typing.NamedTuple` of arrays, built once by
 :class:`bridgesim.coupling.CoupledRun` and rebuilt only when the vehicle pool grows), its
 scratch is preallocated, and its body is a sequence of inlined steps named after what
-they do:
+they do. Once per traffic step, ``_road_sweep``: the road roughness under every wheel at
+each of the step's substeps (one sweep along each vehicle's path: the profiles are beyond
+a core's cache, and reads in a row overlap). Then per substep:
 
 1. ``_wind_at_points``: turbulence at the wind points at time t (linear in time);
 2. ``_expand``: deck fields from the modal state (wind points: h, p, alpha; stations:
@@ -819,7 +821,7 @@ def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
 
     The profiles (23 MB for the default deck) do not stay in a core's cache, and read
     substep by substep each wheel's read waited for its memory among the step's other work
-    (a quarter of the kernel's samples in a profile); here a wheel's reads of the whole
+    (a quarter of advance's own samples in a profile); here a wheel's reads of the whole
     traffic step follow one another, independent, so they overlap. The same positions and
     interpolation as a read at the substep (same expressions), so the same numbers."""
     for s in range(n_sub):
