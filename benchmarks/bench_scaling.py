@@ -50,10 +50,11 @@ from targets import every_mechanism, target_line
 ROOT = Path(__file__).resolve().parent.parent
 #: 14,000-120,000 vehicles a day: about 20-200 present, the per-vehicle target's range
 VOLUMES = [14_000, 28_000, 56_000, 84_000, 120_000]
+VOLUME_KEY = "traffic.daily_volume"
 #: sweep -> (scenario key, values, realisation, further overrides); a duration_s sweep sets
 #: the duration itself; ``volume_replayed`` is :func:`replayed_volumes` (not a run a point)
 SWEEPS = {
-    "volume": ("traffic.daily_volume", VOLUMES, "WT", {}),
+    "volume": (VOLUME_KEY, VOLUMES, "WT", {}),
     "modes": ("bridge.n_modes", [10, 30, 60], "WT", {}),
     "points": ("turbulence.n_points", [50, 135, 250, 500], "WT", {}),
     "duration": ("duration_s", [60.0, 120.0, 240.0, 480.0], "WT", {}),
@@ -101,38 +102,31 @@ def record_volume(value: int, duration: float, scenario: str, mechanisms: str, p
     """(child) SUMO's frames of the deck window at one daily volume, stored for the replays."""
     from bench_solver import record
 
-    record(scenario, duration, Path(path), overrides_for("traffic.daily_volume", value, duration, mechanisms, {}))
+    record(scenario, duration, Path(path), overrides_for(VOLUME_KEY, value, duration, mechanisms, {}))
 
 
 def replay_volumes(paths: dict, duration: float, scenario: str, mechanisms: str, repeat: int) -> dict:
     """(child) Each volume's recorded frames through the solver alone (bench_solver's method:
     nothing else in the process), the volumes taking turns ``repeat`` times; per volume the
     fastest turn's solver seconds per simulated second and the mean vehicles present."""
-    from bench_solver import RecordedFrames, load_frames
+    from bench_solver import load_frames, replay_once
 
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import build_run, integrate, prepare_inputs
 
     loaded = {}
     for value, path in paths.items():
-        override = overrides_for("traffic.daily_volume", int(value), duration, mechanisms, {})
+        override = overrides_for(VOLUME_KEY, int(value), duration, mechanisms, {})
         sc = load_scenario(scenario, overrides=override)
         loaded[value] = (sc, *load_frames(path))
 
-    def replay_once(sc, frames, n_ids):
-        inputs = prepare_inputs(sc, "WT", 0)
-        run = build_run(inputs, n_ids)
-        totals = integrate(run, RecordedFrames(frames), inputs)
-        return totals.solve_s / (sc.duration_s + sc.solver.run_up_s), totals.vehicle_steps / totals.steps
-
     first = next(iter(loaded.values()))
-    replay_once(first[0].model_copy(update={"duration_s": 2.0}), *first[1:])  # the kernels load from the cache
+    replay_once(first[0].model_copy(update={"duration_s": 2.0}), "WT", *first[1:])  # the kernels load from the cache
     out = {value: {"turns": []} for value in loaded}
     for _ in range(repeat):
         for value, (sc, frames, n_ids) in loaded.items():
-            cost, present = replay_once(sc, frames, n_ids)
-            out[value]["turns"].append(cost)
-            out[value]["mean_vehicles"] = present
+            totals, _run = replay_once(sc, "WT", frames, n_ids)
+            out[value]["turns"].append(totals.solve_s / (sc.duration_s + sc.solver.run_up_s))
+            out[value]["mean_vehicles"] = totals.vehicle_steps / totals.steps
     for r in out.values():
         r["solve_per_sim_s"] = min(r["turns"])
     return out

@@ -94,6 +94,18 @@ def load_frames(frames_path) -> tuple[list, int]:
     return frames, int(data["n_ids"])
 
 
+def replay_once(scenario, name: str, frames: list, n_ids: int):
+    """One realisation ``name`` of ``scenario`` (a loaded Scenario) through the realisation's
+    own steps (prepare_inputs, build_run, integrate) on recorded ``frames`` (none for W).
+    Returns (IntegrationTotals, CoupledRun)."""
+    from bridgesim.realisation import NoTraffic, build_run, integrate, prepare_inputs
+
+    inputs = prepare_inputs(scenario, name, 0)
+    source = RecordedFrames(frames) if "T" in name else NoTraffic(scenario.traffic.dt_s)
+    run = build_run(inputs, n_ids)
+    return integrate(run, source, inputs), run
+
+
 def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dict:
     """Time the compiled step over the recorded frames (run in a child: --replay).
 
@@ -102,7 +114,6 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
     (``--against``), so this function may use today's API.
     """
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import NoTraffic, build_run, integrate, prepare_inputs
 
     frames, n_ids = load_frames(frames_path)
     sc = load_scenario(scenario, overrides={"duration_s": duration})
@@ -110,11 +121,7 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
     short = sc.model_copy(update={"duration_s": 2.0})
 
     def run_once(name: str, scenario):
-        inputs = prepare_inputs(scenario, name, 0)
-        source = RecordedFrames(frames) if "T" in name else NoTraffic(scenario.traffic.dt_s)
-        run = build_run(inputs, n_ids)
-        totals = integrate(run, source, inputs)
-        return totals, run
+        return replay_once(scenario, name, frames, n_ids)
 
     variants = {"WT": ("WT", sc), "T": ("T", sc), "W": ("W", sc)}
     if "traffic_deck_aerodynamics" in type(sc.mechanisms).model_fields:  # traffic in the deck's wind, on
