@@ -66,7 +66,6 @@ import numba
 import numpy as np
 
 from .aero import forces_from_inflow, inflow_state, linearised_forces, quasi_steady_forces
-from .prefetch import prefetch
 from .roughness import road_bracket, road_point_bracketed
 from .vehicle_aero import coefficients_at, relative_wind
 
@@ -816,31 +815,6 @@ def _front_and_lateral(veh, i, hermite, dt_traffic, tau):
 
 
 @numba.njit(cache=True, inline="always")
-def _road_prefetch(veh, road, ws, i):
-    """Prefetch every cache line of the road profiles that vehicle i's wheels will read in
-    this traffic step: each wheel's stretch between the frames' positions, on the two
-    lines around it (its line of the last step; a wrong guess only wastes a prefetch).
-
-    Run for every vehicle before any vehicle's sweep, so that the whole deck's misses
-    are in flight together instead of one vehicle's at a time. A hint: no number changes."""
-    n_lines, n_x = road.height.shape
-    per_line = 8  # float64 samples in a 64-byte cache line
-    for w in range(veh.nw[i]):
-        xa = veh.x0[i] - veh.dsign[i] * veh.behind[i, w]
-        xb = veh.x1[i] - veh.dsign[i] * veh.behind[i, w]
-        first, _ = road_bracket(min(xa, xb), road.x0, road.dx, n_x)
-        last, _ = road_bracket(max(xa, xb), road.x0, road.dx, n_x)
-        j = min(max(ws.wline[i, w], 0), max(n_lines - 2, 0))
-        j1 = min(j + 1, n_lines - 1)
-        for k in range(first, last + 2 + per_line, per_line):
-            c = min(k, last + 1)  # the bracket's right sample is the last one read
-            prefetch(road.height, j, c)
-            prefetch(road.height, j1, c)
-            prefetch(road.slope, j, c)
-            prefetch(road.slope, j1, c)
-
-
-@numba.njit(cache=True, inline="always")
 def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
     """Roughness height and slope under each wheel of vehicle i at every substep of this
     traffic step, into ``ws.road``: one sweep along the vehicle's path before the substeps.
@@ -1500,11 +1474,7 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         if veh.active[i]:
             n_active += 1
     it_max = 0
-    # the road under every wheel for the whole traffic step: its lines asked for first,
-    # for every vehicle, then read vehicle by vehicle
-    for i in range(nv):
-        if veh.active[i]:
-            _road_prefetch(veh, road, ws, i)
+    # the road under every wheel for the whole traffic step, vehicle by vehicle
     for i in range(nv):
         if veh.active[i]:
             _road_sweep(veh, road, ws, i, n_sub, dt_traffic)
