@@ -11,7 +11,10 @@ and W (aerodynamics) on the same frames, and WT with traffic in the deck's wind
 well (temporary worktrees, each replayed by its own copy of this script, so each uses its
 own API; their kernels compile on first use) and prints each one's speed-up over the one
 before it, all measured in this one invocation: how the profiling notes in
-docs/performance.md were made.
+docs/performance.md were made. The revisions take turns; with ``--repeat`` above 1 each
+variant's speed-up within each turn is printed too (median and range over the turns),
+beside the ratio of the fastest replays: on a machine whose speed drifts the range, and
+the W variant's ratio for a change that does not touch it, say what the figure is worth.
 
 Usage::
 
@@ -177,6 +180,21 @@ def spawn_replay(root: Path, args, frames: Path) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def paired_ratios(before: list[dict], after: list[dict]) -> str:
+    """Each variant's speed-up within each turn (the two codes replayed one after the other),
+    as the median and range over the turns: the spread says how far the fastest-of ratio can
+    be trusted on a machine whose speed drifts (a variant that did not change, such as W
+    for a change to the vehicles, shows the scatter alone)."""
+    import numpy as np
+
+    parts = []
+    for variant in before[0]:
+        if all(variant in turn for turn in after):
+            r = np.array([b[variant]["us_per_step"] / a[variant]["us_per_step"] for b, a in zip(before, after)])
+            parts.append(f"{variant} {np.median(r):.2f}x ({r.min():.2f}-{r.max():.2f})")
+    return ", ".join(parts)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
@@ -207,11 +225,12 @@ def main() -> None:
             # the revisions take turns, one replay of each variant a turn, and each
             # variant's fastest counts: a slow spell of the machine costs them alike
             once = argparse.Namespace(**{**vars(args), "repeat": 1})
-            results = {}
+            results, turns = {}, {code: [] for code in trees}
             for _ in range(args.repeat):
                 for code, tree in trees.items():
                     res = spawn_replay(tree, once, frames)
-                    best = results.setdefault(code, res)
+                    turns[code].append(res)
+                    best = results.setdefault(code, dict(res))
                     for variant, r in res.items():
                         if r["us_per_step"] < best[variant]["us_per_step"]:
                             best[variant] = r
@@ -236,6 +255,8 @@ def main() -> None:
             f"{v} {results[before][v]['us_per_step'] / results[after][v]['us_per_step']:.2f}x" for v in ("WT", "T", "W")
         )
         print(f"speed-up {before} -> {after}: {ratios}")
+        if args.repeat > 1:
+            print(f"  turn by turn {before} -> {after}: {paired_ratios(turns[before], turns[after])}")
     last = results["this tree"]
     if "WT+deck" in last:
         print(
