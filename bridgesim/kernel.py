@@ -815,6 +815,20 @@ def _front_and_lateral(veh, i, hermite, dt_traffic, tau):
 
 
 @numba.njit(cache=True, inline="always")
+def _wheel_position(veh, i, w, xf, yv):
+    """Wheel w of vehicle i at (x, y) [m] on the deck, for the vehicle's front bumper at
+    ``xf`` and its centreline at ``yv``: one expression for the road sweep and the
+    substep's kinematics, so that both read the road at the same points."""
+    return xf - veh.dsign[i] * veh.behind[i, w], yv + veh.dsign[i] * veh.left[i, w]
+
+
+@numba.njit(cache=True, inline="always")
+def _new_axle(veh, i, w):
+    """Wheel w of vehicle i starts an axle (its left and right wheels share one x)."""
+    return w == 0 or veh.behind[i, w] != veh.behind[i, w - 1]
+
+
+@numba.njit(cache=True, inline="always")
 def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
     """Roughness height and slope under each wheel of vehicle i at every substep of this
     traffic step, into ``ws.road``: one sweep along the vehicle's path before the substeps.
@@ -829,10 +843,8 @@ def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
         xf, yv = _front_and_lateral(veh, i, _hermite_weights(tau, dt_traffic), dt_traffic, tau)
         ir, tr = 0, 0.0
         for w in range(veh.nw[i]):
-            xw = xf - veh.dsign[i] * veh.behind[i, w]
-            yw = yv + veh.dsign[i] * veh.left[i, w]
-            # the left and right wheels of an axle are at one x: one road bracket serves both
-            if w == 0 or veh.behind[i, w] != veh.behind[i, w - 1]:
+            xw, yw = _wheel_position(veh, i, w, xf, yv)
+            if _new_axle(veh, i, w):  # one road bracket serves both wheels of an axle
                 ir, tr = road_bracket(xw, road.x0, road.dx, road.height.shape[1])
             r0, s0, line = road_point_bracketed(ir, tr, yw, ws.wline[i, w], road.y_lines, road.height, road.slope)
             ws.wline[i, w] = line
@@ -855,10 +867,8 @@ def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
     on = False
     k = 0
     for w in range(veh.nw[i]):
-        xw = xf - veh.dsign[i] * veh.behind[i, w]
-        yw = yv + veh.dsign[i] * veh.left[i, w]
-        # the left and right wheels of an axle are at one x: one element search serves both
-        if w == 0 or veh.behind[i, w] != veh.behind[i, w - 1]:
+        xw, yw = _wheel_position(veh, i, w, xf, yv)
+        if _new_axle(veh, i, w):  # one element search serves both wheels of an axle
             k, on = element_basis(xw, xs, sc.basis)
         ws.wr0[i, w] = ws.road[i, s, w, 0]
         ws.ws0[i, w] = ws.road[i, s, w, 1]
