@@ -7,13 +7,14 @@ STAMP   := $(VENV)/.installed
 OUT     ?= results
 WORKERS ?= 2
 
-.PHONY: help setup network demo lint test smoke case1 case2 case3 study attribution attribution-smoke worst worst-smoke notebooks report bench \
+.PHONY: help setup network demo lint test verify smoke case1 case2 case3 study attribution attribution-smoke worst worst-smoke notebooks report bench \
         bench-traffic bench-wind bench-solver bench-realisation bench-compile bench-scaling bench-study bench-dask wheel-check clean
 
 help:
 	@echo "make demo     - set up and run a short Case 3 WT realisation on the default bridge"
 	@echo "make lint     - set up and check lint rules and formatting (ruff; [tool.ruff] in pyproject.toml)"
-	@echo "make test     - set up and run the test suite (pytest -m 'not slow' for the quick checks)"
+	@echo "make test     - set up and run the short-horizon tests on both cores, with coverage (about 3 min)"
+	@echo "make verify   - the slower verification: convergence, statistics, reference digests, faults, notebooks (about 10 min)"
 	@echo "make smoke    - W, T, WT smoke study (30 s) into OUT=$(OUT)"
 	@echo "make case1|case2|case3|study - the study cases (W, T, WT x 6 realisations x 600 s)"
 	@echo "make attribution - WT - (W+T) of the study cases split by mechanism (every step, same seeds; ~45 min)"
@@ -41,8 +42,30 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 
+# The two test tiers (CONTRIBUTING.md, "Tests"): every test is in one of them, `verify` by
+# its marker. Both run on PYTEST_WORKERS processes (pytest-xdist; a module's tests stay on
+# one worker, so its fixtures are built once), list the slowest tests and measure line
+# coverage; `make verify` also reports both tiers together when `make test` ran before it.
+PYTEST_WORKERS ?= 2
+PYTEST := $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadscope --durations=25 --cov --cov-report=term:skip-covered
+# the same figures counting the numba-compiled functions as not covered (coverage.py cannot
+# trace machine code; [tool.coverage.report] in pyproject.toml leaves them out)
+RAW_COVERAGE = $(VENV)/bin/coverage report --rcfile=/dev/null --precision=1 --data-file=$(1) | tail -1 | \
+	sed 's/^TOTAL */counting the numba-compiled functions as not covered: /'
+
 test: $(STAMP)
-	$(PY) -m pytest -q
+	COVERAGE_FILE=.coverage-test $(PYTEST) -m "not verify"
+	@$(call RAW_COVERAGE,.coverage-test)
+
+verify: $(STAMP)
+	COVERAGE_FILE=.coverage-verify $(PYTEST) -m verify
+	@$(call RAW_COVERAGE,.coverage-verify)
+	@if [ -f .coverage-test ]; then \
+	    echo "coverage of both tiers (make test's data of this tree and make verify's):"; \
+	    $(VENV)/bin/coverage combine --quiet --keep --data-file=.coverage-both .coverage-test .coverage-verify && \
+	    $(VENV)/bin/coverage report --data-file=.coverage-both | tail -1 && \
+	    $(call RAW_COVERAGE,.coverage-both); \
+	fi
 
 smoke: $(STAMP)
 	$(BRIDGESIM) run scenarios/smoke.toml --out $(OUT)/smoke --workers $(WORKERS)
@@ -130,5 +153,5 @@ bench: $(STAMP)
 	    bench_scaling.py bench_study.py:--workers,$(WORKERS) bench_dask.py
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache build dist
+	rm -rf $(VENV) $(OUT) .pytest_cache build dist .coverage-test .coverage-verify .coverage-both
 	@echo "the built SUMO network and the compiled kernels stay in $${XDG_CACHE_HOME:-~/.cache}/bridgesim (rm -rf it to rebuild)"

@@ -1,13 +1,125 @@
-"""Shared fixtures: one smoke study for the whole session, and analytic beam models."""
+"""Shared fixtures and the two test tiers.
+
+The tiers (CONTRIBUTING.md, "Tests"): ``make test`` runs every test not marked ``verify``
+(short horizons, seconds of simulated time); ``make verify`` runs the ``verify`` tests
+(convergence fits, statistical tests, study-level reference digests, fault injection,
+notebooks). Both run on two pytest-xdist workers. The session fixtures that run a study
+(``smoke_study``, ``smoke_search``, ``smoke_attribution``) run once per test session
+whichever worker asks first (:func:`_once_per_session`), and before the workers start the
+controller compiles the kernels into numba's cache (:func:`pytest_sessionstart`), so the
+workers load them instead of compiling them twice at once.
+"""
 
 from __future__ import annotations
 
+import os
+import pickle
+import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "scenarios" / "smoke.toml"
+#: the short-horizon scenario of make test: 2 s of the full model (tests/data/tiny.toml)
+TINY = ROOT / "tests" / "data" / "tiny.toml"
+
+#: a test outside the ``verify`` tier that takes longer than this (setup + call + teardown,
+#: on a 2-core machine) is listed at the end of the run as a candidate for ``make verify``
+#: or for a shorter horizon: a listing, never a failure (tests do not assert wall time)
+TEST_TIER_BUDGET_S = 20.0
+
+#: what the controller runs before the workers start when the kernels are not yet in numba's
+#: cache: the WT realisation of make test's short scenario (about 40 vehicles on the deck),
+#: which compiles the coupled step and the start's kernels for the default model's layouts
+_WARM_KERNELS = """
+from bridgesim.config import load_scenario
+from bridgesim.realisation import run_realisation
+run_realisation(load_scenario({tiny!r}), "WT", 0)
+"""
+
+
+def _xdist_controller(config) -> bool:
+    """True in the process that hands tests to pytest-xdist workers (``-n N``, N >= 1)."""
+    return not hasattr(config, "workerinput") and bool(getattr(config.option, "numprocesses", None))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    """Compile the kernels once before pytest-xdist starts its workers.
+
+    numba writes its cache files under a temporary name and renames them, so workers that
+    compile the same function at once cannot damage the cache, but each would spend the
+    whole compile (about a minute on two cores) on it. The controller compiles first, in a
+    child process (it imports no simulation itself), only when the cache is cold.
+    """
+    if not _xdist_controller(session.config) or session.config.option.collectonly:
+        return
+    from bridgesim.progress import kernels_cold
+
+    if not kernels_cold():
+        return
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    say = reporter.write_line if reporter is not None else print
+    say("conftest: compiling the kernels into numba's cache before the workers start")
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", _WARM_KERNELS.format(tiny=str(TINY))], check=True, cwd=ROOT)
+    say(f"conftest: the first compile took {time.perf_counter() - start:.0f} s")
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    """List the tests outside the ``verify`` tier that took longer than TEST_TIER_BUDGET_S."""
+    if hasattr(config, "workerinput"):
+        return
+    totals: dict[str, float] = {}
+    for reports in terminalreporter.stats.values():
+        for rep in reports:
+            if getattr(rep, "when", None) in ("setup", "call", "teardown") and "verify" not in rep.keywords:
+                totals[rep.nodeid] = totals.get(rep.nodeid, 0.0) + rep.duration
+    slow = sorted(((t, n) for n, t in totals.items() if t > TEST_TIER_BUDGET_S), reverse=True)
+    if not totals:
+        return
+    terminalreporter.section("test tier budget")
+    if not slow:
+        terminalreporter.write_line(
+            f"every test outside the verify tier took at most {TEST_TIER_BUDGET_S:g} s (setup + call + teardown)"
+        )
+        return
+    terminalreporter.write_line(
+        f"{len(slow)} test(s) outside the verify tier took over {TEST_TIER_BUDGET_S:g} s: shorten them or mark "
+        "them @pytest.mark.verify (CONTRIBUTING.md, Tests)"
+    )
+    for t, n in slow:
+        terminalreporter.write_line(f"{t:8.1f} s  {n}")
+
+
+def _once_per_session(tmp_path_factory, name: str, build):
+    """``build(folder)`` once per test session, in whichever process asks first.
+
+    Under pytest-xdist every worker has its own session fixtures; this keeps one copy in the
+    folder the workers share (the parent of their base temporary folders): the first worker
+    builds it under a file lock, the others wait for the lock and read the pickled value.
+    Without xdist it is an ordinary session fixture. A failed build leaves nothing, so the
+    next worker that asks builds it again (and fails the same way, with its own traceback).
+    """
+    from filelock import FileLock
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent
+    folder = base / name
+    value_file = base / f"{name}.pickle"
+    with FileLock(str(base / f"{name}.lock")):
+        if value_file.exists():
+            return pickle.loads(value_file.read_bytes())
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir()
+        value = build(folder)
+        value_file.write_bytes(pickle.dumps(value))
+        return value
 
 
 @pytest.fixture(scope="session")
@@ -17,36 +129,44 @@ def smoke_study(tmp_path_factory):
 
     Returns (results folder, list of the runs' result records). Tests must not write into it.
     """
-    from bridgesim.config import load_scenario
-    from bridgesim.study import run_study
 
-    out = tmp_path_factory.mktemp("smoke")
-    results = run_study([load_scenario(SMOKE)], ["W", "T", "WT"], [0], out, progress=False)
-    return out, results
+    def build(out):
+        from bridgesim.config import load_scenario
+        from bridgesim.study import run_study
+
+        return out, run_study([load_scenario(SMOKE)], ["W", "T", "WT"], [0], out, progress=False)
+
+    return _once_per_session(tmp_path_factory, "smoke", build)
 
 
 @pytest.fixture(scope="session")
 def smoke_search(tmp_path_factory):
     """The worst-combination search (bridgesim.worst_case) of a 10 s smoke study, every
     traffic state, realisation 0, run once per test session. Returns the folder."""
-    from bridgesim.config import load_scenario
-    from bridgesim.worst_case import run_search
 
-    out = tmp_path_factory.mktemp("worst")
-    run_search([load_scenario(SMOKE, overrides={"duration_s": 10.0})], out, realisations=[0], progress=False)
-    return out
+    def build(out):
+        from bridgesim.config import load_scenario
+        from bridgesim.worst_case import run_search
+
+        run_search([load_scenario(SMOKE, overrides={"duration_s": 10.0})], out, realisations=[0], progress=False)
+        return out
+
+    return _once_per_session(tmp_path_factory, "worst", build)
 
 
 @pytest.fixture(scope="session")
 def smoke_attribution(tmp_path_factory):
     """Every attribution step of a 10 s smoke study (bridgesim.attribution), run once per
     test session for the tests and the notebook that read it. Returns the folder."""
-    from bridgesim.attribution import run_attribution
-    from bridgesim.config import load_scenario
 
-    out = tmp_path_factory.mktemp("attribution")
-    run_attribution([load_scenario(SMOKE, overrides={"duration_s": 10.0})], out, [0], progress=False)
-    return out
+    def build(out):
+        from bridgesim.attribution import run_attribution
+        from bridgesim.config import load_scenario
+
+        run_attribution([load_scenario(SMOKE, overrides={"duration_s": 10.0})], out, [0], progress=False)
+        return out
+
+    return _once_per_session(tmp_path_factory, "attribution", build)
 
 
 def beam_model(L, EI, mu, n_modes, n_stations=401, zeta=0.0, inertia=1.0, f_hz=None):

@@ -91,7 +91,32 @@ def test_co_coherence_of_a_delayed_copy_and_of_independent_records():
     np.testing.assert_allclose(cd[band], np.cos(2 * np.pi * f[band] * 0.5), atol=0.05)
 
 
-@pytest.mark.slow
+def test_attribute_command_on_a_tiny_study(tmp_path, capsys):
+    """`bridgesim attribute` on 1 s of the full model (tests/data/tiny.toml, make test's
+    horizon): every step's folder, each mechanism once per location and quantity, the
+    contributions adding up to the last step's difference, the CSV the table, and
+    ``--analyse-only`` reading the folder again. The physics of a longer record is in
+    test_attribution_of_a_short_smoke_study (make verify)."""
+    from bridgesim.cli import main
+
+    from conftest import TINY
+
+    out, csv = tmp_path / "attribution", tmp_path / "attribution.csv"
+    args = ["attribute", str(TINY), "--duration", "1", "--out", str(out), "--quiet", "--location", "all"]
+    assert main([*args, "--csv", str(csv)]) == 0
+    assert "traffic_deck_aerodynamics" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(s.folder for s in A.steps())
+    table = A.attribution_table(out)
+    assert set(table["mechanism"]) == {"none", *A.MECHANISMS} and set(table["location"]) == {"midspan", "span"}
+    for _, part in table.groupby(["case", "location", "quantity"]):
+        assert len(part) == len(A.steps())
+        assert part["added"].sum() == pytest.approx(part["difference"].iloc[-1], rel=1e-9, abs=1e-15)
+    assert len(pd.read_csv(csv)) >= len(table)
+    assert main(["attribute", "--analyse-only", "--out", str(out), "--format", "json"]) == 0
+    assert capsys.readouterr().out.lstrip().startswith(("[", "{"))
+
+
+@pytest.mark.verify
 def test_attribution_of_a_short_smoke_study(smoke_attribution):
     """Every step of a 10 s smoke study: the table has each mechanism once per quantity, the
     contributions add up to the last step's difference, and the crosswind on the vehicles

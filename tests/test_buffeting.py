@@ -110,6 +110,7 @@ def test_single_mode_response_matches_the_closed_form(beam):
     assert res.rms["h"][0] == pytest.approx(np.sqrt(var_q) * abs(h_mid), rel=5e-3)
 
 
+@pytest.mark.verify
 def test_frequency_grid_is_converged():
     """The default grid against one four times denser: RMS of h, p, alpha at midspan
     within 0.1 % (the grid's quadrature error, stated in buffeting.frequency_grid)."""
@@ -155,6 +156,7 @@ def time_domain_runs():
 
 
 @pytest.mark.parametrize("U", [15.0, 20.0, 25.0])
+@pytest.mark.verify
 def test_time_domain_rms_matches_the_frequency_domain(time_domain_runs, U):
     """Pooled RMS of 4 records of 3000 s at midspan within 3 standard errors of the
     frequency-domain RMS, the standard error derived from the frequency-domain spectrum
@@ -170,6 +172,7 @@ def test_time_domain_rms_matches_the_frequency_domain(time_domain_runs, U):
 
 
 @pytest.mark.parametrize("U", [15.0, 20.0, 25.0])
+@pytest.mark.verify
 def test_time_domain_mean_matches_the_frequency_domain(time_domain_runs, U):
     """The mean: the records' time mean lies within 3 standard errors of the frequency
     domain's static solve (K - K_q) q = Q_mean, Var(mean) = S(0) / (2 T) with the one-sided
@@ -183,6 +186,7 @@ def test_time_domain_mean_matches_the_frequency_domain(time_domain_runs, U):
         assert abs(td_mean - fd.mean[c][0]) <= 3.0 * se + 0.01 * abs(fd.mean[c][0]), (c, td_mean, fd.mean[c][0], se)
 
 
+@pytest.mark.verify
 def test_stationary_draws_have_the_response_covariance():
     """20,000 draws of stationary_state: their sample covariance of (q, q') equals the
     frequency-domain covariance within 4 sampling standard errors (sqrt(2 / n) of each
@@ -267,6 +271,7 @@ def test_the_run_starts_from_the_drawn_state_and_w_and_wt_draw_the_same():
     assert np.allclose(moved - static, dq, rtol=1e-10, atol=1e-12 * np.abs(dq).max())
 
 
+@pytest.mark.verify
 def test_the_stationary_start_gives_stationary_records_from_the_start():
     """24 W realisations (linearised forces, 20 m/s) started from the stationary state with
     no run-up: the RMS over their first 600 s at midspan equals the long-run (frequency-

@@ -98,7 +98,6 @@ def fryba_midspan_ratio(alpha, n_modes=60, n_t=20_001):
     return np.max(v0 * terms.sum(axis=1)) / (L_F**3 / (48 * EI_F))
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("alpha,table", [(0.1, 1.097), (0.3, 1.411), (0.5, 1.705)])
 def test_fryba_moving_force_dynamic_amplification(alpha, table):
     """The closed-form series reproduces the reference table (to 1e-3); the coupled solver
@@ -266,7 +265,6 @@ def _wt_run(model, frames, wind, settings, road, fleet):
     return np.array(hist)
 
 
-@pytest.mark.slow
 def test_linearity_invariant_with_linearised_aerodynamics(greatbelt):
     """docs/architecture.md, "Verification": with linearised aerodynamics, WT = T + W' to round-off, where T is
     traffic (gravity, roughness) with only the motion-induced aerodynamic forces, and W'

@@ -44,6 +44,22 @@ def assert_clean(out: Path) -> None:
     assert not (out / ".staging").exists()
 
 
+def test_a_local_cluster_runs_a_tiny_study_as_the_process_pool_does(tmp_path):
+    """make test's horizon (tests/data/tiny.toml, 2 s): W and WT on a local Dask cluster of two
+    workers give the numbers of the same runs in this process, bit for bit, and a clean
+    folder; the smoke study's 30 s on the cluster is test_local_cluster_gives_the_same_numbers
+    (make verify)."""
+    from conftest import TINY
+
+    here, dask = tmp_path / "here", tmp_path / "dask"
+    run_study([load_scenario(TINY)], ["W", "WT"], [0], here, progress=False)
+    results = run_study([load_scenario(TINY)], ["W", "WT"], [0], dask, workers=2, progress=False, scheduler="local")
+    assert [(r.scenario, r.realisation) for r in results] == [("W", 0), ("WT", 0)]
+    assert same_numbers(here, dask) == []
+    assert_clean(dask)
+
+
+@pytest.mark.verify
 def test_local_cluster_gives_the_same_numbers(smoke_study, tmp_path):
     """A local cluster of two worker processes: the smoke study bit-identical to the local run."""
     reference, _ = smoke_study
@@ -78,6 +94,7 @@ def _kill_this_worker_after_its_first_staged_table(marker: str) -> None:
     results.TableWriter.close = close_then_die
 
 
+@pytest.mark.verify
 def test_a_worker_killed_mid_task_is_retried_without_duplicates(smoke_study, tmp_path):
     """SIGKILL a worker once its realisation has written one table of several: the scheduler
     retries the task, the study completes, no partition is duplicated or partial, the numbers
@@ -98,6 +115,7 @@ def test_a_worker_killed_mid_task_is_retried_without_duplicates(smoke_study, tmp
     assert same_numbers(reference, out) == []
 
 
+@pytest.mark.verify
 def test_a_client_stopped_and_restarted_runs_only_what_is_missing(smoke_study, tmp_path):
     """^C to the client's process group (the local cluster's workers get it too) once the
     first run is complete: the runs in progress leave nothing; the same command again runs

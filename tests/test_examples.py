@@ -12,8 +12,6 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "docs" / "examples"
 
-pytestmark = pytest.mark.slow  # each runs a realisation with SUMO
-
 
 def _run(path, monkeypatch, capsys):
     monkeypatch.chdir(ROOT)

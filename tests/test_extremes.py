@@ -162,6 +162,7 @@ def test_a_loose_target_stops_after_the_first_wave_and_runs_no_more(until_capped
     assert len(list(Path(out).glob("table=runs/case=3/scenario=W/realisation=*"))) == 6
 
 
+@pytest.mark.verify
 def test_the_waves_stop_where_the_band_is_narrow_enough_on_any_scheduler(tmp_path):
     """A 45 % band of the W smoke study's midspan h_max: not reached at 3 realisations,
     reached before the cap of 12 (waves of 3; at 6 with the present defaults). Serial and

@@ -29,7 +29,6 @@ def _frames(scenario):
         return frames, session.stats.events, session.n_vehicle_ids
 
 
-@pytest.mark.slow
 def test_the_stopped_vehicle_stands_for_its_duration_and_traffic_goes_round_it():
     """The incident's vehicle (id after the demand's) is asked for at t = 10 s, appears at
     x = 1347 m in lane 0 when SUMO finds the place free, stands still there (front within
@@ -71,7 +70,6 @@ def test_the_stopped_vehicle_stands_for_its_duration_and_traffic_goes_round_it()
             assert np.array_equal(a.x, b.x) and np.array_equal(a.vehicle_id, b.vehicle_id)
 
 
-@pytest.mark.slow
 def test_a_realisation_records_the_incident_and_carries_the_stopped_truck(tmp_path):
     """A T run with the incident: the traffic_events table holds the events (in the recorded
     window's time), and the stopped truck crossed the deck as a vehicle of the coupled
@@ -100,7 +98,7 @@ def test_incidents_are_checked_before_work():
         _scenario([{**INCIDENT, "lane": 2}])
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_the_queue_behind_a_blocked_lane_grows_at_the_kinematic_wave_speed_and_dissolves():
     """2,083 veh/h eastbound (100,000 veh/day, flat), the slow lane blocked at midspan from
     t = 30 s for 300 s. The tail of the queue (the most upstream vehicle slower than 5 m/s)

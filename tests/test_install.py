@@ -9,8 +9,6 @@ import tomllib
 import zipfile
 from pathlib import Path
 
-import pytest
-
 import bridgesim
 from bridgesim import traffic
 
@@ -35,7 +33,6 @@ def test_network_is_built_in_the_user_cache(tmp_path, monkeypatch):
     assert not (traffic.SUMO_NET_DIR / "build").exists()  # nothing written beside the sources
 
 
-@pytest.mark.slow
 def test_wheel_carries_the_sources_and_no_build(tmp_path):
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(tmp_path), str(ROOT)],

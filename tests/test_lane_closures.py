@@ -63,7 +63,7 @@ def test_a_flow_per_direction_is_traffic_even_without_a_daily_volume():
     assert sc.traffic.hourly_volume() == pytest.approx(sum(P.PEAK_HOUR_FLOW_VEH_H), rel=1e-15)
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_a_closed_lane_empties_queues_the_traffic_and_reopens():
     """The eastbound slow lane closed over 1247-1347 m from t = 30 s for 300 s at 100,000
     veh/day: no vehicle enters the closed stretch in that lane while it is closed (those
@@ -125,8 +125,8 @@ def test_a_closed_lane_empties_queues_the_traffic_and_reopens():
     assert all(np.array_equal(a.x, b.x) and np.array_equal(a.vehicle_id, b.vehicle_id) for a, b in zip(frames, again))
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("limit_kmh", [70.0, 90.0, 110.0])
+@pytest.mark.verify
 def test_the_peak_hour_flows_through_at_its_demand_or_at_the_measured_capacity(limit_kmh):
     """At the record peak hour (parameters.PEAK_HOUR_FLOW_VEH_H: 2,920 veh/h westbound,
     1,282 eastbound), after a 300 s warm-up, the vehicles crossing midspan in 600 s equal

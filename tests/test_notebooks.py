@@ -13,7 +13,6 @@ from bridgesim.cli import main
 ROOT = Path(__file__).resolve().parent.parent
 
 # every test here reads the smoke study's results, a run of SUMO and the coupled solver
-pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
@@ -26,6 +25,7 @@ def smoke_results(smoke_study):
 @pytest.mark.parametrize(
     "name", ["envelopes.ipynb", "response.ipynb", "vehicles.ipynb", "attribution.ipynb", "worst_case.ipynb"]
 )
+@pytest.mark.verify
 def test_notebook_executes_on_smoke_results(smoke_results, name, monkeypatch, tmp_path, request):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")

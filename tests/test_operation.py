@@ -101,7 +101,6 @@ def test_operation_inputs_are_checked():
         load_scenario(SMOKE, overrides={"wind": {"enabled": False}, "operation": {"wind_responsive": True}})
 
 
-@pytest.mark.slow
 def test_sumo_carries_out_the_decisions_within_one_step():
     """A hand-made schedule on the session clock: 70 -> 110 km/h at t = 20 s, loaded trucks
     banned at t = 30 s, the bridge closed at t = 60 s. The new limit is every vehicle's
@@ -166,7 +165,7 @@ def test_sumo_carries_out_the_decisions_within_one_step():
                 ]
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_a_run_with_the_operation_logs_the_same_decisions_in_t_and_wt(tmp_path):
     """Case 1 winds near the 15 m/s threshold (a fixed mean of 14.9 m/s, 10 % turbulence,
     a 60 s mean): the rule table changes the limit during the run; the T and WT runs of

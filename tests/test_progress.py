@@ -89,7 +89,6 @@ def test_study_bars_give_each_running_realisation_a_slot(capsys):
     assert "case 3 W r0: done, 5 steps" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def test_study_on_two_workers_reports_each_run(tmp_path, capfd):
     """Two short wind-only runs on two workers: each realisation's end is reported once."""
     from bridgesim.config import scenario_from_dict

@@ -17,7 +17,7 @@ from reference_results import compare, reference_set
 REFERENCE = Path(__file__).resolve().parent / "data" / "reference_smoke.json"
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_smoke_results_are_bit_identical_to_the_reference_revision(smoke_study):
     out, _ = smoke_study
     stored = json.loads(REFERENCE.read_text())
@@ -30,7 +30,7 @@ def test_smoke_results_are_bit_identical_to_the_reference_revision(smoke_study):
 REFERENCE_DEFLECTION_THEORY = Path(__file__).resolve().parent / "data" / "reference_smoke_deflection_theory.json"
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_the_deflection_theory_bridge_reproduces_the_numbers_before_the_cable_model(tmp_path):
     """With ``bridge.structure = "deflection_theory"`` the smoke study (W, T, WT) is
     bit-identical to the revision in tests/data/reference_smoke_deflection_theory.json (the
@@ -54,7 +54,7 @@ def test_the_deflection_theory_bridge_reproduces_the_numbers_before_the_cable_mo
 REFERENCE_BILATERAL = Path(__file__).resolve().parent / "data" / "reference_smoke_bilateral.json"
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_bilateral_contact_and_the_previous_empty_truck_reproduce_earlier_numbers(tmp_path):
     """With ``mechanisms.unilateral_tyre_contact = false`` and the unloaded truck of earlier
     releases (parameters.TRUCK_UNLOADED_BEFORE_AIR_SPRINGS as an override), the smoke
@@ -88,7 +88,7 @@ def test_bilateral_contact_and_the_previous_empty_truck_reproduce_earlier_number
 REFERENCE_STATIC_START = Path(__file__).resolve().parent / "data" / "reference_smoke_static_start.json"
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_the_static_start_reproduces_the_numbers_before_the_stationary_start(tmp_path):
     """With ``solver.start = "static"`` and the earlier wind grid (``turbulence.n_points =
     135``) the smoke study (W, T, WT) is bit-identical to the revision in

@@ -55,7 +55,6 @@ def leftovers(out: Path) -> list[Path]:
 # ---------------------------------------------------------------------------------------
 # resume means same inputs
 # ---------------------------------------------------------------------------------------
-@pytest.mark.slow
 def test_resume_skips_complete_runs_and_refuses_other_inputs(tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
     first = run_study([light()], ["W"], [0], out, progress=False)
@@ -89,7 +88,6 @@ def test_resume_skips_complete_runs_and_refuses_other_inputs(tmp_path, monkeypat
     assert "0 run(s) written" in (text := capsys.readouterr().out) and "1 skipped as already complete" in text
 
 
-@pytest.mark.slow
 def test_one_case_in_one_folder_comes_from_one_set_of_inputs(tmp_path):
     """Runs of a case that the study does not run themselves (another realisation, another
     of W, T, WT) must have its inputs too: W+T and the statistics across realisations
@@ -103,7 +101,6 @@ def test_one_case_in_one_folder_comes_from_one_set_of_inputs(tmp_path):
     assert len(run_study([light()], ["W"], [1], out, progress=False)) == 1  # the same inputs: accepted
 
 
-@pytest.mark.slow
 def test_a_failed_redo_leaves_none_of_the_old_run(tmp_path, monkeypatch):
     """--no-resume over a complete run that then fails before its tables open: the old
     run's partitions go too (they would otherwise be read as data without a runs row)."""
@@ -165,7 +162,6 @@ def test_read_only_out_is_refused_before_any_work(tmp_path, capsys):
         subprocess.run(["umount", str(ro)], check=False)
 
 
-@pytest.mark.slow
 def test_full_disk_mid_run_names_the_run_and_leaves_nothing_that_looks_complete(tmp_path, monkeypatch, capsys):
     """ENOSPC injected into the stations writer after the modal table was closed."""
     real_close = TableWriter.close
@@ -186,7 +182,6 @@ def test_full_disk_mid_run_names_the_run_and_leaves_nothing_that_looks_complete(
     assert not list(out.glob("table=*/case=*/scenario=*/realisation=*/*"))
 
 
-@pytest.mark.slow
 def test_full_tmpfs_mid_run(tmp_path, capsys):
     """A real full disk: a small tmpfs that the stations table overflows."""
     out = tmp_path / "small"
@@ -268,7 +263,7 @@ def _alive(pids, grace_s: float = 2.0) -> list[int]:
     return left
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_sigint_stops_a_study_cleanly_and_a_second_study_is_refused(tmp_path, capsys):
     """W r0 completes, T r0 (SUMO in its thread) is running: a second study on the folder is
     refused naming the holder; SIGINT stops the first within seconds, exit 130, one line,
@@ -309,7 +304,7 @@ def _two_worker_study(tmp_path: Path):
     return proc, out, [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_sigterm_stops_a_two_worker_study_and_its_workers(tmp_path):
     proc, out, workers = _two_worker_study(tmp_path)
     assert len(workers) >= 2
@@ -325,7 +320,7 @@ def test_sigterm_stops_a_two_worker_study_and_its_workers(tmp_path):
     assert _reader_works(out) == set()  # no run completed: the reader finds nothing, and no error
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_workers_exit_when_the_main_process_is_killed(tmp_path):
     proc, out, workers = _two_worker_study(tmp_path)
     proc.kill()

@@ -16,9 +16,6 @@ from bridgesim.study import plan, run_realisation, run_study
 SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
 
 
-pytestmark = pytest.mark.slow  # every test here runs a realisation (most with SUMO)
-
-
 @pytest.fixture(scope="module")
 def smoke_out(smoke_study):
     """The session's smoke study: W, T and WT, one realisation, 30 s of the full model."""
@@ -95,6 +92,7 @@ def test_scenarios_are_the_parts_of_wt(smoke_out):
     assert 0 < diff < 0.1 * (h["W"] + h["T"]).abs().max()
 
 
+@pytest.mark.verify
 def test_same_seed_same_parquet_values(tmp_path):
     """One seed, one set of numbers: also whether SUMO stepped in its own thread or in line."""
     for d, thread in (("a", "on"), ("b", "off")):

@@ -121,6 +121,7 @@ def test_cable_local_lateral_modes_against_an_independent_string_solver(par):
     np.testing.assert_allclose(fe, fd, rtol=2e-3)
 
 
+@pytest.mark.verify
 def test_mesh_refinement_rate_and_mac(par):
     """The calibrated bridge (its stiffnesses fixed) on three meshes, elements halved twice:
     the first twenty kept frequencies converge at the linear cable elements' rate h^2
@@ -217,6 +218,7 @@ def test_hidden_mass_survives_save_load_subset_and_renormalise(model, tmp_path):
     np.testing.assert_allclose(doubled.renormalised().hidden_mass, model.hidden_mass, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.verify
 def test_one_cache_file_per_model(tmp_path):
     """The disk cache is keyed by the resolved parameters: the default given or spelled
     out is one file, another buffer setting or the other structure another."""
@@ -232,6 +234,7 @@ def test_one_cache_file_per_model(tmp_path):
     assert plain.hidden_mass is None
 
 
+@pytest.mark.verify
 def test_the_calibration_does_not_depend_on_the_blas_thread_count():
     """calibrate() is cached, and a direct call once ran with the caller's BLAS threads:
     a later build of the same parameters then inherited stiffnesses 1e-9 off a build in a

@@ -216,7 +216,7 @@ def test_hourly_profile_scales_the_flow():
 
 
 # --- session ---------------------------------------------------------------------------
-@pytest.mark.slow
+@pytest.mark.verify
 def test_one_hour_flow_per_direction_and_class_matches_demand(hour70):
     """Vehicles seen on the deck in one hour, against the Poisson demand.
 
@@ -240,15 +240,15 @@ def test_one_hour_flow_per_direction_and_class_matches_demand(hour70):
         assert abs(n_dir - mean_dir) < 4 * np.sqrt(mean_dir)
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_no_collisions_or_teleports_at_study_demand(hour70, run110, run90):
     for run in (hour70, run110, run90):
         assert run["stats"].collisions == 0
         assert run["stats"].teleports == 0
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("fixture,limit", [("hour70", 70.0), ("run90", 90.0), ("run110", 110.0)])
+@pytest.mark.verify
 def test_free_vehicles_drive_at_limit_times_speed_factor_and_trucks_at_their_cap(fixture, limit, request):
     """A vehicle with no leader within 250 m and no acceleration drives at its desired
     speed, min(limit * speedFactor, class cap). SUMO's Wiedemann free regime lets speed
@@ -270,7 +270,7 @@ def test_free_vehicles_drive_at_limit_times_speed_factor_and_trucks_at_their_cap
         assert np.allclose(trucks, P.kmh_to_ms(80.0), rtol=0.02)
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_density_follows_flow_over_speed(hour70, run110):
     """Vehicles on the deck N = flow * L / v_s (v_s the space-mean speed). With the demand's
     composition, v_s is the flow-weighted harmonic mean of each class's desired speed
@@ -290,7 +290,7 @@ def test_density_follows_flow_over_speed(hour70, run110):
     assert measured == pytest.approx(expected, rel=0.10)
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_window_holds_vehicles_leaving_and_approaching(hour70):
     """Some vehicle straddles an exit end (front off, rear on) for length / speed, 0.2-0.9 s
     of each crossing; at 0.65 veh/s two-way that is about 20 % of the steps (bound 10 %)."""
@@ -300,7 +300,7 @@ def test_window_holds_vehicles_leaving_and_approaching(hour70):
     assert hour70["frames_with_approach"] > 0.9 * n_steps
 
 
-@pytest.mark.slow
+@pytest.mark.verify
 def test_lateral_position_is_continuous_through_lane_changes(hour70):
     """With a 3 s lane change a vehicle moves 3.75 m laterally in 30 steps, about 0.125 m a
     step on average; an instantaneous change would jump 3.75 m. Bound: 0.5 m a step."""
@@ -308,7 +308,6 @@ def test_lateral_position_is_continuous_through_lane_changes(hour70):
     assert hour70["max_dy"] < 0.5
 
 
-@pytest.mark.slow
 def test_same_seed_same_arrays_and_different_seed_different_traffic():
     def frames(seed):
         cfg = TrafficConfig(warmup_s=200.0)
@@ -321,7 +320,6 @@ def test_same_seed_same_arrays_and_different_seed_different_traffic():
     assert not all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, c))
 
 
-@pytest.mark.slow
 def test_second_session_in_one_process_is_refused():
     cfg = TrafficConfig(warmup_s=0.0)
     s1 = TrafficSession(cfg, 90.0, 1.0, 1, np.random.default_rng(1))
@@ -331,7 +329,6 @@ def test_second_session_in_one_process_is_refused():
             s2.start()
 
 
-@pytest.mark.slow
 def test_libsumo_and_pyarrow_parquet_in_one_process_without_notice(tmp_path):
     """The pinned pyarrow matches SUMO's bundled Arrow: importing libsumo prints nothing,
     and pyarrow writes and reads Parquet while a SUMO simulation runs in the process."""
@@ -373,7 +370,6 @@ def test_session_for_is_the_runs_session():
         s.close()
 
 
-@pytest.mark.slow
 def test_traffic_command_sees_the_vehicles_of_the_t_and_wt_runs(smoke_study):
     """`bridgesim traffic` (simulate_traffic) of the smoke realisation puts on the deck in
     the recorded window exactly the vehicles of the T and WT runs' vehicle_summary tables;

@@ -252,6 +252,7 @@ def _weights(n, B, O, m):
     return {j: 1.0}
 
 
+@pytest.mark.verify
 def test_segmented_covariance_across_a_fade_matches_the_closed_form():
     """Ensemble covariances E[u_a(n) u_b(n')] of the joined record against the closed form
     sum_k w_k(n) w_k(n') R_ab((n' - n) dt), with R_ab(tau) = sum_f S(f) gamma_ab(f) df

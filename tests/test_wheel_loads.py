@@ -199,6 +199,7 @@ def test_flight_and_landing_match_an_event_locating_integrator_at_second_order()
     assert rate >= 1.8
 
 
+@pytest.mark.verify
 def test_unilateral_contact_changes_nothing_while_no_tyre_pulls():
     """Below a* no wheel lifts, and the unilateral step is the bilateral one bit for bit."""
     a_star = WL.lift_off_amplitude(**QV, wavelength_m=WAVELENGTH, speed_ms=SPEED)
@@ -246,6 +247,7 @@ def test_solver_dlc_matches_the_frequency_domain_on_a_rough_road():
         np.testing.assert_allclose(solver, spectral, rtol=0.10)
 
 
+@pytest.mark.verify
 def test_dlc_of_every_class_inside_the_published_bands():
     """Every axle of every class on a class B road, heavy vehicles at 50-90 km/h (their
     legal range on a motorway) and light ones at 50-110 km/h, inside the measured bands of

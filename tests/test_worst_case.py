@@ -103,7 +103,38 @@ def test_the_ranking_orders_the_means_and_leaves_the_wind_alone_out():
     assert answer[1]["h"][3] == pytest.approx(d.mean() / (d.std(ddof=1) / 2.0), rel=1e-12)
 
 
-@pytest.mark.slow
+def test_worst_command_on_a_tiny_study(tmp_path, capsys):
+    """`bridgesim worst` on 2 s of the full model (tests/data/tiny.toml, make test's horizon)
+    under free flow and an incident: a folder per state, free flow's WT the scenario's own
+    bit for bit, the incident's stopped truck requested, every state ranked (1 the largest,
+    ranks following the values), the CSV the table and ``--analyse-only`` reading it again.
+    Which state governs needs a longer record: test_a_smoke_search_runs_every_state_and_ranks_them
+    (make verify)."""
+    from bridgesim.cli import main
+    from bridgesim.realisation import run_realisation
+    from bridgesim.results import read_table
+
+    from conftest import TINY
+
+    out, csv = tmp_path / "worst", tmp_path / "worst.csv"
+    args = ["worst", str(TINY), "--out", str(out), "--quiet", "--states", "free,incident", "--csv", str(csv)]
+    assert main(args) == 0
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["free", "incident"]
+    plain = run_realisation(load_scenario(TINY), "WT", 0)
+    env = read_table(out / "free", "envelopes", scenario="WT").sort_values("x")
+    assert np.array_equal(env["h_max"].to_numpy(), plain.env_max[0])
+    assert read_table(out / "incident", "traffic_events")["event"].iloc[0] == "incident_requested"
+    table = WC.combination_table(out)
+    assert set(table["state"]) == {"wind alone", "free", "incident"}
+    wt = table[table["state"] != "wind alone"]
+    assert (wt.sort_values("h", ascending=False)["rank_h"].diff().dropna() >= 0).all()
+    assert len(pd.read_csv(csv)) == len(table)
+    capsys.readouterr()
+    assert main(["worst", "--analyse-only", "--out", str(out)]) == 0
+    assert "incident" in capsys.readouterr().out
+
+
+@pytest.mark.verify
 def test_a_smoke_search_runs_every_state_and_ranks_them(smoke_search, capsys):
     """The search of a 10 s smoke study: a folder per state with its WT run (and the W run
     beside free flow); free flow's WT is the scenario's own (bit for bit: the states differ
