@@ -29,8 +29,10 @@ TINY = ROOT / "tests" / "data" / "tiny.toml"
 
 #: a test outside the ``verify`` tier that takes longer than this (setup + call + teardown,
 #: on a 2-core machine) is listed at the end of the run as a candidate for ``make verify``
-#: or for a shorter horizon: a listing, never a failure (tests do not assert wall time)
-TEST_TIER_BUDGET_S = 20.0
+#: or for a shorter horizon: a listing, never a failure (tests do not assert wall time).
+#: The longest tests of make test are whole pipelines at 1-2 s horizons (an attribution's
+#: ten runs, a local Dask cluster's start): 20-25 s with both cores busy and coverage on.
+TEST_TIER_BUDGET_S = 30.0
 
 #: what the controller runs before the workers start when the kernels are not yet in numba's
 #: cache: the WT realisation of make test's short scenario (about 40 vehicles on the deck),
