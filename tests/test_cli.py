@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from bridgesim.cli import main
 
 
@@ -86,3 +88,45 @@ def test_traffic_prints_the_library_summary(monkeypatch, capsys):
     assert lines["bus"] == ["bus", "4", "5", "-"] and lines["car"] == ["car", "0", "1", "101.0"]
     assert lines["all"] == ["all", "20", "25"]
     assert "teleports 1, emergency brakings (incl. warm-up) 2, largest insertion backlog 3" in out
+
+
+# Every command's working path at make test's horizon (the tests of their physics are in the
+# modules' own test files): on the session's smoke study, or on the short scenario.
+RESULTS_COMMANDS = {
+    "wheels": (["wheels", "{out}"], "wheel loads of every crossing"),
+    "safety": (["safety", "{out}"], "safety and comfort of every crossing"),
+    "compare": (["compare", "{out}", "{out}"], "paired by realisation"),
+    "envelopes-json": (["envelopes", "{out}", "--format", "json"], '"h_max_mid"'),
+}
+SCENARIO_COMMANDS = {
+    "dlc": (["dlc", "{tiny}", "--speeds", "80", "--road-classes", "B"], "dynamic load coefficient per axle"),
+    "crosswind": (["crosswind", "{tiny}", "--png", "{tmp}/crosswind.png"], "critical mean crosswind"),
+    "buffeting": (["buffeting", "{tiny}", "--wind", "20"], "buffeting response in the frequency domain"),
+    "coherence": (["coherence", "{tiny}", "--scales", "0,1"], "spanwise co-coherence"),
+}
+
+
+def _run_command(args, capsys, **names):
+    assert main([a.format(**names) for a in args]) == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", sorted(RESULTS_COMMANDS))
+def test_results_commands_read_a_study(name, smoke_study, capsys):
+    out, _ = smoke_study
+    args, expected = RESULTS_COMMANDS[name]
+    text = _run_command(args, capsys, out=str(out))
+    assert expected in text
+    if name == "envelopes-json":
+        rows = json.loads(text)
+        assert {r["scenario"] for r in rows} == {"W", "T", "WT", "W+T"}
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIO_COMMANDS))
+def test_scenario_commands_run_on_the_short_scenario(name, tmp_path, capsys):
+    from conftest import TINY
+
+    args, expected = SCENARIO_COMMANDS[name]
+    assert expected in _run_command(args, capsys, tiny=str(TINY), tmp=str(tmp_path))
+    if name == "crosswind":
+        assert (tmp_path / "crosswind.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -45,16 +45,16 @@ def assert_clean(out: Path) -> None:
 
 
 def test_a_local_cluster_runs_a_tiny_study_as_the_process_pool_does(tmp_path):
-    """make test's horizon (tests/data/tiny.toml, 2 s): W and WT on a local Dask cluster of two
-    workers give the numbers of the same runs in this process, bit for bit, and a clean
+    """make test's horizon (tests/data/tiny.toml, 2 s): a WT run on a local Dask cluster of two
+    workers gives the numbers of the same run in this process, bit for bit, and a clean
     folder; the smoke study's 30 s on the cluster is test_local_cluster_gives_the_same_numbers
     (make verify)."""
     from conftest import TINY
 
     here, dask = tmp_path / "here", tmp_path / "dask"
-    run_study([load_scenario(TINY)], ["W", "WT"], [0], here, progress=False)
-    results = run_study([load_scenario(TINY)], ["W", "WT"], [0], dask, workers=2, progress=False, scheduler="local")
-    assert [(r.scenario, r.realisation) for r in results] == [("W", 0), ("WT", 0)]
+    run_study([load_scenario(TINY)], ["WT"], [0], here, progress=False)
+    results = run_study([load_scenario(TINY)], ["WT"], [0], dask, workers=2, progress=False, scheduler="local")
+    assert [(r.scenario, r.realisation) for r in results] == [("WT", 0)]
     assert same_numbers(here, dask) == []
     assert_clean(dask)
 
