@@ -739,6 +739,107 @@ def cmd_envelopes(args) -> int:
     return 0
 
 
+def cmd_check(args) -> int:
+    """Check every complete run of a results folder against its manifest; optionally repair."""
+    from .integrity import check_folder
+    from .storage import is_url
+
+    if not is_url(args.dir):
+        from pathlib import Path
+
+        folder = Path(args.dir)
+        if not folder.is_dir():
+            raise ScenarioError(f"{args.dir}: no such results folder")
+        if not any(folder.glob("table=*")):
+            raise ScenarioError(f"{args.dir}: not a bridgesim results folder (no table=runs)")
+    found = check_folder(args.dir, checksums=not args.sizes_only)
+    if args.format == "json":
+        import json
+
+        print(
+            json.dumps(
+                {
+                    "runs": [
+                        {
+                            "case": r.case,
+                            "scenario": r.scenario,
+                            "realisation": r.realisation,
+                            "status": "damaged" if r.damaged else ("intact" if r.verified else "unverified"),
+                            "problems": r.problems,
+                        }
+                        for r in found.runs
+                    ],
+                    "incomplete": [{"case": c, "scenario": s, "realisation": i} for c, s, i in found.incomplete],
+                },
+                indent=1,
+            )
+        )
+    else:
+        how = "sizes" if args.sizes_only else "sizes and SHA-256"
+        damaged, unverified = found.damaged, found.unverified
+        intact = len(found.runs) - len(damaged) - len(unverified)
+        print(
+            f"{args.dir}: {len(found.runs)} complete run(s) checked ({how} of every file they wrote): "
+            f"{intact} intact, {len(damaged)} damaged, {len(unverified)} unverified"
+        )
+        for r in damaged:
+            print(f"damaged: {r.label}")
+            for problem in r.problems:
+                print(f"    {problem}")
+        if unverified:
+            print(
+                f"unverified: {len(unverified)} run(s) written before bridgesim recorded what runs write "
+                f"(first: {unverified[0].label}); rerun them to make them checkable"
+            )
+        if found.incomplete:
+            c, s, i = found.incomplete[0]
+            print(
+                f"incomplete: {len(found.incomplete)} run(s) with tables but no runs row (interrupted or failed; no "
+                f"reader counts them; first: case {c} {s} realisation {i}); the study's command writes them again"
+            )
+        if damaged and not args.repair:
+            print(f"repair: bridgesim check {args.dir} --repair   (or run the study's command again: it resumes)")
+    if not found.damaged:
+        return 0
+    if not args.repair:
+        return 1
+    return _repair(args, found)
+
+
+def _repair(args, found) -> int:
+    """Run a folder's damaged runs again, from the scenario the folder records for their case."""
+    from .config import Scenario
+    from .study import run_study
+
+    recorded = {}
+    for r in found.runs:
+        if r.recorded is not None and r.case not in recorded:
+            recorded[r.case] = r.recorded["scenario_json"]
+    groups = {}
+    for r in found.damaged:
+        if r.case not in recorded:
+            raise ScenarioError(
+                f"{args.dir}: {r.label} is damaged and no intact run of case {r.case} records its scenario; run the "
+                "study's command (bridgesim run SCENARIO.toml --out ...) again: it reruns damaged runs"
+            )
+        groups.setdefault((r.case, r.scenario), []).append(r.realisation)
+    t0 = time.perf_counter()
+    total = 0
+    for (case, name), reals in sorted(groups.items()):
+        results = run_study(
+            [Scenario.model_validate_json(recorded[case])],
+            [name],
+            sorted(reals),
+            args.dir,
+            workers=args.workers,
+            progress=not args.quiet,
+            scheduler=args.scheduler,
+        )
+        total += len(results)
+    print(f"repaired: {total} run(s) written again to {args.dir} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def _study_of_studies_arguments(parser, out_default: str, out_help: str) -> None:
     """The flags of a command that runs several studies of the same cases into one folder
     and tabulates them (``attribute``, ``worst``)."""
@@ -901,6 +1002,21 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--precision", default="5%", help="band half-width for n_needed: '5%%' or a number in the unit")
     ex.add_argument("--format", choices=("table", "json"), default="table", help="output format")
     ex.set_defaults(func=cmd_extremes)
+    ck = sub.add_parser(
+        "check",
+        help="check every complete run of a results folder against what it wrote; list and repair damaged runs",
+        **fmt,
+    )
+    ck.add_argument("dir", help="results folder (or fsspec URL) written by `bridgesim run`")
+    ck.add_argument("--sizes-only", action="store_true", help="compare file sizes only (no SHA-256; fast)")
+    ck.add_argument(
+        "--repair", action="store_true", help="run the damaged runs again, from the scenario the folder records"
+    )
+    ck.add_argument("--workers", type=_count(1, 256), default=1, help="with --repair: parallel processes (1-256)")
+    ck.add_argument("--scheduler", metavar="ADDRESS", help="with --repair: run on Dask (as for `bridgesim run`)")
+    ck.add_argument("--quiet", action="store_true", help="no progress bars")
+    ck.add_argument("--format", choices=("table", "json"), default="table", help="output format")
+    ck.set_defaults(func=cmd_check)
     mo = sub.add_parser("modes", help="modal table of the bridge (default model or a modal file)", **fmt)
     mo.add_argument("--file", help="modal file (.parquet or .csv) instead of the default model")
     mo.add_argument("--renormalise", action="store_true", help="rescale imported modes to unit modal mass")

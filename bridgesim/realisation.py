@@ -1104,6 +1104,9 @@ class RealisationResult:
     scenario_json: str = _unit("1", "the resolved scenario")
     fingerprint: str = _unit("1", "digest of what determines the result (results.fingerprint)")
     fingerprint_parts: dict = _unit("1", "its parts: scenario and model digests, code version")
+    files: dict | None = _unit(
+        "B", "what the run wrote besides its runs row: relative path -> bytes, sha256 (None: nothing written)"
+    )
     timing: dict = _unit("s", "seconds per part (setup, wind, road, traffic, traffic_wait, sync, solve, output)")
     traffic_thread: bool = _unit("1", "SUMO stepped in a thread of its own")
     mean_vehicles_in_model: float = _unit("1", "mean vehicles in the dynamic model per step")
@@ -1124,13 +1127,14 @@ class RealisationResult:
         """The row of the ``runs`` table."""
         from .results import TABLES
 
-        derived = ("scenario_json", "timing_json", "fingerprint_json")
+        derived = ("scenario_json", "timing_json", "fingerprint_json", "files_json")
         row = {name: getattr(self, name) for name in TABLES["runs"] if name not in derived}
         row["speed_limit_kmh"] = np.nan if self.speed_limit_kmh is None else self.speed_limit_kmh
         row.update(
             scenario_json=self.scenario_json,
             timing_json=json.dumps(self.timing),
             fingerprint_json=json.dumps(self.fingerprint_parts, sort_keys=True),
+            files_json=json.dumps(self.files, sort_keys=True) if self.files is not None else "",
         )
         return row
 
@@ -1318,6 +1322,7 @@ def _run(scenario, name, realisation, out_dir, extra, progress, threaded) -> Rea
             scenario_json=sc.model_dump_json(),
             fingerprint=fingerprint(parts),
             fingerprint_parts=parts,
+            files=None,
             timing=timing.seconds,
             traffic_thread=bool(threaded and pl.has_traffic),
             mean_vehicles_in_model=totals.vehicle_steps / max(totals.steps, 1),
@@ -1330,13 +1335,16 @@ def _run(scenario, name, realisation, out_dir, extra, progress, threaded) -> Rea
         )
         result.wall_s = time.perf_counter() - wall0
         if out_dir is not None:
+            from .integrity import run_manifest
             from .results import open_table
 
-            runs = open_table(out_dir, "runs", sc.case, name, realisation)
-            runs.append(**result.runs_row())
             tables["traffic_events"].record(result.traffic_events)
             for rec in tables.values():
                 rec.close()
+            # the manifest of what the run wrote goes into its runs row, written last
+            result.files = run_manifest(out_dir, sc.case, name, realisation, modal_model)
+            runs = open_table(out_dir, "runs", sc.case, name, realisation)
+            runs.append(**result.runs_row())
             runs.close()  # last: its presence marks the run complete
             runs = tables = None  # committed: nothing of it is taken back
         for rec in extra:

@@ -186,6 +186,9 @@ TABLES = {
         "timing_json": Column("string", "s", "seconds per part of the run"),
         "fingerprint": Column("string", "1", "digest of what determines the result: scenario, bridge model, code"),
         "fingerprint_json": Column("string", "1", "the fingerprint's parts: scenario and model digests, code version"),
+        "files_json": Column(
+            "string", "1", "the run's manifest: every other file it wrote, with its size [B] and SHA-256 (integrity)"
+        ),
     },
     "modal": _modal_columns(1),
     "stations": {
@@ -355,7 +358,9 @@ def remove_run(out_dir, case: int, scenario: str, realisation: int) -> None:
 def recorded_run(out_dir, case: int, scenario: str, realisation: int) -> dict | None:
     """The ``runs`` row of a complete run (fingerprint, its parts and the scenario), or None.
 
-    Runs written before fingerprints were recorded give an empty ``fingerprint``.
+    Runs written before fingerprints were recorded give an empty ``fingerprint``; before
+    manifests, ``files`` None (:mod:`bridgesim.integrity`). A ``runs`` file that cannot be
+    read raises pyarrow's error (or the disk's).
     """
     from .storage import location
 
@@ -363,6 +368,8 @@ def recorded_run(out_dir, case: int, scenario: str, realisation: int) -> dict | 
     rel = f"{partition_dir('', 'runs', case, scenario, realisation)}/{PART_NAME}"
     if not loc.exists(rel):
         return None
+    from .integrity import manifest_of
+
     table = loc.read_parquet(rel)
     row = table.slice(0, 1).to_pylist()[0] if table.num_rows else {}
     return {
@@ -370,6 +377,7 @@ def recorded_run(out_dir, case: int, scenario: str, realisation: int) -> dict | 
         "parts": json.loads(row.get("fingerprint_json") or "{}"),
         "scenario_json": row.get("scenario_json") or "{}",
         "version": row.get("version") or "unknown",
+        "files": manifest_of(row),
     }
 
 
@@ -380,6 +388,12 @@ def remove_temporary_files(out_dir) -> list[Path]:
     """
     out = Path(out_dir)
     found = [*out.glob(f"table=*/*/*/*/{TMP_NAME}"), *out.glob("models/.*.tmp.parquet")]
+    for path in found:
+        if path.is_dir() and not path.is_symlink():  # not bridgesim's: never removed
+            raise ResultsFolderError(
+                f"--out {out}: {path.relative_to(out)} is a folder, where bridgesim writes a temporary file; "
+                "move or remove it, then run the same command again"
+            )
     for path in found:
         path.unlink(missing_ok=True)
     return found
@@ -464,7 +478,7 @@ class TableWriter:
         if self._n == 0:
             return
         if self._writer is None:
-            self._writer = pq.ParquetWriter(self.tmp, self.schema, compression="zstd")
+            self._writer = pq.ParquetWriter(self.tmp, self.schema, compression="zstd", write_page_checksum=True)
         arrays = [pa.array(np.concatenate(self._buf[n]), type=self.schema.field(n).type) for n in self.columns]
         self._writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
         self.rows_written += self._n
@@ -474,7 +488,7 @@ class TableWriter:
     def close(self) -> None:
         self.flush()
         if self._writer is None:  # an empty table is still a complete table
-            pq.write_table(self.schema.empty_table(), self.tmp)
+            pq.write_table(self.schema.empty_table(), self.tmp, write_page_checksum=True)
         else:
             self._writer.close()
         os.replace(self.tmp, self.path)
@@ -501,18 +515,77 @@ class TableWriter:
 
 
 def read_table(out_dir, table: str, **filters):
-    """Read one table of a results folder into pandas, optionally filtered by partition keys."""
+    """Read one table of a results folder into pandas, optionally filtered by partition keys.
+
+    The folder is checked first: every complete run's files must exist with the sizes its
+    manifest gives (:func:`bridgesim.integrity.verify_sizes`, once per state of the
+    folder's ``runs`` files), and a file that cannot be read is named with its run.
+
+    Raises
+    ------
+    FileNotFoundError
+        The folder has no such table.
+    bridgesim.integrity.DamagedResultsError
+        A complete run's file is missing, cut short or unreadable.
+    """
     import pyarrow.dataset as ds
 
     path = Path(out_dir) / f"table={table}"
+    _verify_once(Path(out_dir))
     if not path.is_dir():
         raise FileNotFoundError(f"{out_dir}: no table {table!r}")
-    dataset = ds.dataset(path, format="parquet", partitioning="hive")
     expr = None
     for key, value in filters.items():
         term = ds.field(key) == value
         expr = term if expr is None else expr & term
-    return dataset.to_table(filter=expr).to_pandas()
+    try:
+        dataset = ds.dataset(path, format="parquet", partitioning="hive")
+        scan = ds.ParquetFragmentScanOptions(page_checksum_verification=True)
+        return dataset.to_table(filter=expr, fragment_scan_options=scan).to_pandas()
+    except (pa.ArrowException, OSError) as err:
+        raise _damaged_file(Path(out_dir), table, err) from None
+
+
+def _runs_state(out: Path) -> tuple:
+    """What identifies the state of a folder's complete runs: each runs file's path, size and mtime."""
+    state = []
+    for p in sorted(out.glob(f"table=runs/case=*/scenario=*/realisation=*/{PART_NAME}")):
+        st = p.stat()
+        state.append((str(p), st.st_size, st.st_mtime_ns))
+    return tuple(state)
+
+
+_verified: dict = {}
+
+
+def _verify_once(out: Path) -> None:
+    """:func:`bridgesim.integrity.verify_sizes` of ``out``, skipped while its runs files are unchanged."""
+    from .integrity import verify_sizes
+
+    if not out.is_dir():
+        return
+    key = str(out.resolve())
+    state = _runs_state(out)
+    if _verified.get(key) == state:
+        return
+    verify_sizes(out)
+    _verified[key] = state
+
+
+def _damaged_file(out: Path, table: str, err: BaseException):
+    """The error of a table that did not read: the first of its files that does not, named with its run."""
+    from .integrity import DamagedResultsError, RunCheck, _short, damaged_message
+
+    for part in sorted((out / f"table={table}").glob(f"case=*/scenario=*/realisation=*/{PART_NAME}")):
+        try:
+            pq.read_table(part, page_checksum_verification=True)
+        except (pa.ArrowException, OSError) as bad:
+            keys = dict(p.split("=", 1) for p in part.relative_to(out).parts[1:4])
+            rel = str(part.relative_to(out))
+            check = RunCheck(int(keys["case"]), keys["scenario"], int(keys["realisation"]))
+            check.problems.append(f"{rel}: cannot be read ({_short(bad)})")
+            return DamagedResultsError(damaged_message(out, [check]))
+    return DamagedResultsError(f"{out}: table {table!r} cannot be read ({_short(err)})")
 
 
 def save_model(out_dir, model) -> str:

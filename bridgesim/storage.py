@@ -131,9 +131,21 @@ class Location:
         import pyarrow.parquet as pq
 
         if self.local is not None:
-            return pq.read_table(self.local / rel)
+            return pq.read_table(self.local / rel, page_checksum_verification=True)
         with self.fs.open(self.path(rel), "rb") as f:
-            return pq.read_table(f)
+            return pq.read_table(f, page_checksum_verification=True)
+
+    def size(self, rel: str) -> int:
+        """The file's size [B]."""
+        if self.local is not None:
+            return (self.local / rel).stat().st_size
+        return int(self.fs.size(self.path(rel)))
+
+    def open(self, rel: str):
+        """The file, open for reading bytes."""
+        if self.local is not None:
+            return open(self.local / rel, "rb")
+        return self.fs.open(self.path(rel), "rb")
 
     def remove(self, rel: str) -> None:
         if self.local is not None:

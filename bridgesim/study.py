@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 from . import progress as _progress
 from .config import Scenario, ScenarioError
+from .integrity import check_run
 from .realisation import SCENARIOS, Plan, bridge_model, code_version, plan, run_realisation
 from .results import (
     WRITE_ERRNOS,
@@ -34,7 +35,6 @@ from .results import (
     complete_runs,
     fingerprint,
     fingerprint_parts,
-    recorded_run,
     remove_temporary_files,
     result_scenario,
     run_complete,
@@ -414,6 +414,14 @@ class FolderLock:
 # ---------------------------------------------------------------------------------------
 def _check_out_dir(out: Path) -> None:
     """Refuse a results folder that is a file, lies under a file, or cannot be written."""
+    try:
+        _check_out_path(out)
+    except OSError as err:  # a name too long for the file system, a loop of links, ...
+        what = err.strerror or str(err)
+        raise ResultsFolderError(f"--out {out}: not a usable folder path ({what}); give another") from None
+
+
+def _check_out_path(out: Path) -> None:
     if out.exists():
         if not out.is_dir():
             raise ResultsFolderError(f"--out {out}: is a file, not a folder; give a folder path (created if missing)")
@@ -465,6 +473,14 @@ def _run_differences(recorded: dict, parts: dict, scenario: Scenario) -> list[st
     return diffs
 
 
+def _repairing(out, check) -> None:
+    """Say that a damaged run is run again; remove a damaged model file so that it is rewritten."""
+    print(f"bridgesim: {check.label} is damaged ({'; '.join(check.problems)}); running it again", file=sys.stderr)
+    for rel in check.damaged_files:
+        if rel.startswith("models/"):  # shared by runs, and written only when missing
+            location(out).remove(rel)
+
+
 def _check_cases(scenarios: list[Scenario], sources) -> None:
     """Refuse two scenarios of one case whose result-relevant content differs."""
     seen = {}
@@ -508,13 +524,16 @@ class StudyResults(list):
     Attributes
     ----------
     skipped : int
-        Runs skipped as already complete in the folder (same inputs).
+        Runs skipped as already complete in the folder (same inputs, files intact).
+    repaired : list of str
+        Complete runs found damaged (:mod:`bridgesim.integrity`) and run again.
     out_dir : str
         The results folder.
     """
 
     skipped: int = 0
     out_dir: str = ""
+    repaired: list = []
 
 
 # ---------------------------------------------------------------------------------------
@@ -625,7 +644,7 @@ def run_study(
         if not remote:
             remove_temporary_files(out)  # of a study that was killed (the lock is ours now)
             remove_staging(out)
-        stale = []
+        stale, damaged = [], []
         skipped = 0
         for i, sc, name, r in planned:
             if run_complete(out, sc.case, name, r):
@@ -635,15 +654,23 @@ def run_study(
                     if i not in fingerprints:
                         fingerprints[i] = fingerprint_parts(sc, bridge_model(sc), code_version())
                     parts = fingerprints[i]
-                    recorded = recorded_run(out, sc.case, name, r)
-                    if recorded["fingerprint"] == fingerprint(parts):
-                        skipped += 1
-                        continue
-                    stale.append((sc, name, r, _run_differences(recorded, parts, sc)))
+                    check = check_run(out, sc.case, name, r, checksums=False)
+                    if check.damaged:  # the runs file itself does not read: its run is redone
+                        damaged.append(check)
+                    elif check.recorded["fingerprint"] == fingerprint(parts):
+                        # made from the same inputs: skipped only when its files are what it wrote
+                        check = check_run(out, sc.case, name, r)
+                        if not check.damaged:
+                            skipped += 1
+                            continue
+                        damaged.append(check)
+                    else:
+                        stale.append((sc, name, r, _run_differences(check.recorded, parts, sc)))
             tasks.append((sc.model_dump_json(), name, r, str(out), workers))
         # complete runs of the same cases that this study does not touch must come from the
         # same inputs too: W+T and the statistics across realisations combine them
         touched = {(sc.case, name, r) for _, sc, name, r in planned}
+        elsewhere = []
         for i, sc in enumerate(scenarios):
             for name, r in complete_runs(out, sc.case):
                 if (sc.case, name, r) in touched:
@@ -651,9 +678,11 @@ def run_study(
                 touched.add((sc.case, name, r))
                 if i not in fingerprints:
                     fingerprints[i] = fingerprint_parts(sc, bridge_model(sc), code_version())
-                recorded = recorded_run(out, sc.case, name, r)
-                if recorded["fingerprint"] != fingerprint(fingerprints[i]):
-                    stale.append((sc, name, r, _run_differences(recorded, fingerprints[i], sc)))
+                check = check_run(out, sc.case, name, r, checksums=False)
+                if check.damaged:
+                    elsewhere.append(check)
+                elif check.recorded["fingerprint"] != fingerprint(fingerprints[i]):
+                    stale.append((sc, name, r, _run_differences(check.recorded, fingerprints[i], sc)))
         if stale:
             sc, name, r, diffs = stale[0]
             raise ResultsFolderError(
@@ -662,8 +691,17 @@ def run_study(
                 "of inputs per case: give a new --out folder, or pass --no-resume to run them again over the old "
                 "ones (runs of the case that this command does not run must then be removed or rerun)"
             )
+        for check in elsewhere:  # not this command's to redo; its readers will refuse the folder
+            print(
+                f"bridgesim: {check.label} in {out} is damaged ({'; '.join(check.problems)}) and this command does "
+                f"not run it; repair it with bridgesim check {out} --repair",
+                file=sys.stderr,
+            )
+        for check in damaged:
+            _repairing(out, check)
         results = StudyResults()
         results.skipped, results.out_dir = skipped, str(out)
+        results.repaired = [check.label for check in damaged]
         stopped = None
         try:
             with _interruptible():
