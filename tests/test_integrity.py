@@ -258,3 +258,15 @@ def test_check_works_on_an_fsspec_url(tiny_study):
     fs.rm(f"/integrity/{part(Path(''), 'stations', 'T', 0)}")
     assert [r.label for r in check_folder("memory://integrity").damaged] == ["case 3 T realisation 0"]
     fs.rm("/integrity", recursive=True)
+
+
+@pytest.mark.parametrize("command, fixture", [("attribute", "smoke_attribution"), ("worst", "smoke_search")])
+def test_a_study_of_studies_names_the_damaged_run_of_its_step(command, fixture, request, tmp_path, capsys):
+    out = tmp_path / command
+    shutil.copytree(request.getfixturevalue(fixture), out)
+    (victim,) = sorted(out.glob("*/table=runs/case=3/scenario=WT/realisation=0/part-0.parquet"))[:1]
+    zero(victim)
+    assert main([command, "--analyse-only", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {victim.parents[4]}: case 3 WT realisation 0 is damaged: table=runs/" in err, err
+    assert "--repair" in err and "Traceback" not in err
