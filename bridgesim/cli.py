@@ -260,7 +260,7 @@ def _run_until(args, scenarios, names, t0) -> int:
 
 
 def cmd_extremes(args) -> int:
-    from .extremes import QUANTITIES, extreme_statistics
+    from .extremes import QUANTITIES, extreme_statistics, parse_precision
 
     runs = _complete_runs(args.dir)
     if args.quantity not in QUANTITIES:
@@ -270,11 +270,12 @@ def cmd_extremes(args) -> int:
     _probabilities(args)
     at = None if args.at == "all" else [P.MIDSPAN_X_M if args.at == "midspan" else _float_or_fail("--at", args.at)]
     try:
-        table = extreme_statistics(
-            args.dir, args.quantity, args.scenario, args.fractile, args.confidence, args.precision, at, args.case
-        )
-    except ValueError as err:
+        parse_precision(args.precision)
+    except ValueError as err:  # only the flag's own error is named after it
         raise ScenarioError(f"--precision: {err}") from None
+    table = extreme_statistics(
+        args.dir, args.quantity, args.scenario, args.fractile, args.confidence, args.precision, at, args.case
+    )
     if table.empty:
         raise ScenarioError(
             f"{args.dir}: no case has 3 or more complete {args.scenario} runs (a Gumbel fit needs 3; run more)"
