@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator, model_validator
 
 from . import parameters as P
 
@@ -41,7 +41,18 @@ class BridgeClosedError(ScenarioError):
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False)
+    # strict: a number is a TOML number, a switch a TOML boolean. Lax pydantic reads
+    # ``duration_s = true`` as 1 s and ``case = "3"`` as 3, so a wrong type would run as
+    # some other value instead of being refused; an integer still reads as a float
+    # (``duration_s = 30``), which strict mode allows.
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False, strict=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _arrays_as_tuples(cls, value):
+        """A TOML array (a list) where the schema holds a tuple: strict mode takes only a
+        tuple, and every array of a scenario is a tuple (a frozen, hashable value)."""
+        return tuple(value) if isinstance(value, list) else value
 
 
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
@@ -382,6 +393,48 @@ class _SumoType(_Section):
     speed_factor: tuple[float, float, float, float] | None = None
 
 
+def _check_number(key: str, value, whole: bool = False) -> None:
+    """Refuse a value of a vehicle override that is not a TOML number (the overrides are
+    free tables, so the sections' strict types do not reach them).
+
+    Parameters
+    ----------
+    key : str
+        How the value is named in the message.
+    value : object
+        The value given.
+    whole : bool
+        An index (a whole number) rather than a quantity.
+    """
+    kinds = (int,) if whole else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        expected = "a whole number" if whole else "a number"
+        raise ValueError(f"{key} = {value!r}: expected {expected}, got {_kind(value)}")
+
+
+def _kind(value, unquoted: str = "a number") -> str:
+    """What a scenario value is, in TOML's words (for messages about a wrong type).
+
+    Parameters
+    ----------
+    value : object
+        The value given.
+    unquoted : str
+        What a string stands in for (the hint to write it without quotes).
+    """
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, str):
+        return f"a string; write {unquoted} without quotes"
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, int):
+        return "an integer"
+    return f"a {type(value).__name__}"
+
+
 def _check_override_keys(name: str, extra: dict) -> None:
     """Refuse keys of ``[vehicles.overrides.<name>]`` that neither the model nor SUMO reads."""
     where = f"[vehicles.overrides.{name}]"
@@ -389,14 +442,19 @@ def _check_override_keys(name: str, extra: dict) -> None:
     for key in extra:
         if key not in allowed:
             raise ValueError(f"{where}: unknown key {key!r}; allowed: {', '.join(allowed)}")
+    for key in MODEL_KEYS:
+        if key in extra and key not in ("bodies", "axles"):
+            _check_number(f"{where}: {key}", extra[key])
     for part, keys in (("bodies", BODY_KEYS), ("axles", AXLE_KEYS)):
         items = extra.get(part, [])
-        if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
+        if not isinstance(items, (list, tuple)) or not all(isinstance(i, dict) for i in items):
             raise ValueError(f"{where}: {part} must be a list of tables, got {items!r}")
         for i, item in enumerate(items):
             for key in item:
                 if key not in keys:
                     raise ValueError(f"{where}: {part}[{i}] has unknown key {key!r}; allowed: {', '.join(keys)}")
+                if key != "group":  # the axle group is a name ("steer", "tridem"); the rest are numbers
+                    _check_number(f"{where}: {part}[{i}].{key}", item[key], whole=key == "body")
     sumo = {k: extra[k] for k in SUMO_TYPE_KEYS if k in extra}
     try:
         checked = _SumoType.model_validate(sumo)
@@ -718,6 +776,11 @@ class Scenario(_Section):
             )
 
 
+#: pydantic's error types of a value of the wrong type (strict mode), and what a string
+#: given for one would be written as
+_TYPE_ERRORS = {"float_type": "a number", "int_type": "a whole number", "bool_type": "true or false"}
+
+
 def _format_errors(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid scenario ({err.error_count()} problem(s))"]
     for e in err.errors():
@@ -727,6 +790,9 @@ def _format_errors(err: ValidationError, source: str) -> str:
             lines.append(f"  {loc}: unknown key")
         elif not loc or e["type"] == "value_error":
             lines.append(f"  {loc + ': ' if loc else ''}{msg}")
+        elif e["type"] in _TYPE_ERRORS:  # a wrong type: say what was given, as TOML calls it
+            got = e.get("input")
+            lines.append(f"  {loc}: {msg} (got {got!r}, {_kind(got, _TYPE_ERRORS[e['type']])})")
         else:
             got = e.get("input")
             got = "" if isinstance(got, dict) else f" (got {got!r})"

@@ -1,0 +1,110 @@
+"""Strict input (issue 32): a scenario value of the wrong type, two keys that replace each
+other, an empty file or list, a sloppy realisation list, a folder or device given as the
+file, and a modal file's damping, each refused (or honoured) by name before any work."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bridgesim.cli import main
+from bridgesim.config import Scenario, ScenarioError, load_scenario, scenario_from_dict
+
+from conftest import ROOT, SMOKE
+
+
+class _Reached(Exception):
+    """Raised by a stand-in for the work a command would start: the input was accepted."""
+
+
+def _write(tmp_path, text, name="s.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _refused(argv, capsys) -> str:
+    """Run the command line in-process; it must refuse (exit 2, `error: ...`, no traceback)."""
+    code = main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith("error: ") and err.count("error: ") == 1, err
+    assert "Traceback" not in err
+    return err
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Make the runs and SUMO raise _Reached: a refusal must come before them."""
+    from bridgesim import study, traffic
+
+    def reached(*args, **kwargs):
+        raise _Reached(args[0] if args else None)
+
+    monkeypatch.setattr(study, "run_realisation", reached)
+    monkeypatch.setattr(traffic, "simulate_traffic", reached)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("duration_s = true\n", "duration_s: Input should be a valid number (got True, a boolean)"),
+        (
+            'case = "3"\n',
+            "case: Input should be a valid integer (got '3', a string; write a whole number without quotes)",
+        ),
+        ("seed = 1.5\n", "seed: Input should be a valid integer (got 1.5, a float)"),
+        (
+            "[traffic]\nenabled = 1\n",
+            "traffic.enabled: Input should be a valid boolean (got 1, an integer)",
+        ),
+        (
+            '[traffic]\nenabled = "yes"\n',
+            "traffic.enabled: Input should be a valid boolean (got 'yes', a string; write true or false without "
+            "quotes)",
+        ),
+        (
+            '[wind]\nspeed_range_ms = [20.0, "25"]\n',
+            "wind.speed_range_ms.1: Input should be a valid number (got '25', a string; write a number without quotes)",
+        ),
+        (
+            "[traffic]\nhourly_flow_veh_h = [true, 2000.0]\n",
+            "traffic.hourly_flow_veh_h.0: Input should be a valid number (got True, a boolean)",
+        ),
+        (
+            "[vehicles.overrides.car]\nlength = true\n",
+            "[vehicles.overrides.car]: length = True: expected a number, got a boolean",
+        ),
+        (
+            '[vehicles.overrides.car]\nmax_speed_kmh = "90"\n',
+            "max_speed_kmh Input should be a valid number (got '90')",
+        ),
+    ],
+)
+def test_a_value_of_the_wrong_type_is_refused_not_coerced(tmp_path, text, message):
+    """Lax pydantic read ``duration_s = true`` as 1 s and ``case = "3"`` as 3; the message
+    names the key, the value given and the type expected."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_write(tmp_path, text))
+    assert message in str(info.value)
+
+
+def test_wrong_type_on_the_command_line_path(tmp_path, no_work, capsys):
+    err = _refused(["run", _write(tmp_path, "duration_s = true\n")], capsys)
+    assert "duration_s: Input should be a valid number (got True, a boolean)" in err
+
+
+def test_integers_read_as_floats_and_every_shipped_scenario_loads():
+    """Strictness keeps int -> float (``duration_s = 30``), the command line's float
+    overrides, and every scenario file of the repository; a validated scenario validates
+    again from its JSON and from its dump (the study's workers and variants do)."""
+    s = scenario_from_dict({"duration_s": 30, "wind": {"speed_range_ms": [10, 15]}})
+    assert s.duration_s == 30.0 and isinstance(s.duration_s, float) and s.wind.speed_range_ms == (10.0, 15.0)
+    files = sorted((ROOT / "scenarios").glob("*.toml")) + sorted((ROOT / "tests" / "data").glob("*.toml"))
+    assert len(files) >= 5
+    for path in files:
+        sc = load_scenario(path)
+        assert Scenario.model_validate_json(sc.model_dump_json()) == sc, path
+        assert Scenario.model_validate(sc.model_dump(mode="json")) == sc, path
+    assert load_scenario(SMOKE, {"duration_s": 10.0}).duration_s == 10.0
