@@ -81,17 +81,20 @@ def parse_realisations(text: str | None, default_count: int, flag: str = "--real
     Raises
     ------
     ScenarioError
-        A part that is not a whole number or a range, a reversed range, or an index outside
-        ``0 .. MAX_REALISATION``; checked before any range is expanded.
+        An empty part (``'0,,1'``), a part that is not a whole number or a range, a
+        reversed range, or an index outside ``0 .. MAX_REALISATION``; checked before any
+        range is expanded.
     """
     if not text:
         return list(range(default_count))
     allowed = f"allowed: indices 0..{MAX_REALISATION} as 0-5 or 0,2,4"
+    parts = [part.strip() for part in text.split(",")]
+    if not any(parts):
+        raise ScenarioError(f"{flag} {text!r}: no index given ({allowed})")
     out = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
+    for k, part in enumerate(parts, start=1):
+        if not part:  # '0,,1' is a typo for some list, not surely for 0,1
+            raise ScenarioError(f"{flag} {text!r}: part {k} is empty (a comma too many) ({allowed})")
         single = "-" not in part.lstrip("-")  # "3", or a negative index "-1"
         bounds = [part, part] if single else part.split("-", 1)
         try:
@@ -104,8 +107,6 @@ def parse_realisations(text: str | None, default_count: int, flag: str = "--real
         if a > b:
             raise ScenarioError(f"{flag} {text!r}: range {part!r} is reversed ({allowed})")
         out.extend(range(a, b + 1))
-    if not out:
-        raise ScenarioError(f"{flag} {text!r}: no index given ({allowed})")
     return sorted(set(out))
 
 

@@ -108,3 +108,26 @@ def test_integers_read_as_floats_and_every_shipped_scenario_loads():
         assert Scenario.model_validate_json(sc.model_dump_json()) == sc, path
         assert Scenario.model_validate(sc.model_dump(mode="json")) == sc, path
     assert load_scenario(SMOKE, {"duration_s": 10.0}).duration_s == 10.0
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("0,,1", "--realisations '0,,1': part 2 is empty (a comma too many) (allowed: indices 0..9999 as 0-5"),
+        ("0,1,", "--realisations '0,1,': part 3 is empty (a comma too many)"),
+        (",2", "--realisations ',2': part 1 is empty"),
+        (",", "--realisations ',': no index given (allowed"),  # the message it always had
+    ],
+)
+def test_an_empty_part_of_realisations_is_refused(text, message, no_work, capsys):
+    assert message in _refused(["run", SMOKE, "--realisations", text], capsys)
+
+
+def test_realisation_syntax_still_allowed():
+    from bridgesim.study import parse_realisations
+
+    assert parse_realisations("0-5", 0) == [0, 1, 2, 3, 4, 5]
+    assert parse_realisations("0,2,4", 0) == [0, 2, 4]
+    assert parse_realisations("3", 0) == [3]
+    assert parse_realisations(" 4 , 1-2 ", 0) == [1, 2, 4]
+    assert parse_realisations(None, 2) == [0, 1]
