@@ -261,9 +261,10 @@ class WindConfig(_Section):
     def check_open(self, mean_speed_ms: float) -> None:
         """Raise :class:`BridgeClosedError` for a mean wind above closure."""
         if mean_speed_ms > self.closure_speed_ms:
+            mean, closure = _apart(mean_speed_ms, self.closure_speed_ms)
             raise BridgeClosedError(
-                f"bridge closed: mean wind {mean_speed_ms:.2f} m/s is above the closure speed "
-                f"{self.closure_speed_ms:.2f} m/s; no traffic is allowed on the deck "
+                f"bridge closed: mean wind {mean} m/s is above the closure speed "
+                f"{closure} m/s; no traffic is allowed on the deck "
                 "(lower wind.mean_speed_ms / wind.speed_range_ms, or run scenario W only: --scenario W)"
             )
 
@@ -276,6 +277,23 @@ class WindConfig(_Section):
             ):
                 return rule.limit_kmh
         raise ScenarioError(f"wind.speed_rules has no row for a mean wind of {mean_speed_ms} m/s")
+
+
+def _apart(value: float, limit: float) -> tuple[str, str]:
+    """``value`` and ``limit`` with the same number of decimals, at least 2 and as many as
+    it takes for them to read differently: at 2 decimals alone a mean wind of 25.0001 m/s
+    reads "25.00", the closure speed it is refused against.
+
+    Returns
+    -------
+    tuple of str
+        The two numbers, formatted alike.
+    """
+    for decimals in range(2, 17):
+        a, b = f"{value:.{decimals}f}", f"{limit:.{decimals}f}"
+        if a != b:
+            return a, b
+    return repr(float(value)), repr(float(limit))
 
 
 PositiveFloat = Annotated[float, Field(gt=0.0)]

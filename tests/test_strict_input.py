@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from bridgesim.cli import main
-from bridgesim.config import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from bridgesim.config import BridgeClosedError, Scenario, ScenarioError, load_scenario, scenario_from_dict
 
 from conftest import ROOT, SMOKE
 
@@ -131,3 +131,17 @@ def test_realisation_syntax_still_allowed():
     assert parse_realisations("3", 0) == [3]
     assert parse_realisations(" 4 , 1-2 ", 0) == [1, 2, 4]
     assert parse_realisations(None, 2) == [0, 1]
+
+
+@pytest.mark.parametrize(
+    "wind, message",
+    [
+        ("25.0001", "mean wind 25.0001 m/s is above the closure speed 25.0000 m/s"),
+        ("25.004", "mean wind 25.004 m/s is above the closure speed 25.000 m/s"),
+        ("30", "mean wind 30.00 m/s is above the closure speed 25.00 m/s"),  # as it always read
+    ],
+)
+def test_closure_message_shows_the_digits_that_differ(wind, message, no_work, capsys):
+    assert message in _refused(["traffic", "--wind", wind], capsys)
+    with pytest.raises(BridgeClosedError, match=message):
+        Scenario().wind.check_open(float(wind))
