@@ -598,7 +598,11 @@ class BridgeConfig(_Section):
     modal_file: str | None = None
     renormalise: bool = False
     n_modes: Annotated[int, Field(ge=1, le=200)] = P.N_MODES
-    damping_ratio: Annotated[float, Field(ge=0.0, lt=1.0)] | None = P.STRUCTURAL_DAMPING
+    #: damping ratio of every mode [-], over the model's own; None (the default): the
+    #: model's own damping, parameters.STRUCTURAL_DAMPING for the built-in model and each
+    #: mode's ``zeta`` for a modal file. The resolved scenario (the ``runs`` table's
+    #: ``scenario_json``) so tells which applied: None the model's, a number the scenario's.
+    damping_ratio: Annotated[float, Field(ge=0.0, lt=1.0)] | None = None
     #: road surface above the deck's reference point [m]: the lever of the vehicles' side forces
     road_above_shear_centre_m: Annotated[float, Field(ge=-10.0, le=10.0)] = P.ROAD_ABOVE_SHEAR_CENTRE_M
     #: the default bridge's structural model (not a modal file's): "cable_dofs" (the cables'

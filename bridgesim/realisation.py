@@ -75,6 +75,10 @@ def _default_bridge(n_modes: int, structure: str = P.BRIDGE_STRUCTURE, **support
 def bridge_model(scenario: Scenario):
     """The scenario's modal model (default Great Belt, or a modal file), damping applied.
 
+    The damping is the model's own (the built-in model is built with
+    ``parameters.STRUCTURAL_DAMPING``; a modal file gives each mode's ``zeta``) unless the
+    scenario sets ``bridge.damping_ratio``, which then applies to every mode.
+
     Returns
     -------
     ModalModel
@@ -97,7 +101,7 @@ def bridge_model(scenario: Scenario):
             pylon_vertical_bearing=b.pylon_vertical_bearing,
             longitudinal_buffers=b.longitudinal_buffers,
         )
-    if b.damping_ratio is not None:
+    if b.damping_ratio is not None:  # set in the scenario: over the model's own
         model = replace(model, zeta=np.full(model.n_modes, b.damping_ratio))
     return model
 

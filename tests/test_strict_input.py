@@ -4,14 +4,17 @@ file, and a modal file's damping, each refused (or honoured) by name before any 
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from bridgesim import parameters as P
 from bridgesim.cli import main
 from bridgesim.config import BridgeClosedError, Scenario, ScenarioError, load_scenario, scenario_from_dict
 
-from conftest import ROOT, SMOKE
+from conftest import ROOT, SMOKE, beam_model
 
 
 class _Reached(Exception):
@@ -145,3 +148,30 @@ def test_closure_message_shows_the_digits_that_differ(wind, message, no_work, ca
     assert message in _refused(["traffic", "--wind", wind], capsys)
     with pytest.raises(BridgeClosedError, match=message):
         Scenario().wind.check_open(float(wind))
+
+
+def test_a_modal_files_damping_applies_unless_the_scenario_sets_one(tmp_path):
+    from bridgesim import modal
+    from bridgesim.realisation import bridge_model
+
+    zeta = np.array([0.02, 0.03, 0.04])
+    model = beam_model(P.DECK_LENGTH_M, 1e12, 2e4, 3, n_stations=61, zeta=zeta, inertia=2e6).renormalised()
+    path = modal.save(model, tmp_path / "fe.parquet")
+    own = scenario_from_dict({"bridge": {"modal_file": str(path)}})
+    assert own.bridge.damping_ratio is None
+    np.testing.assert_array_equal(bridge_model(own).zeta, zeta)
+    assert json.loads(own.model_dump_json())["bridge"]["damping_ratio"] is None  # the runs row: the model's
+    set_ = scenario_from_dict({"bridge": {"modal_file": str(path), "damping_ratio": 0.01}})
+    np.testing.assert_array_equal(bridge_model(set_).zeta, np.full(3, 0.01))
+    assert json.loads(set_.model_dump_json())["bridge"]["damping_ratio"] == 0.01  # the runs row: the scenario's
+
+
+def test_the_built_in_model_keeps_the_structural_damping():
+    """The default results stay bit-identical: the built-in model carries STRUCTURAL_DAMPING."""
+    from bridgesim.realisation import bridge_model
+
+    assert Scenario().bridge.damping_ratio is None
+    model = bridge_model(Scenario())
+    np.testing.assert_array_equal(model.zeta, np.full(model.n_modes, P.STRUCTURAL_DAMPING))
+    explicit = bridge_model(scenario_from_dict({"bridge": {"damping_ratio": 0.01}}))
+    np.testing.assert_array_equal(explicit.zeta, np.full(model.n_modes, 0.01))
