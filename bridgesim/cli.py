@@ -63,8 +63,8 @@ def cmd_traffic(args) -> int:
     overrides = {}
     if args.duration is not None:
         overrides["duration_s"] = args.duration
-    if args.wind is not None:
-        overrides.setdefault("wind", {})["mean_speed_ms"] = args.wind
+    if args.wind is not None:  # a fixed mean in place of the file's mean or range
+        overrides["wind"] = {"mean_speed_ms": args.wind, "speed_range_ms": None}
     scenario = _load(args.scenario, overrides)
     scenario.check_open_for_traffic()  # before SUMO starts: the whole wind range
     if scenario.operation.wind_responsive:

@@ -221,7 +221,11 @@ class WindConfig(_Section):
     """Mean wind and the traffic rule it implies.
 
     Give either ``mean_speed_ms`` (fixed) or ``speed_range_ms`` (the mean wind of each
-    realisation is drawn uniformly from it with the realisation's seed).
+    realisation is drawn uniformly from it with the realisation's seed), not both: given
+    together they are refused (the fixed mean would win and the range be ignored). With
+    ``mean_speed_ms`` given, the default range is dropped from the validated section
+    (``speed_range_ms`` None), so that the resolved scenario shows the one wind that runs
+    and validates again as it is.
     """
 
     enabled: bool = True
@@ -232,6 +236,14 @@ class WindConfig(_Section):
 
     @model_validator(mode="after")
     def _consistent(self):
+        if self.mean_speed_ms is not None and self.speed_range_ms is not None:
+            if "speed_range_ms" in self.model_fields_set:
+                raise ValueError(
+                    f"wind.mean_speed_ms = {self.mean_speed_ms} and wind.speed_range_ms = "
+                    f"{list(self.speed_range_ms)} are given together; give one: mean_speed_ms (a fixed mean "
+                    "wind) or speed_range_ms (each realisation's mean drawn from the range)"
+                )
+            object.__setattr__(self, "speed_range_ms", None)  # the default range, not used
         if self.speed_range_ms is not None:
             lo, hi = self.speed_range_ms
             if not (0.0 <= lo <= hi):

@@ -33,7 +33,7 @@ def test_toml_round_trip_with_overrides(tmp_path):
     p = _write(
         tmp_path,
         'name = "x"\nseed = 3\n[traffic]\ndaily_volume = 30000\n'
-        "[wind]\nmean_speed_ms = 12.0\nspeed_range_ms = [10.0, 15.0]\n",
+        "[wind]\nmean_speed_ms = 12.0\n",  # with speed_range_ms too: refused (tests/test_strict_input.py)
     )
     s = load_scenario(p, overrides={"traffic": {"profile": "weekday"}})
     assert (s.name, s.seed, s.traffic.daily_volume, s.traffic.profile) == ("x", 3, 30000, "weekday")

@@ -113,6 +113,28 @@ def test_integers_read_as_floats_and_every_shipped_scenario_loads():
     assert load_scenario(SMOKE, {"duration_s": 10.0}).duration_s == 10.0
 
 
+def test_mean_wind_and_wind_range_together_are_refused(tmp_path):
+    both = "[wind]\nmean_speed_ms = 22.0\nspeed_range_ms = [20.0, 25.0]\n"
+    message = "wind.mean_speed_ms = 22.0 and wind.speed_range_ms = [20.0, 25.0] are given together; give one"
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_scenario(_write(tmp_path, both))
+    with pytest.raises(ScenarioError, match="are given together"):
+        scenario_from_dict({"wind": {"mean_speed_ms": 22.0, "speed_range_ms": [20.0, 25.0]}})
+    # the mean alone: the default range is dropped, so the resolved scenario shows one wind
+    s = scenario_from_dict({"wind": {"mean_speed_ms": 22.0}})
+    assert s.wind.speed_range_ms is None and s.wind.resolve_mean_speed() == 22.0
+    assert json.loads(s.model_dump_json())["wind"]["speed_range_ms"] is None
+    assert Scenario.model_validate_json(s.model_dump_json()) == s
+
+
+def test_wind_flag_replaces_the_files_range(no_work):
+    """`bridgesim traffic smoke.toml --wind 15`: the file's speed_range_ms gives way to the flag."""
+    with pytest.raises(_Reached) as info:
+        main(["traffic", str(SMOKE), "--wind", "15"])
+    scenario = info.value.args[0]
+    assert scenario.wind.mean_speed_ms == 15.0 and scenario.wind.speed_range_ms is None
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
