@@ -709,6 +709,13 @@ class Scenario(_Section):
     scenarios: tuple[ScenarioName, ...] = ("W", "T", "WT")
     realisations: Annotated[int, Field(ge=1, le=10_000)] = P.REALISATIONS_PER_CASE
 
+    @field_validator("scenarios")
+    @classmethod
+    def _some_scenario(cls, names):
+        if not names:  # a study of nothing would write nothing and exit 0
+            raise ValueError('[] runs nothing; allowed: a non-empty list of W, T, WT, e.g. ["W", "T", "WT"]')
+        return names
+
     @model_validator(mode="after")
     def _mechanisms_agree(self):
         """``mechanisms.vehicle_bridge_interaction`` and ``nonlinear_deck_forces`` name two
@@ -890,22 +897,102 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         raise (BridgeClosedError if closed else ScenarioError)(message) from None
 
 
-def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
-    """Read and validate a TOML scenario file, with optional overrides merged on top."""
+#: Keys of a scenario file that replace others of their section, each with the keys it
+#: replaces: given together, the first would win and the others be ignored without a
+#: word. Checked in the file (:func:`load_scenario`), not in :class:`Scenario`, whose dumps
+#: hold every key (a variant of a scenario may set ``hourly_flow_veh_h`` over a file's
+#: ``daily_volume``, bridgesim.worst_case.state_variant). ``wind.mean_speed_ms`` and
+#: ``wind.speed_range_ms`` are refused together by :class:`WindConfig` itself.
+REPLACING_KEYS = (
+    ("traffic", "hourly_flow_veh_h", ("daily_volume", "profile", "hour", "eastbound_share")),
+    ("bridge", "modal_file", ("structure", "pylon_vertical_bearing", "longitudinal_buffers")),
+)
+
+
+def _check_replacing_keys(data: dict, source: str) -> None:
+    """Refuse a file's key given beside a key that replaces it (:data:`REPLACING_KEYS`)."""
+    for section, key, replaced in REPLACING_KEYS:
+        table = data.get(section)
+        if not isinstance(table, dict) or key not in table:
+            continue
+        given = [k for k in replaced if k in table]
+        if given:
+            others = ", ".join(f"{section}.{k}" for k in given)
+            raise ScenarioError(
+                f"{source}: {section}.{key} and {others} are given together, but {section}.{key} replaces "
+                f"{', '.join(replaced)} (they would be ignored); give one or the other"
+            )
+
+
+def _read_scenario_file(path: str | Path) -> dict:
+    """The data of a TOML scenario file, as written (not validated).
+
+    A byte-order mark at the start (as some Windows editors write UTF-8) is skipped.
+
+    Raises
+    ------
+    ScenarioError
+        The path is missing, a folder or not a regular file; the file cannot be read, is
+        not UTF-8 or not TOML, or holds no key at all.
+    """
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a folder, not a scenario file; give the path of a scenario .toml file")
+    if not path.exists():
         raise ScenarioError(f"{path}: scenario file not found")
+    if not path.is_file():  # a device, a pipe (/dev/stdin), a socket
+        raise ScenarioError(
+            f"{path}: not a regular file (a device, pipe or socket); give the path of a scenario .toml file on disk"
+        )
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: a leading BOM is not TOML (tomllib reports "Invalid statement" at 1:1)
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     except UnicodeDecodeError as err:
         raise ScenarioError(f"{path}: not a UTF-8 text file ({err.reason} at byte {err.start})") from None
     except OSError as err:
         raise ScenarioError(f"{path}: cannot be read ({err.strerror})") from None
-    if overrides:
-        data = merge(data, overrides)
-    return scenario_from_dict(data, source=str(path))
+    if not data:  # every key has a default: an empty file would start the whole default study
+        raise ScenarioError(
+            f"{path}: the scenario file is empty (no key, only blank lines or comments); give the keys that "
+            'differ from the defaults, e.g. name = "case3", duration_s = 600.0 and a [wind] table '
+            "(scenarios/smoke.toml is an example)"
+        )
+    return data
+
+
+def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
+    """Read and validate a TOML scenario file, with optional overrides merged on top.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file (:func:`_read_scenario_file`).
+    overrides : dict, optional
+        Values over the file's (the command line's ``--duration``, ``--wind``), merged with
+        :func:`merge`.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        The file cannot be read (:func:`_read_scenario_file`), gives a key beside one that
+        replaces it (:data:`REPLACING_KEYS`), or is not a valid scenario on its own; or the
+        overrides make it invalid. The file is validated before the overrides are merged,
+        so that an override does not hide a bad value of the file (``--duration 30`` over
+        ``duration_s = -5``); its problems are reported alone.
+    """
+    data = _read_scenario_file(path)
+    source = str(path)
+    _check_replacing_keys(data, source)
+    scenario = scenario_from_dict(data, source=source)
+    if not overrides:
+        return scenario
+    return scenario_from_dict(merge(data, overrides), source=source)
 
 
 def merge(base: dict, extra: dict) -> dict:

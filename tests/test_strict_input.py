@@ -49,6 +49,9 @@ def no_work(monkeypatch):
     monkeypatch.setattr(traffic, "simulate_traffic", reached)
 
 
+# ---------------------------------------------------------------------------------------
+# 1. strict types
+# ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "text, message",
     [
@@ -113,6 +116,9 @@ def test_integers_read_as_floats_and_every_shipped_scenario_loads():
     assert load_scenario(SMOKE, {"duration_s": 10.0}).duration_s == 10.0
 
 
+# ---------------------------------------------------------------------------------------
+# 2. keys that replace each other
+# ---------------------------------------------------------------------------------------
 def test_mean_wind_and_wind_range_together_are_refused(tmp_path):
     both = "[wind]\nmean_speed_ms = 22.0\nspeed_range_ms = [20.0, 25.0]\n"
     message = "wind.mean_speed_ms = 22.0 and wind.speed_range_ms = [20.0, 25.0] are given together; give one"
@@ -138,6 +144,56 @@ def test_wind_flag_replaces_the_files_range(no_work):
 @pytest.mark.parametrize(
     "text, message",
     [
+        (
+            "[traffic]\ndaily_volume = 30000\nhourly_flow_veh_h = [1000.0, 2000.0]\n",
+            "traffic.hourly_flow_veh_h and traffic.daily_volume are given together, but traffic.hourly_flow_veh_h "
+            "replaces daily_volume, profile, hour, eastbound_share (they would be ignored); give one or the other",
+        ),
+        (
+            '[bridge]\nmodal_file = "m.parquet"\nstructure = "deflection_theory"\n',
+            "bridge.modal_file and bridge.structure are given together, but bridge.modal_file replaces structure",
+        ),
+    ],
+)
+def test_a_key_beside_the_key_that_replaces_it_is_refused(tmp_path, text, message):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_write(tmp_path, text))
+    assert message in str(info.value)
+
+
+# ---------------------------------------------------------------------------------------
+# 3. empty file, empty list
+# ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("text", ["", "\n\n", "# nothing yet\n   \n# still nothing\n"])
+def test_an_empty_scenario_file_is_refused(tmp_path, text, no_work, capsys):
+    """It would have run the whole default study (18 runs)."""
+    path = _write(tmp_path, text, "empty.toml")
+    err = _refused(["run", path], capsys)
+    assert f"{path}: the scenario file is empty (no key, only blank lines or comments)" in err
+    assert "give the keys that differ from the defaults" in err
+    with pytest.raises(ScenarioError, match="is empty"):  # an override does not fill it
+        load_scenario(path, {"duration_s": 10.0})
+
+
+def test_no_scenario_file_still_runs_on_the_defaults(no_work):
+    """Only an empty FILE is refused: `bridgesim traffic` without one takes the defaults."""
+    with pytest.raises(_Reached) as info:
+        main(["traffic", "--wind", "12"])
+    assert info.value.args[0].duration_s == P.RECORDED_DURATION_S
+
+
+def test_an_empty_list_of_scenarios_is_refused(tmp_path, no_work, capsys):
+    """``scenarios = []`` wrote nothing and exited 0."""
+    err = _refused(["run", _write(tmp_path, "scenarios = []\n")], capsys)
+    assert 'scenarios: [] runs nothing; allowed: a non-empty list of W, T, WT, e.g. ["W", "T", "WT"]' in err
+
+
+# ---------------------------------------------------------------------------------------
+# 4. realisations
+# ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "text, message",
+    [
         ("0,,1", "--realisations '0,,1': part 2 is empty (a comma too many) (allowed: indices 0..9999 as 0-5"),
         ("0,1,", "--realisations '0,1,': part 3 is empty (a comma too many)"),
         (",2", "--realisations ',2': part 1 is empty"),
@@ -158,6 +214,33 @@ def test_realisation_syntax_still_allowed():
     assert parse_realisations(None, 2) == [0, 1]
 
 
+# ---------------------------------------------------------------------------------------
+# 5. messages that misled
+# ---------------------------------------------------------------------------------------
+def test_a_folder_given_as_the_scenario_is_named(tmp_path, no_work, capsys):
+    err = _refused(["run", tmp_path], capsys)
+    assert f"{tmp_path}: is a folder, not a scenario file; give the path of a scenario .toml file" in err
+
+
+@pytest.mark.parametrize("device", ["/dev/null", "/dev/stdin"])
+def test_a_device_given_as_the_scenario_is_named(device, no_work, capsys):
+    if not Path(device).exists() or Path(device).is_file():
+        pytest.skip(f"{device} is missing or a regular file here")
+    err = _refused(["run", device], capsys)
+    assert f"{device}: not a regular file (a device, pipe or socket); give the path of a scenario .toml file" in err
+
+
+def test_a_missing_file_keeps_its_message(tmp_path, no_work, capsys):
+    assert f"{tmp_path / 'nope.toml'}: scenario file not found" in _refused(["run", tmp_path / "nope.toml"], capsys)
+
+
+def test_a_byte_order_mark_is_skipped(tmp_path):
+    """Some Windows editors start UTF-8 with a BOM; tomllib read it as "Invalid statement"."""
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + SMOKE.read_bytes())
+    assert load_scenario(path) == load_scenario(SMOKE)
+
+
 @pytest.mark.parametrize(
     "wind, message",
     [
@@ -172,6 +255,26 @@ def test_closure_message_shows_the_digits_that_differ(wind, message, no_work, ca
         Scenario().wind.check_open(float(wind))
 
 
+def test_an_override_does_not_hide_the_files_invalid_value(tmp_path, no_work, capsys):
+    """`--duration 30` replaced the file's ``duration_s = -5`` before validation."""
+    path = _write(tmp_path, "duration_s = -5.0\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path, {"duration_s": 30.0})
+    assert "duration_s: Input should be greater than 0 (got -5.0)" in str(info.value)
+    err = _refused(["run", path, "--duration", "30"], capsys)
+    assert f"{path}: invalid scenario (1 problem(s))" in err and "(got -5.0)" in err
+    err = _refused(["traffic", path, "--duration", "30"], capsys)
+    assert "(got -5.0)" in err
+    # a valid file: the override still applies, and a bad override is still named
+    assert load_scenario(SMOKE, {"duration_s": 12.0}).duration_s == 12.0
+    assert "duration_s: Input should be a finite number (got nan)" in _refused(
+        ["run", SMOKE, "--duration", "nan"], capsys
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# 6. damping: the model's own unless the scenario sets it
+# ---------------------------------------------------------------------------------------
 def test_a_modal_files_damping_applies_unless_the_scenario_sets_one(tmp_path):
     from bridgesim import modal
     from bridgesim.realisation import bridge_model
