@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator, model_validator
 
 from . import parameters as P
 
@@ -41,7 +41,18 @@ class BridgeClosedError(ScenarioError):
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False)
+    # strict: a number is a TOML number, a switch a TOML boolean. Lax pydantic reads
+    # ``duration_s = true`` as 1 s and ``case = "3"`` as 3, so a wrong type would run as
+    # some other value instead of being refused; an integer still reads as a float
+    # (``duration_s = 30``), which strict mode allows.
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False, strict=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _arrays_as_tuples(cls, value):
+        """A TOML array (a list) where the schema holds a tuple: strict mode takes only a
+        tuple, and every array of a scenario is a tuple (a frozen, hashable value)."""
+        return tuple(value) if isinstance(value, list) else value
 
 
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
@@ -210,7 +221,11 @@ class WindConfig(_Section):
     """Mean wind and the traffic rule it implies.
 
     Give either ``mean_speed_ms`` (fixed) or ``speed_range_ms`` (the mean wind of each
-    realisation is drawn uniformly from it with the realisation's seed).
+    realisation is drawn uniformly from it with the realisation's seed), not both: given
+    together they are refused (the fixed mean would win and the range be ignored). With
+    ``mean_speed_ms`` given, the default range is dropped from the validated section
+    (``speed_range_ms`` None), so that the resolved scenario shows the one wind that runs
+    and validates again as it is.
     """
 
     enabled: bool = True
@@ -221,6 +236,14 @@ class WindConfig(_Section):
 
     @model_validator(mode="after")
     def _consistent(self):
+        if self.mean_speed_ms is not None and self.speed_range_ms is not None:
+            if "speed_range_ms" in self.model_fields_set:
+                raise ValueError(
+                    f"wind.mean_speed_ms = {self.mean_speed_ms} and wind.speed_range_ms = "
+                    f"{list(self.speed_range_ms)} are given together; give one: mean_speed_ms (a fixed mean "
+                    "wind) or speed_range_ms (each realisation's mean drawn from the range)"
+                )
+            object.__setattr__(self, "speed_range_ms", None)  # the default range, not used
         if self.speed_range_ms is not None:
             lo, hi = self.speed_range_ms
             if not (0.0 <= lo <= hi):
@@ -250,9 +273,10 @@ class WindConfig(_Section):
     def check_open(self, mean_speed_ms: float) -> None:
         """Raise :class:`BridgeClosedError` for a mean wind above closure."""
         if mean_speed_ms > self.closure_speed_ms:
+            mean, closure = _apart(mean_speed_ms, self.closure_speed_ms)
             raise BridgeClosedError(
-                f"bridge closed: mean wind {mean_speed_ms:.2f} m/s is above the closure speed "
-                f"{self.closure_speed_ms:.2f} m/s; no traffic is allowed on the deck "
+                f"bridge closed: mean wind {mean} m/s is above the closure speed "
+                f"{closure} m/s; no traffic is allowed on the deck "
                 "(lower wind.mean_speed_ms / wind.speed_range_ms, or run scenario W only: --scenario W)"
             )
 
@@ -265,6 +289,23 @@ class WindConfig(_Section):
             ):
                 return rule.limit_kmh
         raise ScenarioError(f"wind.speed_rules has no row for a mean wind of {mean_speed_ms} m/s")
+
+
+def _apart(value: float, limit: float) -> tuple[str, str]:
+    """``value`` and ``limit`` with the same number of decimals, at least 2 and as many as
+    it takes for them to read differently: at 2 decimals alone a mean wind of 25.0001 m/s
+    reads "25.00", the closure speed it is refused against.
+
+    Returns
+    -------
+    tuple of str
+        The two numbers, formatted alike.
+    """
+    for decimals in range(2, 17):
+        a, b = f"{value:.{decimals}f}", f"{limit:.{decimals}f}"
+        if a != b:
+            return a, b
+    return repr(float(value)), repr(float(limit))
 
 
 PositiveFloat = Annotated[float, Field(gt=0.0)]
@@ -382,6 +423,48 @@ class _SumoType(_Section):
     speed_factor: tuple[float, float, float, float] | None = None
 
 
+def _check_number(key: str, value, whole: bool = False) -> None:
+    """Refuse a value of a vehicle override that is not a TOML number (the overrides are
+    free tables, so the sections' strict types do not reach them).
+
+    Parameters
+    ----------
+    key : str
+        How the value is named in the message.
+    value : object
+        The value given.
+    whole : bool
+        An index (a whole number) rather than a quantity.
+    """
+    kinds = (int,) if whole else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        expected = "a whole number" if whole else "a number"
+        raise ValueError(f"{key} = {value!r}: expected {expected}, got {_kind(value)}")
+
+
+def _kind(value, unquoted: str = "a number") -> str:
+    """What a scenario value is, in TOML's words (for messages about a wrong type).
+
+    Parameters
+    ----------
+    value : object
+        The value given.
+    unquoted : str
+        What a string stands in for (the hint to write it without quotes).
+    """
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, str):
+        return f"a string; write {unquoted} without quotes"
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, int):
+        return "an integer"
+    return f"a {type(value).__name__}"
+
+
 def _check_override_keys(name: str, extra: dict) -> None:
     """Refuse keys of ``[vehicles.overrides.<name>]`` that neither the model nor SUMO reads."""
     where = f"[vehicles.overrides.{name}]"
@@ -389,14 +472,19 @@ def _check_override_keys(name: str, extra: dict) -> None:
     for key in extra:
         if key not in allowed:
             raise ValueError(f"{where}: unknown key {key!r}; allowed: {', '.join(allowed)}")
+    for key in MODEL_KEYS:
+        if key in extra and key not in ("bodies", "axles"):
+            _check_number(f"{where}: {key}", extra[key])
     for part, keys in (("bodies", BODY_KEYS), ("axles", AXLE_KEYS)):
         items = extra.get(part, [])
-        if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
+        if not isinstance(items, (list, tuple)) or not all(isinstance(i, dict) for i in items):
             raise ValueError(f"{where}: {part} must be a list of tables, got {items!r}")
         for i, item in enumerate(items):
             for key in item:
                 if key not in keys:
                     raise ValueError(f"{where}: {part}[{i}] has unknown key {key!r}; allowed: {', '.join(keys)}")
+                if key != "group":  # the axle group is a name ("steer", "tridem"); the rest are numbers
+                    _check_number(f"{where}: {part}[{i}].{key}", item[key], whole=key == "body")
     sumo = {k: extra[k] for k in SUMO_TYPE_KEYS if k in extra}
     try:
         checked = _SumoType.model_validate(sumo)
@@ -522,7 +610,11 @@ class BridgeConfig(_Section):
     modal_file: str | None = None
     renormalise: bool = False
     n_modes: Annotated[int, Field(ge=1, le=200)] = P.N_MODES
-    damping_ratio: Annotated[float, Field(ge=0.0, lt=1.0)] | None = P.STRUCTURAL_DAMPING
+    #: damping ratio of every mode [-], over the model's own; None (the default): the
+    #: model's own damping, parameters.STRUCTURAL_DAMPING for the built-in model and each
+    #: mode's ``zeta`` for a modal file. The resolved scenario (the ``runs`` table's
+    #: ``scenario_json``) so tells which applied: None the model's, a number the scenario's.
+    damping_ratio: Annotated[float, Field(ge=0.0, lt=1.0)] | None = None
     #: road surface above the deck's reference point [m]: the lever of the vehicles' side forces
     road_above_shear_centre_m: Annotated[float, Field(ge=-10.0, le=10.0)] = P.ROAD_ABOVE_SHEAR_CENTRE_M
     #: the default bridge's structural model (not a modal file's): "cable_dofs" (the cables'
@@ -616,6 +708,13 @@ class Scenario(_Section):
     output: OutputConfig = OutputConfig()
     scenarios: tuple[ScenarioName, ...] = ("W", "T", "WT")
     realisations: Annotated[int, Field(ge=1, le=10_000)] = P.REALISATIONS_PER_CASE
+
+    @field_validator("scenarios")
+    @classmethod
+    def _some_scenario(cls, names):
+        if not names:  # a study of nothing would write nothing and exit 0
+            raise ValueError('[] runs nothing; allowed: a non-empty list of W, T, WT, e.g. ["W", "T", "WT"]')
+        return names
 
     @model_validator(mode="after")
     def _mechanisms_agree(self):
@@ -718,6 +817,11 @@ class Scenario(_Section):
             )
 
 
+#: pydantic's error types of a value of the wrong type (strict mode), and what a string
+#: given for one would be written as
+_TYPE_ERRORS = {"float_type": "a number", "int_type": "a whole number", "bool_type": "true or false"}
+
+
 def _format_errors(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid scenario ({err.error_count()} problem(s))"]
     for e in err.errors():
@@ -727,6 +831,9 @@ def _format_errors(err: ValidationError, source: str) -> str:
             lines.append(f"  {loc}: unknown key")
         elif not loc or e["type"] == "value_error":
             lines.append(f"  {loc + ': ' if loc else ''}{msg}")
+        elif e["type"] in _TYPE_ERRORS:  # a wrong type: say what was given, as TOML calls it
+            got = e.get("input")
+            lines.append(f"  {loc}: {msg} (got {got!r}, {_kind(got, _TYPE_ERRORS[e['type']])})")
         else:
             got = e.get("input")
             got = "" if isinstance(got, dict) else f" (got {got!r})"
@@ -790,22 +897,102 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
         raise (BridgeClosedError if closed else ScenarioError)(message) from None
 
 
-def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
-    """Read and validate a TOML scenario file, with optional overrides merged on top."""
+#: Keys of a scenario file that replace others of their section, each with the keys it
+#: replaces: given together, the first would win and the others be ignored without a
+#: word. Checked in the file (:func:`load_scenario`), not in :class:`Scenario`, whose dumps
+#: hold every key (a variant of a scenario may set ``hourly_flow_veh_h`` over a file's
+#: ``daily_volume``, bridgesim.worst_case.state_variant). ``wind.mean_speed_ms`` and
+#: ``wind.speed_range_ms`` are refused together by :class:`WindConfig` itself.
+REPLACING_KEYS = (
+    ("traffic", "hourly_flow_veh_h", ("daily_volume", "profile", "hour", "eastbound_share")),
+    ("bridge", "modal_file", ("structure", "pylon_vertical_bearing", "longitudinal_buffers")),
+)
+
+
+def _check_replacing_keys(data: dict, source: str) -> None:
+    """Refuse a file's key given beside a key that replaces it (:data:`REPLACING_KEYS`)."""
+    for section, key, replaced in REPLACING_KEYS:
+        table = data.get(section)
+        if not isinstance(table, dict) or key not in table:
+            continue
+        given = [k for k in replaced if k in table]
+        if given:
+            others = ", ".join(f"{section}.{k}" for k in given)
+            raise ScenarioError(
+                f"{source}: {section}.{key} and {others} are given together, but {section}.{key} replaces "
+                f"{', '.join(replaced)} (they would be ignored); give one or the other"
+            )
+
+
+def _read_scenario_file(path: str | Path) -> dict:
+    """The data of a TOML scenario file, as written (not validated).
+
+    A byte-order mark at the start (as some Windows editors write UTF-8) is skipped.
+
+    Raises
+    ------
+    ScenarioError
+        The path is missing, a folder or not a regular file; the file cannot be read, is
+        not UTF-8 or not TOML, or holds no key at all.
+    """
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a folder, not a scenario file; give the path of a scenario .toml file")
+    if not path.exists():
         raise ScenarioError(f"{path}: scenario file not found")
+    if not path.is_file():  # a device, a pipe (/dev/stdin), a socket
+        raise ScenarioError(
+            f"{path}: not a regular file (a device, pipe or socket); give the path of a scenario .toml file on disk"
+        )
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: a leading BOM is not TOML (tomllib reports "Invalid statement" at 1:1)
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     except UnicodeDecodeError as err:
         raise ScenarioError(f"{path}: not a UTF-8 text file ({err.reason} at byte {err.start})") from None
     except OSError as err:
         raise ScenarioError(f"{path}: cannot be read ({err.strerror})") from None
-    if overrides:
-        data = merge(data, overrides)
-    return scenario_from_dict(data, source=str(path))
+    if not data:  # every key has a default: an empty file would start the whole default study
+        raise ScenarioError(
+            f"{path}: the scenario file is empty (no key, only blank lines or comments); give the keys that "
+            'differ from the defaults, e.g. name = "case3", duration_s = 600.0 and a [wind] table '
+            "(scenarios/smoke.toml is an example)"
+        )
+    return data
+
+
+def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
+    """Read and validate a TOML scenario file, with optional overrides merged on top.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file (:func:`_read_scenario_file`).
+    overrides : dict, optional
+        Values over the file's (the command line's ``--duration``, ``--wind``), merged with
+        :func:`merge`.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        The file cannot be read (:func:`_read_scenario_file`), gives a key beside one that
+        replaces it (:data:`REPLACING_KEYS`), or is not a valid scenario on its own; or the
+        overrides make it invalid. The file is validated before the overrides are merged,
+        so that an override does not hide a bad value of the file (``--duration 30`` over
+        ``duration_s = -5``); its problems are reported alone.
+    """
+    data = _read_scenario_file(path)
+    source = str(path)
+    _check_replacing_keys(data, source)
+    scenario = scenario_from_dict(data, source=source)
+    if not overrides:
+        return scenario
+    return scenario_from_dict(merge(data, overrides), source=source)
 
 
 def merge(base: dict, extra: dict) -> dict:
