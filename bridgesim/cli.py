@@ -824,11 +824,21 @@ def _repair(args, found) -> int:
                 "study's command (bridgesim run SCENARIO.toml --out ...) again: it reruns damaged runs"
             )
         groups.setdefault((r.case, r.scenario), []).append(r.realisation)
+    scenarios = {}
+    for case, _ in groups:
+        try:
+            scenarios[case] = Scenario.model_validate_json(recorded[case])
+        except ValueError as err:  # pydantic's ValidationError: a row of an older bridgesim
+            raise ScenarioError(
+                f"{args.dir}: the scenario recorded for case {case} does not validate in this bridgesim "
+                f"({str(err).splitlines()[0]}); run the study's command again (bridgesim run SCENARIO.toml "
+                "--out ...): it reruns damaged runs"
+            ) from None
     t0 = time.perf_counter()
     total = 0
     for (case, name), reals in sorted(groups.items()):
         results = run_study(
-            [Scenario.model_validate_json(recorded[case])],
+            [scenarios[case]],
             [name],
             sorted(reals),
             args.dir,

@@ -270,3 +270,21 @@ def test_a_study_of_studies_names_the_damaged_run_of_its_step(command, fixture, 
     err = capsys.readouterr().err
     assert f"error: {victim.parents[4]}: case 3 WT realisation 0 is damaged: table=runs/" in err, err
     assert "--repair" in err and "Traceback" not in err
+
+
+def test_repair_refuses_by_name_a_recorded_scenario_this_bridgesim_does_not_read(copy, capsys):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    for name, r in RUNS:  # as if written by a bridgesim whose scenarios had another key
+        path = part(copy, "runs", name, r)
+        table = pq.ParquetFile(path).read()
+        data = json.loads(table.column("scenario_json")[0].as_py())
+        data["retired_key"] = 1
+        column = table.column_names.index("scenario_json")
+        pq.write_table(table.set_column(column, "scenario_json", pa.array([json.dumps(data)])), path)
+    part(copy, "stations", "T", 0).unlink()
+    assert main(["check", str(copy), "--repair", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "the scenario recorded for case 3 does not validate in this bridgesim" in err
+    assert "run the study's command again" in err and "Traceback" not in err
