@@ -1105,6 +1105,7 @@ class RealisationResult:
     version: str = _unit("1", "bridgesim version")
     git_revision: str = _unit("1", "git revision of the code, when run from a checkout")
     modal_model: str | None = _unit("1", "path of the stored modal model, relative to the results folder")
+    damping_source: str = _unit("1", "'model' (the modal model's own zeta) or 'scenario' (bridge.damping_ratio)")
     scenario_json: str = _unit("1", "the resolved scenario")
     fingerprint: str = _unit("1", "digest of what determines the result (results.fingerprint)")
     fingerprint_parts: dict = _unit("1", "its parts: scenario and model digests, code version")
@@ -1323,6 +1324,7 @@ def _run(scenario, name, realisation, out_dir, extra, progress, threaded) -> Rea
             version=version,
             git_revision=git_revision(),
             modal_model=modal_model,
+            damping_source="model" if sc.bridge.damping_ratio is None else "scenario",
             scenario_json=sc.model_dump_json(),
             fingerprint=fingerprint(parts),
             fingerprint_parts=parts,

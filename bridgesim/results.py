@@ -182,6 +182,9 @@ TABLES = {
         "version": Column("string", "1", "bridgesim version"),
         "git_revision": Column("string", "1", "git revision of the code"),
         "modal_model": Column("string", "1", "stored modal model, relative to the results folder"),
+        "damping_source": Column(
+            "string", "1", "whose damping the modes had: 'model' (their own zeta) or 'scenario' (bridge.damping_ratio)"
+        ),
         "scenario_json": Column("string", "1", "the resolved scenario"),
         "timing_json": Column("string", "s", "seconds per part of the run"),
         "fingerprint": Column("string", "1", "digest of what determines the result: scenario, bridge model, code"),

@@ -300,3 +300,30 @@ def test_the_built_in_model_keeps_the_structural_damping():
     np.testing.assert_array_equal(model.zeta, np.full(model.n_modes, P.STRUCTURAL_DAMPING))
     explicit = bridge_model(scenario_from_dict({"bridge": {"damping_ratio": 0.01}}))
     np.testing.assert_array_equal(explicit.zeta, np.full(model.n_modes, 0.01))
+
+
+def test_a_run_on_a_modal_file_uses_and_records_the_damping_it_was_given(tmp_path):
+    """End to end: the run's stored model carries the file's damping, and its runs row says
+    whose damping it was (``damping_source``)."""
+    from dataclasses import replace
+
+    from bridgesim import modal
+    from bridgesim.config import load_scenario
+    from bridgesim.realisation import bridge_model
+    from bridgesim.results import read_table
+    from bridgesim.study import run_study
+
+    from conftest import TINY
+
+    default = bridge_model(load_scenario(TINY))  # the built-in model as an FE program would export it
+    zeta = np.linspace(0.01, 0.03, default.n_modes)
+    path = modal.save(replace(default, zeta=zeta), tmp_path / "fe.parquet")
+    for bridge, case, want, source in (
+        ({"modal_file": str(path)}, 1, zeta, "model"),
+        ({"modal_file": str(path), "damping_ratio": 0.002}, 2, np.full(default.n_modes, 0.002), "scenario"),
+    ):
+        sc = load_scenario(TINY, {"bridge": bridge, "case": case, "duration_s": 1.0, "solver": {"start": "static"}})
+        run_study([sc], ["W"], [0], tmp_path / "out", progress=False)
+        row = read_table(tmp_path / "out", "runs", case=case).iloc[0]
+        assert row["damping_source"] == source
+        np.testing.assert_array_equal(modal.load(tmp_path / "out" / row["modal_model"]).zeta, want)
