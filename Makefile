@@ -23,11 +23,16 @@ help:
 	@echo "make wheel-check - build the wheel, install it in a fresh venv, run 10 s of WT from an empty folder"
 	@echo "make bench    - every benchmark, the whole study included (~25 min), then its figures and each performance target beside its figure"
 
+# one line per step (pip --quiet keeps CI logs short; the main install takes ~4 min fresh)
 $(STAMP): pyproject.toml requirements/tested.txt
+	@echo "setup 1/3: creating the virtual environment $(VENV) with $(PYTHON)"
 	$(PYTHON) -m venv $(VENV)
+	@echo "setup 2/3: upgrading pip in $(VENV)"
 	$(PY) -m pip install --quiet --upgrade pip
+	@echo "setup 3/3: installing bridgesim and its pinned dependencies (requirements/tested.txt; about 4 minutes on a new machine, no output until it is done)"
 	$(PY) -m pip install --quiet -c requirements/tested.txt -e ".[dev]"
 	touch $(STAMP)
+	@echo "setup done: $(VENV) is ready"
 
 setup: $(STAMP)
 
@@ -36,6 +41,10 @@ network: $(STAMP)
 
 demo: $(STAMP)
 	$(BRIDGESIM) run scenarios/case3.toml --scenario WT --realisations 0 --duration 120 --out $(OUT)/demo --no-resume
+	@echo "results in $(OUT)/demo; next:"
+	@echo "  $(BRIDGESIM) envelopes $(OUT)/demo      # the deck's envelope extremes of this run"
+	@echo "  $(BRIDGESIM) wheels $(OUT)/demo         # wheel loads of every crossing"
+	@echo "  $(BRIDGESIM) run scenarios/case3.toml --out $(OUT)/case3   # the full Case 3 study (W, T, WT x 6 x 600 s)"
 
 # read-only: `ruff check --fix .` and `ruff format .` apply what this reports
 lint: $(STAMP)
