@@ -24,7 +24,16 @@ import hashlib
 import os
 from pathlib import Path
 
-__all__ = ["digest", "source_digest", "user_cache_dir"]
+__all__ = [
+    "CacheLocationError",
+    "check_locations",
+    "digest",
+    "numba_cache_read_only",
+    "scratch_dir",
+    "source_digest",
+    "user_cache_dir",
+    "writable",
+]
 
 
 def _encode(part) -> tuple[bytes, bytes]:
@@ -115,3 +124,132 @@ def user_cache_dir(*names: str) -> Path:
     """
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base, "bridgesim", *names)
+
+
+# ---------------------------------------------------------------------------------------
+# Where the caches live, and whether they can be used
+# ---------------------------------------------------------------------------------------
+class CacheLocationError(ValueError):
+    """A cache location that cannot be used; the message names the variable that sets it."""
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` or its nearest ancestor that exists (``lexists``: a dangling link counts)."""
+    path = Path(os.path.abspath(path))
+    while not os.path.lexists(path) and path.parent != path:
+        path = path.parent
+    return path
+
+
+def writable(path) -> bool:
+    """True when ``path`` is a folder this process may write in, or can be created (its
+    nearest existing ancestor is such a folder). ``os.access`` follows the file system's
+    own answer (a read-only mount reads as not writable; root writes anywhere)."""
+    near = _nearest_existing(Path(path))
+    return near.is_dir() and os.access(near, os.W_OK | os.X_OK)
+
+
+def numba_cache_read_only() -> bool:
+    """True when numba's cache folder (``NUMBA_CACHE_DIR``, set by ``bridgesim``'s
+    ``__init__``) exists, or would be made in a folder that exists, but cannot be written:
+    compiled kernels are then read from it and none is saved (:mod:`bridgesim.numba_cache`)."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    return bool(folder) and not writable(folder)
+
+
+def _problem(path: Path, root: Path) -> tuple[str | None, bool]:
+    """(what is wrong, False) or (None, read_only) of one cache folder.
+
+    ``root``: the cache's top folder (bridgesim's under ``XDG_CACHE_HOME``, or numba's
+    folder itself); a folder below an existing read-only root is read-only (and cold), not
+    a fault. A folder that would have to be made in a folder that cannot be written, or
+    that has a file in the way, or that cannot be read, is a fault.
+    """
+    path = Path(os.path.abspath(path))
+    near = _nearest_existing(path)
+    if not near.is_dir():
+        kind = "a broken link" if near.is_symlink() and not near.exists() else "a file, not a folder"
+        return f"{near} is {kind}", False
+    if not os.access(near, os.R_OK | os.X_OK):
+        return f"{near} cannot be read", False
+    if os.access(near, os.W_OK | os.X_OK):
+        return None, False
+    root = Path(os.path.abspath(root))
+    if near == path or near == root or root in near.parents:
+        return None, True  # an existing read-only cache: read it, write nothing
+    return f"{path} cannot be created ({near} is not writable)", False
+
+
+def check_locations() -> dict:
+    """Check bridgesim's cache folders before any work; raise naming the variable to set.
+
+    The folders are bridgesim's user cache (:func:`user_cache_dir`: bridge models, SUMO
+    networks), set by ``XDG_CACHE_HOME``, and numba's (``NUMBA_CACHE_DIR``, by default a
+    folder of that cache). A folder may be missing (it is made on first use) or read-only
+    (an HPC node's read-only home: what is there is read, nothing is written); it may not
+    be a file, sit below a file, be unreadable, or need making in a folder that cannot be
+    written.
+
+    Returns
+    -------
+    dict
+        ``{"user": read_only, "numba": read_only}`` (bools).
+
+    Raises
+    ------
+    CacheLocationError
+        Naming the variable, its value, what is wrong and what to do.
+    """
+    key = (os.environ.get("XDG_CACHE_HOME"), os.environ.get("NUMBA_CACHE_DIR"), os.path.expanduser("~"))
+    if key not in _checked:  # once per process and setting (plan() asks for every run)
+        _checked[key] = _check_locations()
+    return _checked[key]
+
+
+_checked: dict = {}
+
+
+def _check_locations() -> dict:
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    user = user_cache_dir()
+    where = f"XDG_CACHE_HOME={xdg}" if xdg else f"the default user cache (XDG_CACHE_HOME unset: {user.parent})"
+    problem, user_ro = _problem(user, user)
+    if problem:
+        raise CacheLocationError(
+            f"{where}: bridgesim's cache {user} cannot be used: {problem}; set XDG_CACHE_HOME to a writable "
+            "folder (e.g. export XDG_CACHE_HOME=$TMPDIR/cache)"
+        )
+    numba_dir = os.environ.get("NUMBA_CACHE_DIR")
+    numba_ro = False
+    if numba_dir:
+        import bridgesim
+
+        default = os.path.abspath(numba_dir) == os.path.abspath(bridgesim._numba_cache_dir())
+        problem, numba_ro = _problem(Path(numba_dir), user if default else Path(numba_dir))
+        if problem:
+            what = (
+                "set XDG_CACHE_HOME to a writable folder, or NUMBA_CACHE_DIR to a writable folder for the kernels"
+                if default
+                else "set NUMBA_CACHE_DIR to a writable folder, or unset it (bridgesim then uses XDG_CACHE_HOME's)"
+            )
+            raise CacheLocationError(
+                f"NUMBA_CACHE_DIR={numba_dir}: the compiled kernels' cache cannot be used: {problem}; {what}"
+            )
+    return {"user": user_ro, "numba": numba_ro}
+
+
+_scratch = None
+
+
+def scratch_dir() -> Path:
+    """A folder of this process for what a read-only cache cannot hold (a SUMO network
+    built afresh), removed at exit."""
+    global _scratch
+    if _scratch is None:
+        import atexit
+        import shutil
+        import tempfile
+
+        _scratch = Path(tempfile.mkdtemp(prefix="bridgesim-cache-"))
+        atexit.register(shutil.rmtree, _scratch, True)
+    return _scratch

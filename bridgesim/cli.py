@@ -8,6 +8,7 @@ import time
 
 from . import __version__
 from . import parameters as P
+from .cache import CacheLocationError
 from .config import Scenario, ScenarioError, load_scenario
 from .coupling import DivergenceError
 from .modal import ModalModelError
@@ -928,7 +929,7 @@ def main(argv: list[str] | None = None) -> int:
         status = args.func(args)
         sys.stdout.flush()  # a reader that stopped early (`| head`) shows here, not at exit
         return status
-    except (ScenarioError, ModalModelError, DivergenceError, ResultsFolderError) as err:
+    except (ScenarioError, ModalModelError, DivergenceError, ResultsFolderError, CacheLocationError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1 if isinstance(err, ResultsWriteError) else 2
     except KeyboardInterrupt as err:  # SIGINT, or SIGTERM during a study (bridgesim.study.StudyInterrupted)

@@ -664,7 +664,8 @@ def build_cached(
     cable model's, the modal module's and the parameters' sources, numpy's and scipy's
     versions, the mode count, damping and overrides. It lives beside the numba cache
     (``~/.cache/bridgesim/models``, or ``cache_dir``), is written atomically, and an
-    unreadable file is rebuilt.
+    unreadable file is rebuilt. A cache folder that cannot be written (a read-only home) is
+    only read: a model missing from it is built for this call and not kept.
     """
     import os
     import tempfile
@@ -674,8 +675,10 @@ def build_cached(
 
     from . import modal, suspension
     from . import parameters as params_module
-    from .cache import digest, source_digest, user_cache_dir
+    from .cache import check_locations, digest, source_digest, user_cache_dir, writable
 
+    if cache_dir is None:
+        check_locations()  # XDG_CACHE_HOME named if its folder cannot be used
     par = DeckCableParameters(**structure)
     key = digest(
         source_digest((__file__, suspension.__file__, modal.__file__, params_module.__file__)),
@@ -693,6 +696,8 @@ def build_cached(
         except modal.ModalModelError:
             pass  # damaged: rebuild and overwrite
     model = build(par, n_modes=n_modes, zeta=zeta)
+    if not writable(path.parent):
+        return model  # a read-only cache (bridgesim.cache.check_locations): read, never written
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.stem, suffix=".parquet", dir=path.parent)
     os.close(fd)

@@ -25,6 +25,7 @@ import time
 
 __all__ = [
     "COMPILE_NOTICE",
+    "READ_ONLY_COMPILE_NOTICE",
     "StepBar",
     "StudyBars",
     "compile_notice",
@@ -35,6 +36,14 @@ __all__ = [
 ]
 
 COMPILE_NOTICE = "bridgesim: compiling the numerical kernels for this machine (once, about a minute)..."
+
+#: the notice when numba's cache cannot be written (``{folder}``: ``NUMBA_CACHE_DIR``): the
+#: kernels it lacks are compiled for this process only, on every run
+READ_ONLY_COMPILE_NOTICE = (
+    "bridgesim: compiling the numerical kernels in memory for this process (about a minute, on every run): "
+    "the kernel cache {folder} is read-only and holds none for this version and machine; to compile once, "
+    "set NUMBA_CACHE_DIR (or XDG_CACHE_HOME) to a writable folder"
+)
 
 #: the bar's format until the first step is done: no rate, no ETA
 WAITING_FORMAT = "{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]"
@@ -60,7 +69,8 @@ def kernels_cold() -> bool:
 
 
 def compile_notice(file=None) -> bool:
-    """Print :data:`COMPILE_NOTICE` to stderr once per process if :func:`kernels_cold`.
+    """Print :data:`COMPILE_NOTICE` (or, with a read-only cache, :data:`READ_ONLY_COMPILE_NOTICE`)
+    to stderr once per process if :func:`kernels_cold`.
 
     Returns whether the kernels are cold.
     """
@@ -68,8 +78,18 @@ def compile_notice(file=None) -> bool:
     cold = kernels_cold()
     if cold and not _noticed:
         _noticed = True
-        print(COMPILE_NOTICE, file=file or sys.stderr, flush=True)
+        print(_notice(), file=file or sys.stderr, flush=True)
     return cold
+
+
+def _notice() -> str:
+    """:data:`COMPILE_NOTICE`, or :data:`READ_ONLY_COMPILE_NOTICE` when nothing compiled
+    now will be kept (a read-only numba cache, bridgesim.numba_cache)."""
+    from .cache import numba_cache_read_only
+
+    if numba_cache_read_only():
+        return READ_ONLY_COMPILE_NOTICE.format(folder=os.environ["NUMBA_CACHE_DIR"])
+    return COMPILE_NOTICE
 
 
 class StepBar:

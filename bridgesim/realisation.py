@@ -48,6 +48,7 @@ import numpy as np
 
 from . import parameters as P
 from . import static_start
+from .cache import check_locations
 from .config import Scenario, ScenarioError
 from .frames import TrafficFrame, empty_frame
 from .results import deck_grid
@@ -178,10 +179,13 @@ def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
     ------
     ScenarioError
         Naming the key and value at fault (BridgeClosedError above the closure speed).
+    bridgesim.cache.CacheLocationError
+        A cache folder that cannot be used, naming the variable that sets it.
     """
 
     if name not in SCENARIOS:
         raise ScenarioError(f"unknown scenario {name!r}; use one of {', '.join(SCENARIOS)}")
+    check_locations()  # the caches the run reads and writes (CacheLocationError)
     streams = seed_streams(scenario.seed, realisation)
     U = scenario.wind.resolve_mean_speed(streams.rng("mean_wind"))
     has_wind = "W" in name and scenario.wind.enabled

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from . import parameters as P
-from .cache import digest, source_digest, user_cache_dir
+from .cache import check_locations, digest, scratch_dir, source_digest, user_cache_dir, writable
 from .config import Scenario, ScenarioError, TrafficConfig
 from .frames import TrafficFrame
 from .seeds import SeedStreams, seed_streams
@@ -235,7 +235,9 @@ def build_network(
 ) -> Path:
     """Build ``greatbelt.net.xml`` with netconvert when it is missing or stale.
 
-    By default into :func:`network_dir` (the user cache, never the package folder).
+    By default into :func:`network_dir` (the user cache, never the package folder); when
+    that cache is read-only, a network it lacks is built in this process's scratch folder
+    (:func:`bridgesim.cache.scratch_dir`, removed at exit).
     Staleness is judged by a digest (:mod:`bridgesim.cache`) of the sources, the SUMO
     version and the netconvert options, stored beside the network. netconvert's
     timestamped header comment is stripped so that two builds of the same sources are
@@ -250,18 +252,33 @@ def build_network(
     -------
     Path of the network file.
     """
+    if out_dir is None:
+        check_locations()  # XDG_CACHE_HOME named if its folder cannot be used
     options = NETCONVERT_OPTIONS
     if layout.splits_m:
         options = NETCONVERT_OPTIONS + ("--no-internal-links", "true")
         key = digest(_sources_digest(SUMO_NET_DIR), *map(repr, layout.splits_m))[:16]
-        source_dir = layout.write_sources(user_cache_dir("sumo-net-src-" + key))
+        src_dir = user_cache_dir("sumo-net-src-" + key)
+        # a read-only cache is never written: the sources (and the network their digest
+        # names, if the cache lacks it) go to this process's scratch folder
+        source_dir = layout.write_sources(src_dir if writable(src_dir) else scratch_dir() / src_dir.name)
     source_dir = Path(source_dir or SUMO_NET_DIR)
     digest_now = _sources_digest(source_dir, options)
+    default_out = out_dir is None
     out_dir = Path(out_dir or _network_folder(digest_now))
+
+    def fresh(folder):
+        net, stamp = folder / "greatbelt.net.xml", folder / "greatbelt.net.sha256"
+        return not force and net.is_file() and stamp.is_file() and stamp.read_text().strip() == digest_now
+
+    if fresh(out_dir):
+        return out_dir / "greatbelt.net.xml"
+    if default_out and not writable(out_dir):
+        out_dir = scratch_dir() / out_dir.name
     out_dir.mkdir(parents=True, exist_ok=True)
     net = out_dir / "greatbelt.net.xml"
     stamp = out_dir / "greatbelt.net.sha256"
-    if not force and net.is_file() and stamp.is_file() and stamp.read_text().strip() == digest_now:
+    if fresh(out_dir):
         return net
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         raw = Path(tmp) / "raw.net.xml"
