@@ -173,7 +173,8 @@ class Plan:
 
 
 def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
-    """Validate a run before any work: scenario name, closure, time step, inputs.
+    """Validate a run before any work: scenario name, closure, time step, inputs, caches,
+    and the memory it needs (bridgesim.memory).
 
     Raises
     ------
@@ -204,7 +205,11 @@ def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
         )
     if has_wind:
         aerodynamics(scenario)
-    return Plan(scenario, name, realisation, U, limit, has_wind, has_traffic, streams, model)
+    pl = Plan(scenario, name, realisation, U, limit, has_wind, has_traffic, streams, model)
+    from .memory import check
+
+    check(pl)  # a run that cannot fit in this machine's memory, refused before any allocation
+    return pl
 
 
 #: time-step checks already passed, by the content they depend on
