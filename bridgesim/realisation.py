@@ -48,6 +48,7 @@ import numpy as np
 
 from . import parameters as P
 from . import static_start
+from .cache import check_locations
 from .config import Scenario, ScenarioError
 from .frames import TrafficFrame, empty_frame
 from .results import deck_grid
@@ -176,16 +177,20 @@ class Plan:
 
 
 def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
-    """Validate a run before any work: scenario name, closure, time step, inputs.
+    """Validate a run before any work: scenario name, closure, time step, inputs, caches,
+    and the memory it needs (bridgesim.memory).
 
     Raises
     ------
     ScenarioError
         Naming the key and value at fault (BridgeClosedError above the closure speed).
+    bridgesim.cache.CacheLocationError
+        A cache folder that cannot be used, naming the variable that sets it.
     """
 
     if name not in SCENARIOS:
         raise ScenarioError(f"unknown scenario {name!r}; use one of {', '.join(SCENARIOS)}")
+    check_locations()  # the caches the run reads and writes (CacheLocationError)
     streams = seed_streams(scenario.seed, realisation)
     U = scenario.wind.resolve_mean_speed(streams.rng("mean_wind"))
     has_wind = "W" in name and scenario.wind.enabled
@@ -204,7 +209,11 @@ def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
         )
     if has_wind:
         aerodynamics(scenario)
-    return Plan(scenario, name, realisation, U, limit, has_wind, has_traffic, streams, model)
+    pl = Plan(scenario, name, realisation, U, limit, has_wind, has_traffic, streams, model)
+    from .memory import check
+
+    check(pl)  # a run that cannot fit in this machine's memory, refused before any allocation
+    return pl
 
 
 #: time-step checks already passed, by the content they depend on
