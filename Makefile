@@ -23,14 +23,15 @@ help:
 	@echo "make wheel-check - build the wheel, install it in a fresh venv, run 10 s of WT from an empty folder"
 	@echo "make bench    - every benchmark, the whole study included (~25 min), then its figures and each performance target beside its figure"
 
-# one line per step (pip --quiet keeps CI logs short; the main install takes ~4 min fresh)
+# one line per step; the main install (~4 min on a new machine) shows pip's own progress,
+# a line per package it collects, so that a first `make` never sits silent for minutes
 $(STAMP): pyproject.toml requirements/tested.txt
 	@echo "setup 1/3: creating the virtual environment $(VENV) with $(PYTHON)"
 	$(PYTHON) -m venv $(VENV)
 	@echo "setup 2/3: upgrading pip in $(VENV)"
 	$(PY) -m pip install --quiet --upgrade pip
-	@echo "setup 3/3: installing bridgesim and its pinned dependencies (requirements/tested.txt; about 4 minutes on a new machine, no output until it is done)"
-	$(PY) -m pip install --quiet -c requirements/tested.txt -e ".[dev]"
+	@echo "setup 3/3: installing bridgesim and its pinned dependencies (requirements/tested.txt; about 4 minutes on a new machine)"
+	$(PY) -m pip install --progress-bar off -c requirements/tested.txt -e ".[dev]"
 	touch $(STAMP)
 	@echo "setup done: $(VENV) is ready"
 
