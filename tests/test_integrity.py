@@ -260,15 +260,22 @@ def test_check_works_on_an_fsspec_url(tiny_study):
     fs.rm("/integrity", recursive=True)
 
 
-@pytest.mark.parametrize("command, fixture", [("attribute", "smoke_attribution"), ("worst", "smoke_search")])
-def test_a_study_of_studies_names_the_damaged_run_of_its_step(command, fixture, request, tmp_path, capsys):
+def _step_folder(command: str) -> str:
+    """The folder of one step of an attribution or of one state of a search."""
+    from bridgesim.attribution import steps
+
+    return steps()[-1].folder if command == "attribute" else "free"
+
+
+@pytest.mark.parametrize("command", ["attribute", "worst"])
+def test_a_study_of_studies_names_the_damaged_run_of_its_step(command, tiny_study, tmp_path, capsys):
     out = tmp_path / command
-    shutil.copytree(request.getfixturevalue(fixture), out)
-    (victim,) = sorted(out.glob("*/table=runs/case=3/scenario=WT/realisation=0/part-0.parquet"))[:1]
-    zero(victim)
+    step = out / _step_folder(command)  # the tiny study as one of its steps: the layout its readers read
+    shutil.copytree(tiny_study, step)
+    zero(part(step, "runs", "WT", 0))
     assert main([command, "--analyse-only", "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert f"error: {victim.parents[4]}: case 3 WT realisation 0 is damaged: table=runs/" in err, err
+    assert f"error: {step}: case 3 WT realisation 0 is damaged: table=runs/" in err, err
     assert "--repair" in err and "Traceback" not in err
 
 
