@@ -18,9 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "data" / "tiny.toml"
 
 
-def _permissions_ignored() -> bool:
+def _permissions_ignored(prefix=()) -> bool:
     """True for a user whom file permissions do not stop: root (``os.geteuid() == 0``)
-    with its usual capabilities (root without CAP_DAC_OVERRIDE is stopped, and tested)."""
+    with its usual capabilities. ``prefix``: a command the probe runs under."""
     import tempfile
 
     if not hasattr(os, "geteuid") or os.geteuid() != 0:
@@ -28,15 +28,42 @@ def _permissions_ignored() -> bool:
     with tempfile.TemporaryDirectory() as tmp:
         os.chmod(tmp, 0o555)
         try:
-            with open(os.path.join(tmp, "probe"), "w"):
-                return True
-        except OSError:
-            return False
+            probe = f"open({os.path.join(tmp, 'probe')!r}, 'w')"
+            return subprocess.run([*prefix, sys.executable, "-c", probe], capture_output=True).returncode == 0
         finally:
             os.chmod(tmp, 0o755)
 
 
-as_root = pytest.mark.skipif(_permissions_ignored(), reason="root ignores file permissions (run as a user)")
+def _unprivileged_prefix():
+    """The command prefix under which permissions bind: none for a user; for root (CI
+    containers), setpriv dropping the capabilities that override them from the bounding
+    set; None where neither works (the tests then skip)."""
+    import shutil
+
+    if not _permissions_ignored():
+        return []
+    setpriv = shutil.which("setpriv")
+    if setpriv is None:
+        return None
+    prefix = [setpriv, "--bounding-set=-dac_override,-dac_read_search,-fowner", "--"]
+    return None if _permissions_ignored(prefix) else prefix
+
+
+UNPRIVILEGED = _unprivileged_prefix()
+as_root = pytest.mark.skipif(UNPRIVILEGED is None, reason="root ignores file permissions and setpriv cannot drop that")
+
+
+def _python(code: str, env: dict, cwd: Path) -> subprocess.CompletedProcess:
+    """``code`` in a new interpreter, where file permissions bind (:data:`UNPRIVILEGED`)."""
+    return subprocess.run(
+        [*UNPRIVILEGED, sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600, cwd=cwd
+    )
+
+
+def _env(**values) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(PYTHONPATH=str(ROOT), **{k: str(v) for k, v in values.items()})
+    return env
 
 
 @pytest.fixture(autouse=True)
@@ -85,35 +112,42 @@ def test_a_missing_cache_is_fine_and_made_on_use(tmp_path, monkeypatch):
 
 
 @as_root
-def test_a_cache_that_cannot_be_created_is_refused(tmp_path, monkeypatch, capsys):
+def test_a_cache_that_cannot_be_created_is_refused(tmp_path):
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o555)
     try:
-        monkeypatch.setenv("XDG_CACHE_HOME", str(locked / "cache"))
-        err = _refused(capsys, tmp_path / "out")
-        assert f"cannot be used: {locked}/cache/bridgesim cannot be created ({locked} is not writable)" in err
-        assert "set XDG_CACHE_HOME to a writable folder" in err
+        argv = ["run", str(TINY), "--scenario", "W", "--realisations", "0", "--out", str(tmp_path / "out"), "--quiet"]
+        done = _python(
+            f"import sys; from bridgesim.cli import main; sys.exit(main({argv!r}))",
+            _env(XDG_CACHE_HOME=locked / "cache"),
+            tmp_path,
+        )
     finally:
         locked.chmod(0o755)
+    assert done.returncode == 2 and done.stderr.startswith("error: ") and "Traceback" not in done.stderr
+    assert f"cannot be used: {locked}/cache/bridgesim cannot be created ({locked} is not writable)" in done.stderr
+    assert "set XDG_CACHE_HOME to a writable folder" in done.stderr
+    assert not (tmp_path / "out").exists()  # refused before any work
 
 
 @as_root
-def test_an_existing_read_only_cache_is_accepted_as_read_only(tmp_path, monkeypatch):
+def test_an_existing_read_only_cache_is_accepted_as_read_only(tmp_path):
     xdg = tmp_path / "xdg"
     (xdg / "bridgesim").mkdir(parents=True)
     (xdg / "bridgesim").chmod(0o555)
+    # numba's folder below it does not exist: read-only and cold, not a fault
+    code = (
+        "import json, os, bridgesim; from bridgesim import cache; "
+        "os.environ['NUMBA_CACHE_DIR'] = bridgesim._numba_cache_dir(); "
+        "print(json.dumps([cache.check_locations(), cache.numba_cache_read_only()]))"
+    )
     try:
-        monkeypatch.setenv("XDG_CACHE_HOME", str(xdg))
-        monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
-        # numba's folder below it does not exist: read-only and cold, not a fault
-        import bridgesim
-
-        monkeypatch.setenv("NUMBA_CACHE_DIR", bridgesim._numba_cache_dir())
-        assert cache.check_locations() == {"user": True, "numba": True}
-        assert cache.numba_cache_read_only()
+        done = _python(code, _env(XDG_CACHE_HOME=xdg), tmp_path)
     finally:
         (xdg / "bridgesim").chmod(0o755)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout) == [{"user": True, "numba": True}, True]
 
 
 # ---------------------------------------------------------------------------------------
@@ -165,16 +199,14 @@ def _chmod_tree(folder: Path, writable: bool) -> None:
 @as_root
 def test_a_read_only_warm_cache_is_read_and_never_written(tmp_path):
     xdg = tmp_path / "xdg"
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    env.update(XDG_CACHE_HOME=str(xdg), PYTHONPATH=str(ROOT))
-    run = dict(env=env, capture_output=True, text=True, timeout=600, cwd=tmp_path)
-    done = subprocess.run([sys.executable, "-c", _WARM], **run)
+    env = _env(XDG_CACHE_HOME=xdg)
+    done = subprocess.run([sys.executable, "-c", _WARM], env=env, capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     before = _listing(xdg)
     assert any(name.endswith(".nbi") for name in before) and any(name.endswith(".parquet") for name in before)
     _chmod_tree(xdg, writable=False)
     try:
-        done = subprocess.run([sys.executable, "-c", _READ_ONLY], **run)
+        done = _python(_READ_ONLY, env, tmp_path)  # where permissions bind, as on the HPC node
         assert done.returncode == 0, done.stderr
         seen = json.loads(done.stdout)
         assert _listing(xdg) == before  # (a) nothing in the cache was written, made or touched
