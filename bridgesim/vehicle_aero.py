@@ -432,47 +432,6 @@ def rule_protection(table, rules=P.WIND_SPEED_RULES, gust_factor: float | None =
     return pd.DataFrame(rows)
 
 
-def safety_statistics(out_dir, scenarios=("WT",), by=("case", "class")):
-    """Safety and comfort of every crossing in a results folder, per group.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Per group: ``crossings``; ``ltr_median``, ``ltr_p95``, ``ltr_max`` (each crossing's
-        largest axle |LTR|) [-]; ``wheel_off_share`` (crossings with an axle at |LTR| = 1)
-        [-]; ``overturns`` (crossings whose whole-vehicle |LTR| reached 1); ``ssi_p95``,
-        ``ssi_max`` (side-slip index) [-]; ``contact_ratio_min`` [-]; ``aw_z_median``,
-        ``aw_y_median`` (ISO 2631-1 weighted RMS at the seat) [m/s^2]; ``vdv_z_max``
-        [m/s^1.75]; ``relative_wind_max`` [m/s].
-    """
-    import pandas as pd
-
-    from .wheel_loads import read_crossings
-
-    veh = read_crossings(out_dir, scenarios)
-    veh["wheel_off"] = veh["ltr_max"] >= 1.0 - 1e-9
-    veh["overturned"] = veh["t_overturn"].notna()
-    g = veh.groupby(list(by), observed=True)
-    out = pd.DataFrame(
-        {
-            "crossings": g.size(),
-            "ltr_median": g["ltr_max"].median(),
-            "ltr_p95": g["ltr_max"].quantile(0.95),
-            "ltr_max": g["ltr_max"].max(),
-            "wheel_off_share": g["wheel_off"].mean(),
-            "overturns": g["overturned"].sum(),
-            "ssi_p95": g["side_slip_index_max"].quantile(0.95),
-            "ssi_max": g["side_slip_index_max"].max(),
-            "contact_ratio_min": g["min_contact_force_ratio"].min(),
-            "aw_z_median": g["aw_z"].median(),
-            "aw_y_median": g["aw_y"].median(),
-            "vdv_z_max": g["vdv_z"].max(),
-            "relative_wind_max": g["relative_wind_max"].max(),
-        }
-    )
-    return out.reset_index()
-
-
 def plot_critical_winds(table, rules, path=None):
     """A figure of the critical-wind curves of every class (mean crosswind at which it
     overturns or slides, against its speed) with the rule's bands: at each limit, the gust

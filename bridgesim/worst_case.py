@@ -18,7 +18,7 @@ Metrics of a WT run (the ``envelopes`` table at the point nearest to ``x``): the
 and the smallest h and alpha and the largest p over the record; "h" and "alpha" in the
 ranking are the larger magnitude of the two extremes. Across realisations: mean, standard
 error of the mean and the largest. Vehicle safety (the crossings of the WT runs,
-bridgesim.vehicle_aero.safety_statistics): the 95th percentile and the largest of the
+bridgesim.crossings.safety_statistics): the 95th percentile and the largest of the
 crossings' load-transfer ratios, the share of crossings with a wheel off the road, the
 largest side-slip index.
 """
@@ -201,7 +201,7 @@ def combination_table(out_dir, x: float = P.MIDSPAN_X_M, per_realisation: pd.Dat
         largest mean over all WT combinations) and ``rank_safety`` (1 the largest LTR p95).
         Sorted by ``rank_h``; the wind alone (W) rows, unranked, last.
     """
-    from .vehicle_aero import safety_statistics
+    from .crossings import safety_statistics
 
     d = realisation_metrics(out_dir, x) if per_realisation is None else per_realisation
     rows = []
