@@ -101,7 +101,7 @@ def cmd_traffic(args) -> int:
 def cmd_modes(args) -> int:
     import json
 
-    from . import greatbelt, modal
+    from . import modal, structure
 
     if args.save:
         _output_path(args.save, "--save", (".parquet", ".csv"))
@@ -110,7 +110,7 @@ def cmd_modes(args) -> int:
     model = (
         modal.load(args.file, renormalise=args.renormalise)
         if args.file
-        else greatbelt.build_cached(n_modes=args.n_modes, structure=args.structure)
+        else structure.build_cached(n_modes=args.n_modes, structure=args.structure)
     )
     rows = model.table()
     shares = model.meta.get("energy_shares")
@@ -336,11 +336,11 @@ def _print_table(table, fmt: str, header: str, footer: str, digits: int = 4) -> 
 
 
 def cmd_wheels(args) -> int:
-    from . import wheel_loads
+    from . import crossings
 
     by, with_traffic = _traffic_runs(args.dir, args.by, "wheel loads")
     try:
-        table = wheel_loads.crossing_statistics(args.dir, with_traffic, by)
+        table = crossings.crossing_statistics(args.dir, with_traffic, by)
     except FileNotFoundError as err:
         raise ScenarioError(f"{args.dir}: incomplete results folder ({err})") from None
     return _print_table(
@@ -531,7 +531,7 @@ def cmd_crosswind(args) -> int:
 
 
 def cmd_safety(args) -> int:
-    from . import vehicle_aero as VA
+    from . import crossings
 
     by, with_traffic = _traffic_runs(args.dir, args.by, "safety statistics")
     if args.scenario is not None:
@@ -541,7 +541,7 @@ def cmd_safety(args) -> int:
             )
         with_traffic = [args.scenario]
     try:
-        table = VA.safety_statistics(args.dir, with_traffic, by)
+        table = crossings.safety_statistics(args.dir, with_traffic, by)
     except (FileNotFoundError, KeyError) as err:
         raise ScenarioError(
             f"{args.dir}: incomplete results folder, or one written before safety records ({err})"

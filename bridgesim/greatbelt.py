@@ -48,18 +48,25 @@ best-known of the four (wire count and modulus), so it stays a graded parameter.
 
 from __future__ import annotations
 
-import functools
-import json
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from scipy.linalg import eigh, solve
 from scipy.optimize import brentq
 
 from . import parameters as P
-from .modal import ModalModel, hermite_basis
+from .fe import (
+    FIELDS,
+    assemble,
+    hermite_dofs,
+    hermite_load,
+    hermite_matrix,
+    hermite_ops,
+    is_symmetric,
+    mode_signs,
+)
+from .modal import ModalModel
 
-FIELDS = ("vertical", "lateral", "torsional")
 #: The structural models :func:`build` makes (:class:`DeckCableParameters`.structure).
 STRUCTURES = ("cable_dofs", "deflection_theory")
 
@@ -253,64 +260,6 @@ def cable_height(par: DeckCableParameters, x: np.ndarray) -> np.ndarray:
     return z
 
 
-# ---------------------------------------------------------------------------------------
-# Element assembly
-# ---------------------------------------------------------------------------------------
-def _gauss(x_nodes):
-    g, wg = np.polynomial.legendre.leggauss(4)
-    le = np.diff(x_nodes)
-    xi = 0.5 * (g + 1)
-    xq = x_nodes[:-1, None] + xi[None, :] * le[:, None]
-    wq = 0.5 * wg[None, :] * le[:, None]
-    return le, xi, xq, wq
-
-
-def _hermite_ops(x_nodes):
-    """Per element and Gauss point: N, N', N'' (4 each) and weights."""
-    le, xi, xq, wq = _gauss(x_nodes)
-    n, dn = hermite_basis(xi[None, :], le[:, None])
-    L = le[:, None]
-    ddn = np.array([(-6 + 12 * xi) / L**2, (-4 + 6 * xi) / L, (6 - 12 * xi) / L**2, (-2 + 6 * xi) / L])
-    return n, dn, ddn, xq, wq  # n: (4, ne, nq)
-
-
-def _assemble(element, n_dof, dofs):
-    """Scatter element matrices (ne, k, k) into a dense (n_dof, n_dof) matrix."""
-    out = np.zeros((n_dof, n_dof))
-    ne, k, _ = element.shape
-    rows = np.repeat(dofs[:, :, None], k, axis=2)
-    cols = np.repeat(dofs[:, None, :], k, axis=1)
-    np.add.at(out, (rows, cols), element)
-    return out
-
-
-def _hermite_dofs(n_elem, break_nodes=()):
-    """DOFs (w_i, theta_i, w_i+1, theta_i+1) of each element, w_k = 2k, theta_k = 2k+1.
-
-    At ``break_nodes`` the slope is not shared: the element to the right of such a node
-    gets an extra slope DOF (numbered after the regular ones), as a string needs where it
-    is held at a point (the cable over a pylon top may kink there).
-    """
-    e = np.arange(n_elem)
-    dofs = np.stack([2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3], axis=1)
-    for k, node in enumerate(sorted(break_nodes)):
-        dofs[node, 1] = 2 * (n_elem + 1) + k
-    return dofs
-
-
-def _hermite_matrix(ops, coef, which_a, which_b):
-    n, dn, ddn, xq, wq = ops
-    basis = {"n": n, "dn": dn, "ddn": ddn}
-    a, b = basis[which_a], basis[which_b]
-    c = coef(xq) if callable(coef) else coef
-    return np.einsum("ieq,jeq,eq->eij", a, b, np.broadcast_to(c, wq.shape) * wq)
-
-
-def _hermite_load(ops):
-    n, _, _, _, wq = ops
-    return np.einsum("ieq,eq->ei", n, wq)
-
-
 @dataclass
 class FieldSystem:
     """Reduced K, M of one field and the map back to nodal values.
@@ -358,17 +307,17 @@ def assemble_field(field: str, par: DeckCableParameters, stiffness: float) -> Fi
     ne = x.size - 1
     cab = cable_state(par) if par.include_cables else None
     if field in ("vertical", "lateral"):
-        ops = _hermite_ops(x)
-        dofs = _hermite_dofs(ne)
+        ops = hermite_ops(x)
+        dofs = hermite_dofs(ne)
         nd = 2 * x.size
-        M = _assemble(_hermite_matrix(ops, par.mass_per_length, "n", "n"), nd, dofs)
-        K = _assemble(_hermite_matrix(ops, stiffness, "ddn", "ddn"), nd, dofs)
+        M = assemble(hermite_matrix(ops, par.mass_per_length, "n", "n"), nd, dofs)
+        K = assemble(hermite_matrix(ops, stiffness, "ddn", "ddn"), nd, dofs)
         load = np.zeros(nd)
-        np.add.at(load, dofs, _hermite_load(ops))
+        np.add.at(load, dofs, hermite_load(ops))
         constrained = 2 * supports
         free = np.setdiff1d(np.arange(nd), constrained)
         if cab is not None and field == "vertical":
-            K += _assemble(_hermite_matrix(ops, cab.H, "dn", "dn"), nd, dofs)
+            K += assemble(hermite_matrix(ops, cab.H, "dn", "dn"), nd, dofs)
             K += cab.k_extension * np.outer(load, load)
         K, M = K[np.ix_(free, free)], M[np.ix_(free, free)]
         if cab is not None and field == "lateral":
@@ -376,14 +325,14 @@ def assemble_field(field: str, par: DeckCableParameters, stiffness: float) -> Fi
             def k_hanger(xq):
                 return cab.w_deck / np.maximum(cable_height(par, xq.ravel()).reshape(xq.shape), par.min_hanger_length_m)
 
-            hanger = _hermite_matrix(ops, k_hanger, "n", "n")
+            hanger = hermite_matrix(ops, k_hanger, "n", "n")
             # cable DOFs: slopes not shared at the interior supports (pylon tops)
             interior = supports[1:-1]
-            cdofs = _hermite_dofs(ne, interior)
+            cdofs = hermite_dofs(ne, interior)
             ncd = nd + interior.size
             cfree = np.setdiff1d(np.arange(ncd), constrained)
-            Kcc = _assemble(_hermite_matrix(ops, cab.H, "dn", "dn") + hanger, ncd, cdofs)[np.ix_(cfree, cfree)]
-            Kdd = _assemble(hanger, nd, dofs)[np.ix_(free, free)]
+            Kcc = assemble(hermite_matrix(ops, cab.H, "dn", "dn") + hanger, ncd, cdofs)[np.ix_(cfree, cfree)]
+            Kdd = assemble(hanger, nd, dofs)[np.ix_(free, free)]
             Kdc = np.zeros((nd, ncd))
             np.add.at(Kdc, (np.repeat(dofs[:, :, None], 4, 2), np.repeat(cdofs[:, None, :], 4, 1)), -hanger)
             Kdc = Kdc[np.ix_(free, cfree)]
@@ -397,7 +346,7 @@ def assemble_field(field: str, par: DeckCableParameters, stiffness: float) -> Fi
         GJ_eff = stiffness + (cab.H * (par.cable_spacing_m / 2) ** 2 if cab else 0.0)
         ke = GJ_eff / le[:, None, None] * np.array([[1.0, -1.0], [-1.0, 1.0]])
         me = par.inertia_per_length * le[:, None, None] / 6 * np.array([[2.0, 1.0], [1.0, 2.0]])
-        K, M = _assemble(ke, nd, dofs), _assemble(me, nd, dofs)
+        K, M = assemble(ke, nd, dofs), assemble(me, nd, dofs)
         load = np.zeros(nd)
         np.add.at(load, dofs, np.repeat(le[:, None] / 2, 2, axis=1))
         if cab is not None:
@@ -429,154 +378,44 @@ def solve_field(system: FieldSystem, n_modes: int):
     return f_hz, full, None
 
 
-def _is_symmetric(values: np.ndarray) -> np.ndarray:
-    """Per column: is the nodal field symmetric about the middle (symmetric meshes)?"""
-    mirror = values[::-1]
-    return np.linalg.norm(values - mirror, axis=0) < np.linalg.norm(values + mirror, axis=0)
-
-
 def first_symmetric_frequency(field: str, par: DeckCableParameters, stiffness: float) -> float:
     """Frequency [Hz] of the first symmetric mode of ``field`` for a deck ``stiffness`` [N m^2]."""
     f_hz, values, _ = solve_field(assemble_field(field, par, stiffness), 6)
-    sym = _is_symmetric(values)
+    sym = is_symmetric(values)
     if not sym.any():
         raise RuntimeError(f"no symmetric {field} mode among the lowest six")
     return float(f_hz[np.flatnonzero(sym)[0]])
 
 
-#: Brackets for the calibrated stiffnesses [N m^2]: from far below to far above any
-#: steel box girder of this size.
-_BRACKETS = {"vertical": (1e8, 1e14), "lateral": (1e10, 1e16), "torsional": (1e8, 1e14)}
-
-
-@functools.lru_cache(maxsize=16)
-def calibrate(par: DeckCableParameters) -> DeckCableParameters:
-    """Fill in the stiffnesses left ``None`` so that the targets are met (Brent, 1e-10 rel).
-
-    Parameters
-    ----------
-    par : DeckCableParameters
-
-    Returns
-    -------
-    DeckCableParameters
-        With EI_vertical, GJ and EI_lateral [N m^2] set.
+def calibrate_stiffness(field: str, par: DeckCableParameters, target_hz: float, bracket: tuple) -> float:
+    """The deck stiffness [N m^2] that puts the field's first symmetric mode of the
+    deflection-theory model at ``target_hz``: Brent's method on log10 of the stiffness
+    inside ``bracket`` [N m^2], to 1e-12 relative.
 
     Raises
     ------
     ValueError
-        A target that no stiffness in the bracket can reach.
-
-    Notes
-    -----
-    Solved with one BLAS thread, as :func:`build`: the eigensolvers' round-off depends on
-    the thread count, and this result is cached, so a calibration made with two threads
-    (a direct call) would otherwise give a later :func:`build` of the same parameters
-    stiffnesses 1e-9 apart from a build in a fresh process.
+        The target cannot be reached inside the bracket.
     """
-    from threadpoolctl import threadpool_limits
+    lo, hi = bracket
 
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _calibrate(par)
+    def miss(log_k):
+        return first_symmetric_frequency(field, par, 10.0**log_k) - target_hz
 
-
-def _calibrate(par: DeckCableParameters) -> DeckCableParameters:
-    """:func:`calibrate`'s work."""
-    names = {"vertical": "EI_vertical", "torsional": "GJ", "lateral": "EI_lateral"}
-    out = par
-    for field, target in zip(("vertical", "torsional", "lateral"), par.targets_hz):
-        if getattr(par, names[field]) is not None:
-            continue
-        lo, hi = _BRACKETS[field]
-        if par.structure == "cable_dofs":
-            from .suspension import calibrate_stiffness
-
-            out = replace(out, **{names[field]: calibrate_stiffness(field, par, target, (lo, hi))})
-            continue
-
-        def miss(log_k):
-            return first_symmetric_frequency(field, par, 10.0**log_k) - target  # noqa: B023 (solved in this pass)
-
-        a, b = np.log10(lo), np.log10(hi)
-        if miss(a) > 0:
-            raise ValueError(
-                f"the {field} target {target} Hz is below what the cables alone give "
-                f"({miss(a) + target:.4f} Hz): no positive deck stiffness can reach it"
-            )
-        if miss(b) < 0:
-            raise ValueError(f"the {field} target {target} Hz is out of reach below stiffness {hi:g}")
-        out = replace(out, **{names[field]: 10.0 ** brentq(miss, a, b, xtol=1e-12, rtol=1e-12)})
-    return out
+    a, b = np.log10(lo), np.log10(hi)
+    if miss(a) > 0:
+        raise ValueError(
+            f"the {field} target {target_hz} Hz is below what the cables alone give "
+            f"({miss(a) + target_hz:.4f} Hz): no positive deck stiffness can reach it"
+        )
+    if miss(b) < 0:
+        raise ValueError(f"the {field} target {target_hz} Hz is out of reach below stiffness {hi:g}")
+    return 10.0 ** brentq(miss, a, b, xtol=1e-12, rtol=1e-12)
 
 
-def mode_signs(x, shapes) -> np.ndarray:
-    """The sign (+1 or -1) per mode that makes its shape's projection on a fixed reference
-    shape, (1 + x / L)^3 over the stations, positive: every mode's sign is then fixed by the
-    shape itself, not by rounding, so exports and everything drawn in modal coordinates
-    (the stationary start) are the same on every machine.
-
-    The earlier rule (the largest |component| positive) was not: a symmetric or
-    antisymmetric mode has two equally large components, and which one rounding made the
-    larger changed with the LAPACK build. The reference shape is neither symmetric nor
-    antisymmetric, so no mode of a symmetric bridge is orthogonal to it by symmetry.
-
-    Parameters
-    ----------
-    x : ndarray
-        Station positions [m].
-    shapes : ndarray
-        (stations, modes) one displacement field of each mode (any unit).
-
-    Returns
-    -------
-    ndarray
-        +1 or -1 per mode.
-    """
-    x = np.asarray(x, dtype=float)
-    reference = (1.0 + (x - x[0]) / (x[-1] - x[0])) ** 3
-    projection = reference @ shapes
-    return np.where(projection < 0.0, -1.0, 1.0)
-
-
-def build(
-    par: DeckCableParameters | None = None, n_modes: int = P.N_MODES, zeta: float = P.STRUCTURAL_DAMPING
-) -> ModalModel:
-    """Build the calibrated deck-and-cable model and return its lowest ``n_modes`` modes.
-
-    Parameters
-    ----------
-    par : DeckCableParameters, optional
-        Default: the Great Belt East Bridge.
-    n_modes : int
-        Number of modes kept, all fields merged by frequency.
-    zeta : float
-        Damping ratio of every mode [-].
-
-    Returns
-    -------
-    ModalModel
-        Stations at the FE nodes; each mode's largest component positive.
-
-    Notes
-    -----
-    Built with one BLAS thread: the eigensolvers' round-off depends on the thread count,
-    and a model built with two threads differs from one built with one by about 1e-9 in
-    the results it gives, so a machine's core count (and whether a caller had limited the
-    threads) would otherwise decide the numbers of every run that uses the model.
-    """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _build(par, n_modes, zeta)
-
-
-def _build(par, n_modes: int, zeta: float) -> ModalModel:
-    """:func:`build`'s work, with the BLAS threads as the caller left them."""
-    par = calibrate(par or DeckCableParameters())
-    if par.structure == "cable_dofs":
-        from .suspension import build_modes
-
-        return build_modes(par, n_modes, zeta)
+def build_modes(par: DeckCableParameters, n_modes: int, zeta: float) -> ModalModel:
+    """The lowest ``n_modes`` modes of the calibrated deflection-theory model as a ModalModel
+    (``par`` calibrated: bridgesim.structure.calibrate), every field merged by frequency."""
     x, _ = par.nodes()
     ns = x.size
     parts = []
@@ -618,93 +457,3 @@ def _build(par, n_modes: int, zeta: float) -> ModalModel:
         kind=tuple(kinds[i] for i in sel),
         meta=meta,
     )
-
-
-def static_vertical(par: DeckCableParameters, load_fn) -> tuple[np.ndarray, np.ndarray]:
-    """Direct FE static solution of the vertical field under a distributed load q(x) [N/m].
-
-    Parameters
-    ----------
-    par : DeckCableParameters
-    load_fn : callable
-        q(x [m]) -> distributed load [N/m], up +.
-
-    Returns
-    -------
-    deflection : ndarray
-        Nodal deflections (up +) [m].
-    load : ndarray
-        Consistent load vector, full vertical DOFs [N, N m].
-    """
-    if par.structure != "deflection_theory":
-        raise ValueError("static_vertical solves the deflection-theory model: give structure='deflection_theory'")
-    par = calibrate(par)
-    system = assemble_field("vertical", par, par.EI_vertical)
-    x, _ = par.nodes()
-    ops = _hermite_ops(x)
-    n, _, _, xq, wq = ops
-    fe = np.einsum("ieq,eq->ei", n, load_fn(xq) * wq)
-    F = np.zeros(system.n_full)
-    np.add.at(F, _hermite_dofs(x.size - 1), fe)
-    u = np.zeros(system.n_full)
-    u[system.free] = solve(system.K, F[system.free], assume_a="pos")
-    return u[0::2], F
-
-
-def build_cached(
-    n_modes: int = P.N_MODES, zeta: float = P.STRUCTURAL_DAMPING, cache_dir=None, **structure
-) -> ModalModel:
-    """:func:`build` with the default parameters, kept on disk once built (2.4 s saved a
-    run for the deflection theory, ~10 s for the cable model).
-
-    ``structure`` overrides :class:`DeckCableParameters` fields (the scenario's
-    ``bridge.structure``, ``pylon_vertical_bearing``, ``longitudinal_buffers``).
-
-    The file is keyed by a hash of the inputs that decide the result: this module's, the
-    cable model's, the modal module's and the parameters' sources, numpy's and scipy's
-    versions, the mode count, damping and overrides. It lives beside the numba cache
-    (``~/.cache/bridgesim/models``, or ``cache_dir``), is written atomically, and an
-    unreadable file is rebuilt. A cache folder that cannot be written (a read-only home) is
-    only read: a model missing from it is built for this call and not kept.
-    """
-    import os
-    import tempfile
-    from pathlib import Path
-
-    import scipy
-
-    from . import modal, suspension
-    from . import parameters as params_module
-    from .cache import check_locations, digest, source_digest, user_cache_dir, writable
-
-    if cache_dir is None:
-        check_locations()  # XDG_CACHE_HOME named if its folder cannot be used
-    par = DeckCableParameters(**structure)
-    key = digest(
-        source_digest((__file__, suspension.__file__, modal.__file__, params_module.__file__)),
-        np.__version__,
-        scipy.__version__,
-        int(n_modes),
-        float(zeta),
-        # the resolved parameters, not the overrides as given: one file per model
-        json.dumps(asdict(par), sort_keys=True, default=list),
-    )
-    path = Path(cache_dir or user_cache_dir("models")) / f"greatbelt-{int(n_modes)}-{key[:16]}.parquet"
-    if path.is_file():
-        try:
-            return modal.load(path)
-        except modal.ModalModelError:
-            pass  # damaged: rebuild and overwrite
-    model = build(par, n_modes=n_modes, zeta=zeta)
-    if not writable(path.parent):
-        return model  # a read-only cache (bridgesim.cache.check_locations): read, never written
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.stem, suffix=".parquet", dir=path.parent)
-    os.close(fd)
-    try:
-        modal.save(model, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return model

@@ -29,10 +29,10 @@ never as damaged.
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import dataclass, field
 
-from .results import PART_NAME, TABLES, ResultsFolderError, partition_dir
+from .layout import MANIFEST_COLUMN, PART_NAME, TABLE_NAMES, ResultsFolderError, partition_dir
+from .storage import location, recorded_run
 
 __all__ = [
     "MANIFEST_COLUMN",
@@ -46,8 +46,6 @@ __all__ = [
     "run_manifest",
 ]
 
-#: the ``runs`` column that holds a run's manifest (JSON: relative path -> bytes, sha256)
-MANIFEST_COLUMN = "files_json"
 #: bytes read at a time while a file is hashed [B]
 HASH_CHUNK_BYTES = 4 * 2**20
 
@@ -72,7 +70,7 @@ def file_record(loc, rel: str) -> dict:
 
 def run_tables(case: int, scenario: str, realisation: int) -> list[str]:
     """The run's partitions other than ``runs``, relative to the results folder."""
-    return [str(partition_dir("", t, case, scenario, realisation) / PART_NAME) for t in TABLES if t != "runs"]
+    return [str(partition_dir("", t, case, scenario, realisation) / PART_NAME) for t in TABLE_NAMES if t != "runs"]
 
 
 def run_manifest(out_dir, case: int, scenario: str, realisation: int, modal_model: str | None) -> dict:
@@ -93,8 +91,6 @@ def run_manifest(out_dir, case: int, scenario: str, realisation: int, modal_mode
     dict
         Relative path -> ``{"bytes": int, "sha256": str}``, sorted by path.
     """
-    from .storage import location
-
     loc = location(out_dir)
     rels = run_tables(case, scenario, realisation) + ([modal_model] if modal_model else [])
     return {rel: file_record(loc, rel) for rel in sorted(rels)}
@@ -160,16 +156,13 @@ def check_run(out_dir, case: int, scenario: str, realisation: int, checksums: bo
     -------
     RunCheck
     """
-    from .results import recorded_run
-    from .storage import location
-
     loc = location(out_dir)
     check = RunCheck(case, scenario, realisation)
     runs_rel = str(partition_dir("", "runs", case, scenario, realisation) / PART_NAME)
     try:
         check.recorded = recorded_run(loc, case, scenario, realisation)
     except Exception as err:  # pyarrow's errors of a damaged file, or the disk's
-        check.problems.append(f"{runs_rel}: cannot be read ({_short(err)})")
+        check.problems.append(f"{runs_rel}: cannot be read ({short_error(err)})")
         return check
     manifest = check.recorded.get("files") if check.recorded else None
     if manifest is None:
@@ -187,7 +180,7 @@ def check_run(out_dir, case: int, scenario: str, realisation: int, checksums: bo
     return check
 
 
-def _short(err: BaseException) -> str:
+def short_error(err: BaseException) -> str:
     text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
     return text if len(text) <= 160 else text[:157] + "..."
 
@@ -236,8 +229,6 @@ def check_folder(out_dir, checksums: bool = True) -> FolderCheck:
     -------
     FolderCheck
     """
-    from .storage import location
-
     loc = location(out_dir)
     complete = sorted({_keys(rel) for rel in loc.glob(f"table=runs/case=*/scenario=*/realisation=*/{PART_NAME}")})
     found = FolderCheck(str(out_dir))
@@ -271,9 +262,3 @@ def verify_sizes(out_dir) -> None:
     damaged = check_folder(out_dir, checksums=False).damaged
     if damaged:
         raise DamagedResultsError(damaged_message(out_dir, damaged))
-
-
-def manifest_of(row: dict) -> dict | None:
-    """The manifest of a ``runs`` row (None for runs written before manifests)."""
-    text = row.get(MANIFEST_COLUMN)
-    return json.loads(text) if text else None

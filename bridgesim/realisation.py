@@ -66,7 +66,7 @@ AERO_COMPONENTS = ("u", "w")
 # ---------------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=4)
 def _default_bridge(n_modes: int, structure: str = P.BRIDGE_STRUCTURE, **support):
-    from .greatbelt import build_cached
+    from .structure import build_cached
 
     if structure == "deflection_theory":
         return build_cached(n_modes=n_modes, structure=structure)  # the support keys are the cable model's

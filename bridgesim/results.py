@@ -24,7 +24,6 @@ bridge model, code version), so a study resumes only onto runs made from the sam
 
 from __future__ import annotations
 
-import errno
 import functools
 import json
 import os
@@ -35,27 +34,22 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-PART_NAME = "part-0.parquet"
-#: the temporary name a partition is streamed to (a dot name: dataset readers skip it)
-TMP_NAME = f".{PART_NAME}.tmp"
+from .integrity import DamagedResultsError, RunCheck, damaged_message, short_error, verify_sizes
+from .layout import (  # noqa: F401  (the folder's names and errors, re-exported where they were always read)
+    PART_NAME,
+    TABLE_NAMES,
+    TMP_NAME,
+    WRITE_ERRNOS,
+    ResultsFolderError,
+    ResultsWriteError,
+    partition_dir,
+)
+from .storage import complete_runs, recorded_run, run_complete  # noqa: F401  (re-exported: the run-listing API)
 
 #: scenario keys that do not change one run's result, left out of its fingerprint: the
 #: scenario's label, how many realisations and which of W, T, WT a study runs, and whether
 #: SUMO steps in a thread of its own (same frames either way)
 FINGERPRINT_FREE_KEYS = ("name", "realisations", "scenarios", "solver.traffic_thread")
-
-
-class ResultsFolderError(Exception):
-    """The results folder refuses a study: not a folder, not writable, held by another
-    study, or holding runs made from other inputs."""
-
-
-class ResultsWriteError(ResultsFolderError):
-    """Writing a run's results failed (disk full, folder removed or made read-only)."""
-
-
-#: errors of the folder or the disk, not of the inputs
-WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO, errno.EACCES, errno.EPERM})
 
 
 class Column(NamedTuple):
@@ -238,6 +232,9 @@ TABLES = {
 }
 
 
+assert tuple(TABLES) == TABLE_NAMES, "bridgesim.layout.TABLE_NAMES names every table of TABLES, in order"
+
+
 def columns(table: str, n_modes: int | None = None) -> dict:
     """The columns of ``table`` (name -> :class:`Column`); ``modal`` needs ``n_modes``."""
     if table == "modal":
@@ -245,19 +242,6 @@ def columns(table: str, n_modes: int | None = None) -> dict:
             raise ValueError("the modal table's columns need n_modes")
         return _modal_columns(n_modes)
     return TABLES[table]
-
-
-def partition_dir(out_dir, table: str, case: int, scenario: str, realisation: int) -> Path:
-    return Path(out_dir) / f"table={table}" / f"case={case}" / f"scenario={scenario}" / f"realisation={realisation}"
-
-
-def run_complete(out_dir, case: int, scenario: str, realisation: int) -> bool:
-    """Whether the run's ``runs`` partition exists (it is written last).
-
-    ``out_dir``: a folder, or a URL (:class:`bridgesim.storage.Location`)."""
-    from .storage import location
-
-    return location(out_dir).exists(f"{partition_dir('', 'runs', case, scenario, realisation)}/{PART_NAME}")
 
 
 def model_key(model) -> str:
@@ -340,48 +324,11 @@ def fingerprint(parts: dict) -> str:
     return digest(parts["scenario"], parts["model"], parts["code"])[:16]
 
 
-def complete_runs(out_dir, case: int) -> list[tuple[str, int]]:
-    """The (scenario, realisation) of every complete run of ``case`` in ``out_dir``."""
-    from .storage import location
-
-    found = []
-    for rel in location(out_dir).glob(f"table=runs/case={case}/scenario=*/realisation=*/{PART_NAME}"):
-        scenario, realisation = rel.split("/")[2:4]
-        found.append((scenario.split("=", 1)[1], int(realisation.split("=", 1)[1])))
-    return sorted(found)
-
-
 def remove_run(out_dir, case: int, scenario: str, realisation: int) -> None:
     """Remove every partition of one run, ``runs`` first (a run redone is not complete until
     it is written again, and none of its old tables may be read beside the new ones)."""
     for table in ("runs", *(t for t in TABLES if t != "runs")):
         (partition_dir(out_dir, table, case, scenario, realisation) / PART_NAME).unlink(missing_ok=True)
-
-
-def recorded_run(out_dir, case: int, scenario: str, realisation: int) -> dict | None:
-    """The ``runs`` row of a complete run (fingerprint, its parts and the scenario), or None.
-
-    Runs written before fingerprints were recorded give an empty ``fingerprint``; before
-    manifests, ``files`` None (:mod:`bridgesim.integrity`). A ``runs`` file that cannot be
-    read raises pyarrow's error (or the disk's).
-    """
-    from .storage import location
-
-    loc = location(out_dir)
-    rel = f"{partition_dir('', 'runs', case, scenario, realisation)}/{PART_NAME}"
-    if not loc.exists(rel):
-        return None
-    from .integrity import manifest_of
-
-    table = loc.read_parquet(rel)
-    row = table.slice(0, 1).to_pylist()[0] if table.num_rows else {}
-    return {
-        "fingerprint": row.get("fingerprint") or "",
-        "parts": json.loads(row.get("fingerprint_json") or "{}"),
-        "scenario_json": row.get("scenario_json") or "{}",
-        "version": row.get("version") or "unknown",
-        "files": manifest_of(row),
-    }
 
 
 def remove_temporary_files(out_dir) -> list[Path]:
@@ -563,8 +510,6 @@ _verified: dict = {}
 
 def _verify_once(out: Path) -> None:
     """:func:`bridgesim.integrity.verify_sizes` of ``out``, skipped while its runs files are unchanged."""
-    from .integrity import verify_sizes
-
     if not out.is_dir():
         return
     key = str(out.resolve())
@@ -577,8 +522,6 @@ def _verify_once(out: Path) -> None:
 
 def _damaged_file(out: Path, table: str, err: BaseException):
     """The error of a table that did not read: the first of its files that does not, named with its run."""
-    from .integrity import DamagedResultsError, RunCheck, _short, damaged_message
-
     for part in sorted((out / f"table={table}").glob(f"case=*/scenario=*/realisation=*/{PART_NAME}")):
         try:
             pq.read_table(part, page_checksum_verification=True)
@@ -586,9 +529,9 @@ def _damaged_file(out: Path, table: str, err: BaseException):
             keys = dict(p.split("=", 1) for p in part.relative_to(out).parts[1:4])
             rel = str(part.relative_to(out))
             check = RunCheck(int(keys["case"]), keys["scenario"], int(keys["realisation"]))
-            check.problems.append(f"{rel}: cannot be read ({_short(bad)})")
+            check.problems.append(f"{rel}: cannot be read ({short_error(bad)})")
             return DamagedResultsError(damaged_message(out, [check]))
-    return DamagedResultsError(f"{out}: table {table!r} cannot be read ({_short(err)})")
+    return DamagedResultsError(f"{out}: table {table!r} cannot be read ({short_error(err)})")
 
 
 def save_model(out_dir, model) -> str:

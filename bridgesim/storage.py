@@ -36,13 +36,14 @@ publishing was cut short may be visible beside it until the run is redone.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
 import uuid
 from pathlib import Path
 
-from .results import PART_NAME, TABLES, partition_dir
+from .layout import PART_NAME, TABLE_NAMES, manifest_of, partition_dir
 
 __all__ = [
     "ATOMIC_PUT_PROTOCOLS",
@@ -51,7 +52,10 @@ __all__ = [
     "LocationError",
     "is_url",
     "location",
+    "complete_runs",
     "publish",
+    "recorded_run",
+    "run_complete",
     "staging_folder",
 ]
 
@@ -194,7 +198,7 @@ def remove_staging(out) -> None:
 def _run_files(staging: Path, case: int, scenario: str, realisation: int) -> tuple[list[str], str]:
     """The staged run's files relative to the staging folder: (partitions and models, runs)."""
     runs = str(partition_dir("", "runs", case, scenario, realisation) / PART_NAME)
-    others = [str(partition_dir("", t, case, scenario, realisation) / PART_NAME) for t in TABLES if t != "runs"]
+    others = [str(partition_dir("", t, case, scenario, realisation) / PART_NAME) for t in TABLE_NAMES if t != "runs"]
     # every table of a run is written, and runs last: a staged run lacking one is not
     # complete (its folder was removed under it, say), and is never published
     missing = [rel for rel in [*others, runs] if not (staging / rel).is_file()]
@@ -264,3 +268,44 @@ def _place(src: Path, loc: Location, rel: str) -> None:
         tmp = f"{parent}/.{dst.rsplit('/', 1)[1]}.{uuid.uuid4().hex[:8]}.tmp"
         loc.fs.put_file(str(src), tmp)
         loc.fs.mv(tmp, dst)
+
+
+# ---------------------------------------------------------------------------------------
+# the runs a location holds (a run is complete when its runs partition exists)
+# ---------------------------------------------------------------------------------------
+def run_complete(out_dir, case: int, scenario: str, realisation: int) -> bool:
+    """Whether the run's ``runs`` partition exists (it is written last).
+
+    ``out_dir``: a folder, or a URL (:class:`bridgesim.storage.Location`)."""
+    return location(out_dir).exists(f"{partition_dir('', 'runs', case, scenario, realisation)}/{PART_NAME}")
+
+
+def complete_runs(out_dir, case: int) -> list[tuple[str, int]]:
+    """The (scenario, realisation) of every complete run of ``case`` in ``out_dir``."""
+    found = []
+    for rel in location(out_dir).glob(f"table=runs/case={case}/scenario=*/realisation=*/{PART_NAME}"):
+        scenario, realisation = rel.split("/")[2:4]
+        found.append((scenario.split("=", 1)[1], int(realisation.split("=", 1)[1])))
+    return sorted(found)
+
+
+def recorded_run(out_dir, case: int, scenario: str, realisation: int) -> dict | None:
+    """The ``runs`` row of a complete run (fingerprint, its parts and the scenario), or None.
+
+    Runs written before fingerprints were recorded give an empty ``fingerprint``; before
+    manifests, ``files`` None (:mod:`bridgesim.integrity`). A ``runs`` file that cannot be
+    read raises pyarrow's error (or the disk's).
+    """
+    loc = location(out_dir)
+    rel = f"{partition_dir('', 'runs', case, scenario, realisation)}/{PART_NAME}"
+    if not loc.exists(rel):
+        return None
+    table = loc.read_parquet(rel)
+    row = table.slice(0, 1).to_pylist()[0] if table.num_rows else {}
+    return {
+        "fingerprint": row.get("fingerprint") or "",
+        "parts": json.loads(row.get("fingerprint_json") or "{}"),
+        "scenario_json": row.get("scenario_json") or "{}",
+        "version": row.get("version") or "unknown",
+        "files": manifest_of(row),
+    }

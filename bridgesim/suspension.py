@@ -68,7 +68,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.linalg import eigh
 
-from .greatbelt import DeckCableParameters, _gauss, _hermite_dofs, _hermite_ops, cable_height, cable_state
+from .fe import FIELDS, gauss_points, hermite_dofs, hermite_ops, is_symmetric, mode_signs
+from .greatbelt import DeckCableParameters, cable_height, cable_state
 
 #: The energy blocks reported per mode (:func:`energy_shares`).
 BLOCKS = (
@@ -113,7 +114,7 @@ class FieldSystem:
 
 def _linear_ops(x):
     """Linear shape functions and their x-derivatives per element and Gauss point (2, ne, nq)."""
-    le, xi, xq, wq = _gauss(x)
+    le, xi, xq, wq = gauss_points(x)
     ne, nq = le.size, xi.size
     n = np.stack([np.broadcast_to(1.0 - xi, (ne, nq)), np.broadcast_to(xi, (ne, nq))])
     dn = np.stack([np.broadcast_to(-1.0 / le[:, None], (ne, nq)), np.broadcast_to(1.0 / le[:, None], (ne, nq))])
@@ -227,10 +228,10 @@ def _assemble_parts(field: str, par: DeckCableParameters):
     ns, ne = x.size, x.size - 1
     ends = np.array([supports[0], supports[-1]])
     pylons = supports[1:-1]
-    _, _, ddn, xq, wq = ops = _hermite_ops(x)
+    _, _, ddn, xq, wq = ops = hermite_ops(x)
     n_h, dn_h = ops[0], ops[1]
     n_l, dn_l = _linear_ops(x)
-    hermite = _hermite_dofs(ne)
+    hermite = hermite_dofs(ne)
     linear = np.stack([np.arange(ne), np.arange(ne) + 1], axis=1)
     one = np.ones((1,) + wq.shape)
     cables = par.include_cables
@@ -253,7 +254,7 @@ def _assemble_parts(field: str, par: DeckCableParameters):
             # the cable's vertical motion in cubic elements, as the deck's it is tied to (linear
             # ones would lock against the stiff short hangers), its slope free to kink at the
             # pylon tops; then the cable's and the deck's longitudinal motion
-            cv = 2 * ns + _hermite_dofs(ne, pylons)
+            cv = 2 * ns + hermite_dofs(ne, pylons)
             cu = 2 * ns + n_cable + linear
             ud = np.full((ne, 1), nd - 1)
             _quadratic(K, [(dn_h, cv, 1.0)], c["H"], wq)
@@ -358,11 +359,6 @@ def deck_values(system: FieldSystem, full: np.ndarray):
     return deck[0::2], deck[1::2]
 
 
-def _is_symmetric(values):
-    mirror = values[::-1]
-    return np.linalg.norm(values - mirror, axis=0) < np.linalg.norm(values + mirror, axis=0)
-
-
 #: Modes searched for the calibrated deck mode.
 _CALIBRATION_MODES = 24
 #: Least share of a mode's kinetic energy in the deck's own motion for it to count as the
@@ -388,7 +384,7 @@ def _target_mode(field: str, system: FieldSystem, n: int = 0):
     values, _ = deck_values(system, full)
     shares = energy_shares(system, full)
     own = {"vertical": "deck_vertical", "lateral": "deck_lateral", "torsional": "deck_torsion"}[field]
-    ok = np.flatnonzero(_is_symmetric(values) & (shares[own] >= DECK_SHARE_OF_A_DECK_MODE))
+    ok = np.flatnonzero(is_symmetric(values) & (shares[own] >= DECK_SHARE_OF_A_DECK_MODE))
     if ok.size == 0:
         return None
     j = ok[0]
@@ -464,7 +460,6 @@ def build_modes(par: DeckCableParameters, n_modes: int, zeta: float, min_deck_sh
     kinetic-energy shares by block (:data:`BLOCKS`).
     """
     from . import parameters as P
-    from .greatbelt import FIELDS, mode_signs
     from .modal import ModalModel
 
     min_deck_share = P.MIN_DECK_SHARE_OF_A_MODE if min_deck_share is None else min_deck_share

@@ -171,7 +171,7 @@ def test_vehicle_mass_lowers_the_first_vertical_frequency_by_the_added_mass_rati
     (within 1 %: the other modes the masses couple in and the suspensions' own dynamics);
     as moving forces (the mechanism off) the frequency is the bare one (within 0.2 %: the
     period read from 20-odd zero crossings)."""
-    from bridgesim.greatbelt import build
+    from bridgesim.structure import build
 
     model = build(n_modes=12)
     j = next(i for i, (k, s) in enumerate(zip(model.kind, model.symmetry)) if k == "vertical" and s == "symmetric")

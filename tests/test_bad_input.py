@@ -332,7 +332,17 @@ def _no_work(*args, **kwargs):
 @pytest.fixture
 def refuse_work(monkeypatch):
     """Make every expensive entry point fail the test: runs, SUMO, envelopes, a new model."""
-    from bridgesim import attribution, distributed, envelopes, greatbelt, study, traffic, vehicle_aero, wheel_loads
+    from bridgesim import (
+        attribution,
+        crossings,
+        distributed,
+        envelopes,
+        structure,
+        study,
+        traffic,
+        vehicle_aero,
+        wheel_loads,
+    )
 
     monkeypatch.setattr(study, "run_realisation", _no_work)
     monkeypatch.setattr(distributed, "connect", _no_work)
@@ -340,21 +350,21 @@ def refuse_work(monkeypatch):
     monkeypatch.setattr(traffic, "simulate_traffic", _no_work)
     monkeypatch.setattr(envelopes, "summary_table", _no_work)
     monkeypatch.setattr(envelopes, "write_figures", _no_work)
-    monkeypatch.setattr(wheel_loads, "crossing_statistics", _no_work)
+    monkeypatch.setattr(crossings, "crossing_statistics", _no_work)
     monkeypatch.setattr(wheel_loads, "dlc_table", _no_work)
     monkeypatch.setattr(vehicle_aero, "critical_wind_table", _no_work)
-    monkeypatch.setattr(vehicle_aero, "safety_statistics", _no_work)
+    monkeypatch.setattr(crossings, "safety_statistics", _no_work)
     monkeypatch.setattr(envelopes, "paired_comparison", _no_work)
     monkeypatch.setattr(attribution, "run_attribution", _no_work)
     monkeypatch.setattr(attribution, "force_coherence", _no_work)
-    real_build = greatbelt.build_cached
+    real_build = structure.build_cached
 
     def build_for_planning_only(*args, **kwargs):  # plan() needs the model; `modes` must not
         if sys._getframe(1).f_code.co_name == "cmd_modes":
             _no_work()
         return real_build(*args, **kwargs)
 
-    monkeypatch.setattr(greatbelt, "build_cached", build_for_planning_only)
+    monkeypatch.setattr(structure, "build_cached", build_for_planning_only)
 
 
 def run_cli(argv, capsys):

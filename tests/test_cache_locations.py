@@ -155,21 +155,21 @@ def test_an_existing_read_only_cache_is_accepted_as_read_only(tmp_path):
 # ---------------------------------------------------------------------------------------
 _WARM = """
 import numpy as np
-from bridgesim import greatbelt, roughness
+from bridgesim import roughness, structure
 roughness.road_point(1.0, 0.5, 0.0, 1.0, np.array([0.0, 1.0]), np.ones((2, 4)), np.zeros((2, 4)))
-greatbelt.build_cached()
+structure.build_cached()
 """
 
 _READ_ONLY = """
 import io, json, os, sys
 import numpy as np
-from bridgesim import cache, greatbelt, progress, roughness, vehicle_aero
+from bridgesim import cache, progress, roughness, structure, vehicle_aero
 road = roughness.road_point
 road(1.0, 0.5, 0.0, 1.0, np.array([0.0, 1.0]), np.ones((2, 4)), np.zeros((2, 4)))
 vehicle_aero.relative_wind(20.0, 1.0, 0.0, 1, 25.0)  # not in the cache: compiled in memory
 notice = io.StringIO()
 progress.compile_notice(notice)  # the solver's kernel is not in the cache: it will be compiled here
-greatbelt.build_cached()
+structure.build_cached()
 print(json.dumps({
     "hits": sum(road.stats.cache_hits.values()),
     "misses": sum(road.stats.cache_misses.values()),

@@ -41,9 +41,9 @@ def test_modes_count_out_of_range_is_refused(capsys):
 
 
 def test_mode_shapes_figure_from_the_library(tmp_path):
-    from bridgesim import greatbelt, modal
+    from bridgesim import modal, structure
 
-    model = greatbelt.build_cached(n_modes=4)
+    model = structure.build_cached(n_modes=4)
     assert modal.plot_mode_shapes(model, tmp_path / "m.png", n_modes=3).read_bytes()[:4] == b"\x89PNG"
 
 

@@ -171,7 +171,7 @@ def test_sprung_mass_crossing_matches_an_independent_solver_and_the_reference():
 # --- invariants -------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def greatbelt():
-    from bridgesim.greatbelt import build as build_bridge
+    from bridgesim.structure import build as build_bridge
 
     return build_bridge(n_modes=12)
 

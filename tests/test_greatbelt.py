@@ -12,16 +12,17 @@ import pytest
 from bridgesim import greatbelt as G
 from bridgesim import modal
 from bridgesim import parameters as P
+from bridgesim import structure as S
 
 
 @pytest.fixture(scope="module")
 def par():
-    return G.calibrate(G.DeckCableParameters(structure="deflection_theory"))
+    return S.calibrate(G.DeckCableParameters(structure="deflection_theory"))
 
 
 @pytest.fixture(scope="module")
 def model(par):
-    return G.build(par)
+    return S.build(par)
 
 
 def test_calibration_targets_within_one_percent(model):
@@ -174,7 +175,7 @@ def test_static_deflection_under_main_span_load_modal_truncation(par, model):
     def load(x):
         return np.where((x >= P.SPANS_M[0]) & (x <= P.SPANS_M[0] + P.SPANS_M[1]), q, 0.0)
 
-    u_direct, _ = G.static_vertical(par, load)
+    u_direct, _ = S.static_vertical(par, load)
     mid = np.argmin(np.abs(model.x - P.MIDSPAN_X_M))
     xq, wq = model._quadrature()
     h, _, _ = model.shapes(xq)
@@ -191,7 +192,7 @@ def test_static_deflection_under_main_span_load_modal_truncation(par, model):
     f_all, vals, slopes = G.solve_field(sys_, sys_.K.shape[0])
     phi = np.empty((sys_.n_full, f_all.size))
     phi[0::2], phi[1::2] = vals, slopes
-    _, F = G.static_vertical(par, load)
+    _, F = S.static_vertical(par, load)
     u_all = vals @ ((phi.T @ F) / (2 * np.pi * f_all) ** 2)
     np.testing.assert_allclose(u_all, u_direct, rtol=1e-8, atol=1e-8 * np.abs(u_direct).max())
 
@@ -199,14 +200,14 @@ def test_static_deflection_under_main_span_load_modal_truncation(par, model):
 def test_disk_cached_model_is_the_built_model(tmp_path):
     """The on-disk copy gives back exactly the model that build() computes (Parquet keeps
     float64 exactly), and a damaged cache file is rebuilt rather than trusted."""
-    built = G.build_cached(n_modes=12, cache_dir=tmp_path)
+    built = S.build_cached(n_modes=12, cache_dir=tmp_path)
     (path,) = tmp_path.glob("greatbelt-12-*.parquet")
-    again = G.build_cached(n_modes=12, cache_dir=tmp_path)
+    again = S.build_cached(n_modes=12, cache_dir=tmp_path)
     for name in ("x", "f_hz", "zeta", "h", "p", "alpha", "m", "I", "dh", "dp", "hidden_mass"):
         np.testing.assert_array_equal(getattr(again, name), getattr(built, name), err_msg=name)
     assert again.kind == built.kind
     path.write_bytes(b"not parquet")
-    rebuilt = G.build_cached(n_modes=12, cache_dir=tmp_path)
+    rebuilt = S.build_cached(n_modes=12, cache_dir=tmp_path)
     np.testing.assert_array_equal(rebuilt.h, built.h)
     assert modal.load(path).n_modes == 12
     # owned, writable, C-ordered arrays: the kernels see one type whatever the source
@@ -221,7 +222,7 @@ def test_the_model_does_not_depend_on_the_blas_thread_count():
     with one thread whatever the caller allowed, so it is the same bit for bit."""
     from threadpoolctl import threadpool_limits
 
-    from bridgesim.greatbelt import build
+    from bridgesim.structure import build
 
     with threadpool_limits(limits=2, user_api="blas"):
         two = build(n_modes=8)
@@ -237,7 +238,8 @@ def test_mode_signs_are_fixed_by_the_shapes_not_by_rounding():
     (the smallest is 0.005 of the product of the norms, against eigenvector rounding of
     ~1e-9 between LAPACK builds: margin 1e-3), so no rounding can flip a sign. A flipped
     shape gets the opposite sign (the rule is a property of the shape)."""
-    from bridgesim.greatbelt import build, mode_signs
+    from bridgesim.fe import mode_signs
+    from bridgesim.structure import build
 
     m = build()
     shapes = m.h + m.p + m.alpha

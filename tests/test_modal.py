@@ -96,9 +96,9 @@ def test_deck_vertical_is_h_minus_y_alpha():
 
 @pytest.mark.parametrize("suffix", [".parquet", ".csv"])
 def test_round_trip_is_exact(tmp_path, suffix):
-    from bridgesim import greatbelt
+    from bridgesim import structure
 
-    m = greatbelt.build(n_modes=12)
+    m = structure.build(n_modes=12)
     path = modal.save(m, tmp_path / f"modes{suffix}")
     back = modal.load(path)
     for name in ("x", "f_hz", "zeta", "h", "p", "alpha", "dh", "dp", "m", "I"):

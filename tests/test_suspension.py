@@ -13,17 +13,18 @@ from scipy.linalg import eigh_tridiagonal
 from bridgesim import greatbelt as G
 from bridgesim import modal
 from bridgesim import parameters as P
+from bridgesim import structure as ST
 from bridgesim import suspension as S
 
 
 @pytest.fixture(scope="module")
 def par():
-    return G.calibrate(G.DeckCableParameters())
+    return ST.calibrate(G.DeckCableParameters())
 
 
 @pytest.fixture(scope="module")
 def model(par):
-    return G.build(par, n_modes=30)
+    return ST.build(par, n_modes=30)
 
 
 def test_calibration_hits_the_three_targets(par):
@@ -129,7 +130,7 @@ def test_mesh_refinement_rate_and_mac(par):
     shapes of the default and the finer mesh agree, MAC above 0.99 (modes matched by their
     best MAC)."""
     meshes = [(22, 66, 22), (44, 132, 44), (88, 264, 88)]
-    models = [G.build(replace(par, elements_per_span=m), n_modes=24) for m in meshes]
+    models = [ST.build(replace(par, elements_per_span=m), n_modes=24) for m in meshes]
     f = np.array([mo.f_hz[:20] for mo in models])
     d1, d2 = np.abs(f[0] - f[1]), np.abs(f[1] - f[2])
     big = d2 > 1e-7 * f[2]
@@ -150,9 +151,9 @@ def test_free_buffers_give_the_deck_a_longitudinal_mode(par):
     appears (over a third of its kinetic energy in the deck's longitudinal motion), and
     the first antisymmetric vertical mode, in which the main cable swings along the bridge,
     falls (the deck no longer holds the cable through the short midspan hangers)."""
-    free = G.build(replace(par, longitudinal_buffers="free"), n_modes=30)
+    free = ST.build(replace(par, longitudinal_buffers="free"), n_modes=30)
     assert max(s["deck_longitudinal"] for s in free.meta["energy_shares"]) > 0.3
-    locked = G.build(par, n_modes=30)
+    locked = ST.build(par, n_modes=30)
 
     def antisymmetric_vertical(m):
         return next(f for f, k, s in zip(m.f_hz, m.kind, m.symmetry) if k == "vertical" and s == "antisymmetric")
@@ -222,15 +223,17 @@ def test_hidden_mass_survives_save_load_subset_and_renormalise(model, tmp_path):
 def test_one_cache_file_per_model(tmp_path):
     """The disk cache is keyed by the resolved parameters: the default given or spelled
     out is one file, another buffer setting or the other structure another."""
-    G.build_cached(n_modes=6, cache_dir=tmp_path)
-    G.build_cached(n_modes=6, cache_dir=tmp_path, structure="cable_dofs", longitudinal_buffers="locked")
+    ST.build_cached(n_modes=6, cache_dir=tmp_path)
+    ST.build_cached(n_modes=6, cache_dir=tmp_path, structure="cable_dofs", longitudinal_buffers="locked")
     assert len(list(tmp_path.glob("*.parquet"))) == 1
-    free = G.build_cached(n_modes=6, cache_dir=tmp_path, longitudinal_buffers="free")
-    old = G.build_cached(n_modes=6, cache_dir=tmp_path, structure="deflection_theory")
+    free = ST.build_cached(n_modes=6, cache_dir=tmp_path, longitudinal_buffers="free")
+    old = ST.build_cached(n_modes=6, cache_dir=tmp_path, structure="deflection_theory")
     assert len(list(tmp_path.glob("*.parquet"))) == 3
     assert free.hidden_mass is not None and old.hidden_mass is None
     # a model without hidden mass is read as before: its contract is unchanged
-    plain = modal.load(modal.save(G.build(G.DeckCableParameters(structure="deflection_theory"), 4), tmp_path / "d.csv"))
+    plain = modal.load(
+        modal.save(ST.build(G.DeckCableParameters(structure="deflection_theory"), 4), tmp_path / "d.csv")
+    )
     assert plain.hidden_mass is None
 
 
@@ -243,7 +246,7 @@ def test_the_calibration_does_not_depend_on_the_blas_thread_count():
 
     par = G.DeckCableParameters()
     with threadpool_limits(limits=2, user_api="blas"):
-        two = G.calibrate.__wrapped__(par)
+        two = ST.calibrate.__wrapped__(par)
     with threadpool_limits(limits=1, user_api="blas"):
-        one = G.calibrate.__wrapped__(par)
+        one = ST.calibrate.__wrapped__(par)
     assert (two.EI_vertical, two.GJ, two.EI_lateral) == (one.EI_vertical, one.GJ, one.EI_lateral)

@@ -101,7 +101,7 @@ def test_forces_are_the_bare_deck_plus_occupancy_times_the_increment_decks():
 
 @pytest.fixture(scope="module")
 def greatbelt():
-    from bridgesim.greatbelt import build
+    from bridgesim.structure import build
 
     return build(n_modes=12)
 
