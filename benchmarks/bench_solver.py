@@ -11,7 +11,7 @@ and W (aerodynamics) on the same frames, and WT with traffic in the deck's wind
 well (temporary worktrees, each replayed by its own copy of this script, so each uses its
 own API; their kernels compile on first use) and prints each one's speed-up over the one
 before it, all measured in this one invocation: how the profiling notes in
-docs/performance.md were made. The revisions take turns; with ``--repeat`` above 1 each
+docs/performance-log.md were made. The revisions take turns; with ``--repeat`` above 1 each
 variant's speed-up within each turn is printed too (median and range over the turns),
 beside the ratio of the fastest replays: on a machine whose speed drifts the range, and
 the W variant's ratio for a change that does not touch it, say what the figure is worth.
