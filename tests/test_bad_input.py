@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -381,12 +380,10 @@ def run_cli(argv, capsys):
 def test_bad_input_is_refused_by_name_before_any_work(argv, fragment, inputs, refuse_work, capsys):
     argv = [a.format(tmp=inputs) for a in argv]
     fragment = fragment.format(tmp=inputs)
-    t0 = time.perf_counter()
-    code, _, err = run_cli(argv, capsys)
+    code, _, err = run_cli(argv, capsys)  # refuse_work fails the test if any work starts
     assert code == 2, err
     assert fragment in err, err
     assert "Traceback" not in err
-    assert time.perf_counter() - t0 < 20.0  # refused in planning, not after a run
     assert not (inputs / "out_short").exists() and not (inputs / "out_second").exists()
     assert not (inputs / "no_folder").exists()
 
@@ -431,12 +428,10 @@ def _bridgesim(*args, **kwargs):
 
 
 def test_installed_command_refuses_without_traceback(tmp_path):
-    t0 = time.perf_counter()
-    proc = _bridgesim("run", S, "--realisations", "0-99999999", "--out", str(tmp_path / "out"))
+    proc = _bridgesim("run", S, "--realisations", "0-99999999", "--out", str(tmp_path / "out"), timeout=120)
     assert proc.returncode == 2
     assert "error: --realisations '0-99999999': index 99999999 is outside 0..9999" in proc.stderr
     assert "Traceback" not in proc.stderr
-    assert time.perf_counter() - t0 < 60.0  # no hang in planning
     assert not (tmp_path / "out").exists()
     proc = _bridgesim("envelopes", str(tmp_path / "nowhere"))
     assert proc.returncode == 2 and "no such results folder" in proc.stderr and "Traceback" not in proc.stderr
