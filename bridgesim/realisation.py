@@ -42,7 +42,6 @@ import json
 import os
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -51,6 +50,7 @@ from . import static_start
 from .cache import check_locations
 from .config import Scenario, ScenarioError
 from .frames import TrafficFrame, empty_frame
+from .provenance import code_version, git_revision
 from .results import deck_grid
 from .seeds import SeedStreams, seed_streams
 
@@ -1186,38 +1186,6 @@ def midspan_extremes(run) -> dict:
         for i, c in enumerate(("h", "p", "alpha"))
         for key, arr in ((f"{c}_min", run.env_min), (f"{c}_max", run.env_max))
     }
-
-
-def code_version() -> str:
-    """The version of the code that runs (from git in a checkout, else the installed one)."""
-    try:
-        from ._version import version
-
-        return version()
-    except ImportError:
-        from importlib.metadata import PackageNotFoundError, version
-
-        try:
-            return version("bridgesim")
-        except PackageNotFoundError:
-            return "unknown"
-
-
-def git_revision() -> str:
-    """Short git revision of the package's checkout, or "unknown"."""
-    import subprocess
-
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).parent,
-            timeout=5,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def run_realisation(

@@ -282,7 +282,7 @@ def fingerprint_parts(scenario, model, code: str) -> dict:
     model : ModalModel
         The bridge model the run uses (its arrays, damping applied).
     code : str
-        The code version (:func:`bridgesim.realisation.code_version`).
+        The code version (:func:`bridgesim.provenance.code_version`).
 
     Returns
     -------

@@ -27,7 +27,8 @@ from typing import NamedTuple
 from . import progress as _progress
 from .config import Scenario, ScenarioError
 from .integrity import check_run
-from .realisation import SCENARIOS, Plan, bridge_model, code_version, plan, run_realisation
+from .provenance import code_version
+from .realisation import SCENARIOS, Plan, bridge_model, plan, run_realisation
 from .results import (
     WRITE_ERRNOS,
     ResultsFolderError,
