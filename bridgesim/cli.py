@@ -390,7 +390,7 @@ def cmd_buffeting(args) -> int:
     import pandas as pd
 
     from .buffeting import BuffetingError, buffeting_response, grid_convergence
-    from .realisation import aerodynamics, bridge_model
+    from .inputs import aerodynamics, bridge_model
 
     scenario = _load(args.scenario)
     winds = _numbers("--wind", args.wind, "m/s", "15,20,25", "U", 100.0, allow_zero=False)

@@ -102,7 +102,7 @@ def format_bytes(n: float) -> str:
 
 
 def _wind_samples(scenario) -> int:
-    """Samples of the whole turbulence record (bridgesim.realisation.wind_record)."""
+    """Samples of the whole turbulence record (bridgesim.inputs.wind_record)."""
     tb = scenario.turbulence
     n = int(np.ceil((scenario.solver.run_up_s + scenario.duration_s) / tb.dt_s)) + 2
     return n + n % 2
@@ -134,7 +134,7 @@ def _start_bytes(pl, n_points: int) -> float:
 
 
 def estimate(pl) -> MemoryEstimate:
-    """The largest allocations of the run of a plan (bridgesim.realisation.Plan); see the
+    """The largest allocations of the run of a plan (bridgesim.inputs.Plan); see the
     module docstring for what is counted."""
     from .comfort import N_SECTIONS
     from .kernel import NDOF_MAX, NWHEEL_MAX

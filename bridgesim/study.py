@@ -26,9 +26,10 @@ from typing import NamedTuple
 
 from . import progress as _progress
 from .config import Scenario, ScenarioError
+from .inputs import Plan, bridge_model
 from .integrity import check_run
 from .provenance import code_version
-from .realisation import SCENARIOS, Plan, bridge_model, plan, run_realisation
+from .realisation import SCENARIOS, plan, run_realisation
 from .results import (
     WRITE_ERRNOS,
     ResultsFolderError,

@@ -1028,7 +1028,7 @@ def session_for(
         need them).
     operation, banned_at_start : optional
         The wind-responsive operation's decisions and the classes banned from the start
-        (bridgesim.operation; a realisation's from ``realisation.operation_schedule``).
+        (bridgesim.operation; a realisation's from ``inputs.operation_schedule``).
 
     Returns
     -------

@@ -310,6 +310,7 @@ def test_a_run_reads_the_windows_as_it_would_the_joined_record(monkeypatch, name
     import pickle
     from pathlib import Path
 
+    from bridgesim import inputs
     from bridgesim import realisation as R
     from bridgesim.config import load_scenario
 
@@ -324,7 +325,7 @@ def test_a_run_reads_the_windows_as_it_would_the_joined_record(monkeypatch, name
     assert isinstance(record, T.SegmentedWind)
     # picklable, with its stream (prepared inputs may go to another process): same numbers
     assert np.array_equal(pickle.loads(pickle.dumps(record)).record().w, record.record().w)
-    monkeypatch.setattr(R, "wind_record", lambda pl: original(pl).record())
+    monkeypatch.setattr(inputs, "wind_record", lambda pl: original(pl).record())  # build_inputs reads it there
     joined = R.run_realisation(sc, name, 0)
     for a, b in zip(windowed.history.arrays(), joined.history.arrays()):
         assert np.array_equal(a, b)
