@@ -164,9 +164,9 @@ def test_failure_while_sumo_steps_ahead_closes_the_session(tmp_path, monkeypatch
 
 
 def test_traffic_thread_setting(monkeypatch):
-    from bridgesim import realisation
+    from bridgesim import realisation, traffic_sources
 
-    monkeypatch.setattr(realisation.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setattr(traffic_sources.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
     assert realisation.traffic_thread_wanted("auto", 1) and not realisation.traffic_thread_wanted("auto", 2)
     assert realisation.traffic_thread_wanted("on", 2) and not realisation.traffic_thread_wanted("off", 1)
     with pytest.raises(ScenarioError, match="traffic_thread"):
