@@ -43,7 +43,7 @@ import pandas as pd
 
 from . import parameters as P
 from .config import Scenario
-from .realisation import Recorder
+from .recorders import Recorder
 from .results import deck_grid, read_table
 
 #: the mechanisms in the order they are switched on

@@ -53,7 +53,7 @@ PROCESS_BASELINE_BYTES = int(0.3 * 2**30)
 #: 145 MiB under tracemalloc, 47 MiB of it the spectral matrix, the rest 3 such arrays.
 START_CHUNK_ARRAYS = 3
 
-#: Parquet tables a realisation writes at once (bridgesim.realisation.parquet_recorders:
+#: Parquet tables a realisation writes at once (bridgesim.recorders.parquet_recorders:
 #: modal, stations, envelopes, vehicles, vehicle and wheel summaries, traffic events) [-]
 RECORDED_TABLES = 7
 
