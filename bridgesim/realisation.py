@@ -24,6 +24,11 @@ Recorders (:class:`Recorder`) see the run at every traffic step: the Parquet tab
 (modal, stations, vehicles, vehicle summary, envelopes), the in-memory modal history, the
 progress bar and the timing are each one; a user can pass their own.
 
+This module is the pipeline; what its steps use has a module of its own, and every name
+of those is importable from here too (``__all__``): the plan's record, the inputs and
+their builders (bridgesim.inputs), the traffic frame sources (bridgesim.traffic_sources),
+the recorders (bridgesim.recorders), the code's version (bridgesim.provenance).
+
 Example (a short wind-only realisation, in memory)::
 
     >>> from bridgesim.config import scenario_from_dict
@@ -287,35 +292,9 @@ def integrate(run, frames, inputs: RealisationInputs, recorders=()) -> Integrati
     n_steps, n_run_up = inputs.n_steps, inputs.n_run_up_steps
     dt_traffic = inputs.scenario.traffic.dt_s
     totals = IntegrationTotals()
-    t1 = time.perf_counter()
-    prev = frames.first()
-    totals.wait_s += time.perf_counter() - t1
-    frames.prefetch()
-    static_start.initialise(run, prev)
-    if inputs.start_state is not None:  # solver.start = "stationary"
-        static_start.add_stationary_motion(run, *inputs.start_state)
-    for rec in recorders:
-        rec.start(run, n_steps)
-    if n_run_up == 0:
-        run.reset_records()
-        for rec in recorders:
-            rec.window(run)
-            rec.step(run, StepInfo(k=0, t=0.0, k_rec=0))
+    prev = _start(run, frames, inputs, recorders, totals)
     for k in range(1, n_steps + 1):
-        # With the traffic thread, SUMO computes frame k + 1 while the kernel integrates
-        # step k; the recorders' frame hook runs while that thread is idle (SUMO's step
-        # briefly points stderr at the run's console log, which would swallow output).
-        t1 = time.perf_counter()
-        nxt = frames.next(k)
-        t2 = time.perf_counter()
-        for rec in recorders:
-            rec.frame(run, k)
-        run.sync(prev, nxt)
-        t3 = time.perf_counter()
-        if k < n_steps:
-            frames.prefetch()
-        run.advance()
-        t4 = time.perf_counter()
+        nxt, seconds, solved = _advance(run, frames, recorders, prev, k, last=k == n_steps)
         totals.vehicle_steps += run.fleet.n_active()
         if k == n_run_up:
             run.reset_records()
@@ -326,22 +305,81 @@ def integrate(run, frames, inputs: RealisationInputs, recorders=()) -> Integrati
             k=k,
             t=k_rec * dt_traffic if k_rec >= 0 else None,
             k_rec=k_rec if k_rec >= 0 else None,
-            wait_s=t2 - t1,
-            sync_s=t3 - t2,
-            solve_s=t4 - t3,
+            **seconds,
         )
-        for rec in recorders:
-            rec.step(run, info)
-        totals.wait_s += info.wait_s
-        totals.sync_s += info.sync_s
-        totals.solve_s += info.solve_s
-        totals.record_s += time.perf_counter() - t4
+        _record(run, recorders, totals, info, solved)
         prev = nxt
     totals.steps = n_steps
     run.retire_all()
     for rec in recorders:
         rec.finish(run, totals)
     return totals
+
+
+def _start(run, frames, inputs: RealisationInputs, recorders, totals: IntegrationTotals):
+    """The static start on the first frame (SUMO steps on to the next meanwhile), the
+    recorders' start and, without a run-up, the recorded window opened on the start state.
+
+    Returns
+    -------
+    TrafficFrame
+        The first frame.
+    """
+    t1 = time.perf_counter()
+    prev = frames.first()
+    totals.wait_s += time.perf_counter() - t1
+    frames.prefetch()
+    static_start.initialise(run, prev)
+    if inputs.start_state is not None:  # solver.start = "stationary"
+        static_start.add_stationary_motion(run, *inputs.start_state)
+    for rec in recorders:
+        rec.start(run, inputs.n_steps)
+    if inputs.n_run_up_steps == 0:
+        run.reset_records()
+        for rec in recorders:
+            rec.window(run)
+            rec.step(run, StepInfo(k=0, t=0.0, k_rec=0))
+    return prev
+
+
+def _advance(run, frames, recorders, prev, k: int, last: bool):
+    """Traffic step k: frame k in, the vehicles synchronised to it, the kernel's step.
+
+    Returns
+    -------
+    nxt : TrafficFrame
+        Frame k.
+    seconds : dict
+        ``wait_s``, ``sync_s``, ``solve_s`` of the step (StepInfo's).
+    solved : float
+        ``time.perf_counter()`` when the kernel's step ended (the recorders' time from there).
+    """
+    # With the traffic thread, SUMO computes frame k + 1 while the kernel integrates
+    # step k; the recorders' frame hook runs while that thread is idle (SUMO's step
+    # briefly points stderr at the run's console log, which would swallow output).
+    t1 = time.perf_counter()
+    nxt = frames.next(k)
+    t2 = time.perf_counter()
+    for rec in recorders:
+        rec.frame(run, k)
+    run.sync(prev, nxt)
+    t3 = time.perf_counter()
+    if not last:
+        frames.prefetch()
+    run.advance()
+    t4 = time.perf_counter()
+    return nxt, dict(wait_s=t2 - t1, sync_s=t3 - t2, solve_s=t4 - t3), t4
+
+
+def _record(run, recorders, totals: IntegrationTotals, info: StepInfo, solved: float) -> None:
+    """The recorders' step hook, and the step's seconds added to the totals (the recorders'
+    counted from ``solved``, the end of the kernel's step)."""
+    for rec in recorders:
+        rec.step(run, info)
+    totals.wait_s += info.wait_s
+    totals.sync_s += info.sync_s
+    totals.solve_s += info.solve_s
+    totals.record_s += time.perf_counter() - solved
 
 
 # ---------------------------------------------------------------------------------------
@@ -505,110 +543,176 @@ def run_realisation(
 
 
 def _run(scenario, name, realisation, out_dir, extra, progress, threaded) -> RealisationResult:
+    """Steps 1-4 of ``run_realisation``: with ``out_dir`` the tables are committed, the
+    ``runs`` row last; on failure nothing of the run is left (:func:`_abort`)."""
     wall0 = time.perf_counter()
     inputs = prepare_inputs(scenario, name, realisation)
-    pl, sc = inputs.plan, scenario
-    frames = tables = runs = None
+    opened = _Opened(extra=extra)
     try:
         if out_dir is not None:
             from .results import remove_run
 
             # a run redone is not complete until it is written again, and none of its old
             # tables may be left beside a failed redo
-            remove_run(out_dir, sc.case, name, realisation)
-        if pl.has_traffic:
-            # with the thread, SUMO's warm-up runs while the run is set up; the wind came
-            # first because its many small numpy calls would wait on libsumo's lock
-            frames = sumo_traffic(inputs, threaded)
-            n_ids = frames.session.n_vehicle_ids
-        else:
-            frames, n_ids = NoTraffic(sc.traffic.dt_s), 1
+            remove_run(out_dir, scenario.case, name, realisation)
+        n_ids = _open_traffic(opened, inputs, threaded)
         run = build_run(inputs, n_ids)
         timing = Timing(wall0, inputs.timing)
-        tables = parquet_recorders(out_dir, inputs, run) if out_dir is not None else {}
+        opened.tables = parquet_recorders(out_dir, inputs, run) if out_dir is not None else {}
         history = ModalHistory(every=inputs.output_every) if out_dir is None else None
-        recorders = list(tables.values()) + ([history] if history else []) + [timing] + extra
+        recorders = list(opened.tables.values()) + ([history] if history else []) + [timing] + extra
         if progress:
-            recorders.append(ProgressBar(f"case {sc.case} {name} r{realisation}"))
-        totals = integrate(run, frames, inputs, recorders)
-        stats = frames.stats
-        frames.close()
-        timing.seconds["traffic"] = frames.busy_s
-        frames = None
-        n_vehicles = int(sum(np.count_nonzero(~np.isnan(r["t_enter"])) for r in run.retired))
-        modal_model = None
-        version = code_version()
-        from .results import fingerprint, fingerprint_parts
-
-        parts = fingerprint_parts(sc, inputs.model, version)
-        if out_dir is not None:
-            from .results import save_model
-
-            modal_model = save_model(out_dir, inputs.model)
-        result = RealisationResult(
-            case=sc.case,
-            scenario=name,
-            realisation=realisation,
-            seed=sc.seed,
-            U=pl.mean_speed,
-            speed_limit_kmh=np.nan if pl.speed_limit_kmh is None else pl.speed_limit_kmh,
-            duration_s=sc.duration_s,
-            run_up_s=sc.solver.run_up_s,
-            dt_s=sc.solver.dt_s,
-            dt_traffic_s=sc.traffic.dt_s,
-            n_modes=inputs.model.n_modes,
-            n_vehicles=n_vehicles,
-            wall_s=0.0,
-            collisions=stats.collisions if stats else 0,
-            teleports=stats.teleports if stats else 0,
-            emergency_brakings=stats.emergency_brakings if stats else 0,
-            traffic_events=[{**e, "t": round(e["t"] - sc.solver.run_up_s, 9)} for e in stats.events] if stats else [],
-            iterations_max=run.iterations_max,
-            version=version,
-            git_revision=git_revision(),
-            modal_model=modal_model,
-            damping_source="model" if sc.bridge.damping_ratio is None else "scenario",
-            scenario_json=sc.model_dump_json(),
-            fingerprint=fingerprint(parts),
-            fingerprint_parts=parts,
-            files=None,
-            timing=timing.seconds,
-            traffic_thread=bool(threaded and pl.has_traffic),
-            mean_vehicles_in_model=totals.vehicle_steps / max(totals.steps, 1),
-            midspan=midspan_extremes(run),
-            envelope_x=run.envelope_x.copy(),
-            env_min=run.env_min.copy(),
-            env_max=run.env_max.copy(),
-            model=inputs.model,
-            history=history,
-        )
+            recorders.append(ProgressBar(f"case {scenario.case} {name} r{realisation}"))
+        totals = integrate(run, opened.frames, inputs, recorders)
+        stats = _close_traffic(opened, timing)
+        result = _result(inputs, run, stats, totals, timing, history, out_dir, threaded)
         result.wall_s = time.perf_counter() - wall0
         if out_dir is not None:
-            from .integrity import run_manifest
-            from .results import open_table
-
-            tables["traffic_events"].record(result.traffic_events)
-            for rec in tables.values():
-                rec.close()
-            # the manifest of what the run wrote goes into its runs row, written last
-            result.files = run_manifest(out_dir, sc.case, name, realisation, modal_model)
-            runs = open_table(out_dir, "runs", sc.case, name, realisation)
-            runs.append(**result.runs_row())
-            runs.close()  # last: its presence marks the run complete
-            runs = tables = None  # committed: nothing of it is taken back
+            _commit(out_dir, result, opened)
         for rec in extra:
             rec.close()
         return result
     except BaseException:
-        # the run leaves nothing: every table's partition (temporary or already renamed)
-        # is removed, SUMO is closed (its run folder with it)
-        for rec in [runs, *(tables or {}).values(), *extra]:
-            if rec is None:
-                continue
-            try:
-                rec.abort()
-            except Exception:
-                pass
-        if frames is not None:
-            frames.close()
+        _abort(opened)
         raise
+
+
+@dataclass
+class _Opened:
+    """What a run holds open, for its commit or its abort: the traffic source, the Parquet
+    tables' recorders, the ``runs`` table once opened, the user's recorders. A part set
+    back to None is done with (closed, or committed)."""
+
+    extra: list
+    frames: object = None
+    tables: dict | None = None
+    runs: object = None
+
+
+def _open_traffic(opened: _Opened, inputs: RealisationInputs, threaded: bool) -> int:
+    """Open the run's traffic source (into ``opened``); how many vehicle ids it may show."""
+    if inputs.plan.has_traffic:
+        # with the thread, SUMO's warm-up runs while the run is set up; the wind came
+        # first because its many small numpy calls would wait on libsumo's lock
+        opened.frames = sumo_traffic(inputs, threaded)
+        return opened.frames.session.n_vehicle_ids
+    opened.frames = NoTraffic(inputs.scenario.traffic.dt_s)
+    return 1
+
+
+def _close_traffic(opened: _Opened, timing: Timing):
+    """Close the traffic source after the last step, its busy seconds into the timing.
+
+    Returns
+    -------
+    TrafficStats or None
+        SUMO's counts and events (None without traffic).
+    """
+    frames = opened.frames
+    stats = frames.stats
+    frames.close()
+    timing.seconds["traffic"] = frames.busy_s
+    opened.frames = None
+    return stats
+
+
+def _result(inputs: RealisationInputs, run, stats, totals, timing, history, out_dir, threaded) -> RealisationResult:
+    """The realisation's result (its ``wall_s`` set by the caller, its ``files`` by the commit)."""
+    pl, sc = inputs.plan, inputs.scenario
+    n_vehicles = int(sum(np.count_nonzero(~np.isnan(r["t_enter"])) for r in run.retired))
+    return RealisationResult(
+        case=sc.case,
+        scenario=pl.name,
+        realisation=pl.realisation,
+        seed=sc.seed,
+        U=pl.mean_speed,
+        speed_limit_kmh=np.nan if pl.speed_limit_kmh is None else pl.speed_limit_kmh,
+        duration_s=sc.duration_s,
+        run_up_s=sc.solver.run_up_s,
+        dt_s=sc.solver.dt_s,
+        dt_traffic_s=sc.traffic.dt_s,
+        n_modes=inputs.model.n_modes,
+        n_vehicles=n_vehicles,
+        wall_s=0.0,
+        **_provenance(sc, inputs.model, out_dir),
+        **_traffic_counts(stats, sc.solver.run_up_s),
+        iterations_max=run.iterations_max,
+        files=None,
+        timing=timing.seconds,
+        traffic_thread=bool(threaded and pl.has_traffic),
+        mean_vehicles_in_model=totals.vehicle_steps / max(totals.steps, 1),
+        midspan=midspan_extremes(run),
+        envelope_x=run.envelope_x.copy(),
+        env_min=run.env_min.copy(),
+        env_max=run.env_max.copy(),
+        model=inputs.model,
+        history=history,
+    )
+
+
+def _provenance(sc: Scenario, model, out_dir) -> dict:
+    """The result's fields that say what produced it: the code's version and revision, the
+    modal model (stored beside the results when they are written), where the damping came
+    from, the resolved scenario and the fingerprint."""
+    from .results import fingerprint, fingerprint_parts
+
+    version = code_version()
+    parts = fingerprint_parts(sc, model, version)
+    modal_model = None
+    if out_dir is not None:
+        from .results import save_model
+
+        modal_model = save_model(out_dir, model)
+    return dict(
+        version=version,
+        git_revision=git_revision(),
+        modal_model=modal_model,
+        damping_source="model" if sc.bridge.damping_ratio is None else "scenario",
+        scenario_json=sc.model_dump_json(),
+        fingerprint=fingerprint(parts),
+        fingerprint_parts=parts,
+    )
+
+
+def _traffic_counts(stats, run_up_s: float) -> dict:
+    """SUMO's counts and its event log for the result (none without traffic), the events'
+    times moved into the recorded window."""
+    if not stats:
+        return dict(collisions=0, teleports=0, emergency_brakings=0, traffic_events=[])
+    return dict(
+        collisions=stats.collisions,
+        teleports=stats.teleports,
+        emergency_brakings=stats.emergency_brakings,
+        traffic_events=[{**e, "t": round(e["t"] - run_up_s, 9)} for e in stats.events],
+    )
+
+
+def _commit(out_dir, result: RealisationResult, opened: _Opened) -> None:
+    """Commit the run's tables, then its ``runs`` row with the manifest of what they wrote."""
+    from .integrity import run_manifest
+    from .results import open_table
+
+    r = result
+    opened.tables["traffic_events"].record(r.traffic_events)
+    for rec in opened.tables.values():
+        rec.close()
+    # the manifest of what the run wrote goes into its runs row, written last
+    r.files = run_manifest(out_dir, r.case, r.scenario, r.realisation, r.modal_model)
+    opened.runs = open_table(out_dir, "runs", r.case, r.scenario, r.realisation)
+    opened.runs.append(**r.runs_row())
+    opened.runs.close()  # last: its presence marks the run complete
+    opened.runs = opened.tables = None  # committed: nothing of it is taken back
+
+
+def _abort(opened: _Opened) -> None:
+    """The run leaves nothing: every table's partition (temporary or already renamed) is
+    removed, SUMO is closed (its run folder with it)."""
+    for rec in [opened.runs, *(opened.tables or {}).values(), *opened.extra]:
+        if rec is None:
+            continue
+        try:
+            rec.abort()
+        except Exception:
+            pass
+    if opened.frames is not None:
+        opened.frames.close()
