@@ -24,6 +24,11 @@ Recorders (:class:`Recorder`) see the run at every traffic step: the Parquet tab
 (modal, stations, vehicles, vehicle summary, envelopes), the in-memory modal history, the
 progress bar and the timing are each one; a user can pass their own.
 
+This module is the pipeline; what its steps use has a module of its own, and every name
+of those is importable from here too (``__all__``): the plan's record, the inputs and
+their builders (bridgesim.inputs), the traffic frame sources (bridgesim.traffic_sources),
+the recorders (bridgesim.recorders), the code's version (bridgesim.provenance).
+
 Example (a short wind-only realisation, in memory)::
 
     >>> from bridgesim.config import scenario_from_dict
@@ -37,12 +42,9 @@ Example (a short wind-only realisation, in memory)::
 
 from __future__ import annotations
 
-import functools
 import json
-import os
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -50,132 +52,101 @@ from . import parameters as P
 from . import static_start
 from .cache import check_locations
 from .config import Scenario, ScenarioError
-from .frames import TrafficFrame, empty_frame
-from .results import deck_grid
-from .seeds import SeedStreams, seed_streams
+from .inputs import (
+    AERO_COMPONENTS,
+    Plan,
+    RealisationInputs,
+    _default_bridge,  # noqa: F401  (importable here, as before the inputs had a module)
+    aerodynamics,
+    bridge_model,
+    build_inputs,
+    deck_traffic_setup,
+    operation_schedule,
+    road_surface,
+    solver_settings,
+    stationary_start,
+    traffic_steps,
+    vehicle_aero_setup,
+    vehicle_models,
+    wind_record,
+)
+from .provenance import code_version, git_revision
+from .recorders import (
+    EnvelopeTable,
+    IntegrationTotals,
+    ModalHistory,
+    ModalRows,
+    ProgressBar,
+    Recorder,
+    StationRows,
+    StepInfo,
+    TableRecorder,
+    Timing,
+    TrafficEvents,
+    VehicleRows,
+    VehicleSummary,
+    parquet_recorders,
+)
+from .seeds import seed_streams
+from .traffic_sources import NoTraffic, SumoTraffic, sumo_traffic, traffic_thread_wanted
+
+__all__ = [
+    # the pipeline
+    "SCENARIOS",
+    "plan",
+    "prepare_inputs",
+    "build_run",
+    "integrate",
+    "run_realisation",
+    "RealisationResult",
+    "midspan_extremes",
+    # bridgesim.inputs
+    "AERO_COMPONENTS",
+    "Plan",
+    "RealisationInputs",
+    "aerodynamics",
+    "bridge_model",
+    "build_inputs",
+    "deck_traffic_setup",
+    "operation_schedule",
+    "road_surface",
+    "solver_settings",
+    "stationary_start",
+    "traffic_steps",
+    "vehicle_aero_setup",
+    "vehicle_models",
+    "wind_record",
+    # bridgesim.recorders
+    "Recorder",
+    "StepInfo",
+    "IntegrationTotals",
+    "ModalHistory",
+    "ProgressBar",
+    "Timing",
+    "TableRecorder",
+    "ModalRows",
+    "StationRows",
+    "VehicleRows",
+    "VehicleSummary",
+    "TrafficEvents",
+    "EnvelopeTable",
+    "parquet_recorders",
+    # bridgesim.traffic_sources
+    "NoTraffic",
+    "SumoTraffic",
+    "sumo_traffic",
+    "traffic_thread_wanted",
+    # bridgesim.provenance
+    "code_version",
+    "git_revision",
+]
 
 SCENARIOS = ("W", "T", "WT")
-#: turbulence components the deck forces use: the 2-D quasi-steady section sees the
-#: along-wind u and vertical w only (the v phases are still drawn, so u and w are the
-#: same records whether v is generated or not)
-AERO_COMPONENTS = ("u", "w")
-
-
-# ---------------------------------------------------------------------------------------
-# Input builders (each maps its module's own errors to a ScenarioError naming the key)
-# ---------------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=4)
-def _default_bridge(n_modes: int, structure: str = P.BRIDGE_STRUCTURE, **support):
-    from .structure import build_cached
-
-    if structure == "deflection_theory":
-        return build_cached(n_modes=n_modes, structure=structure)  # the support keys are the cable model's
-    return build_cached(n_modes=n_modes, structure=structure, **support)
-
-
-def bridge_model(scenario: Scenario):
-    """The scenario's modal model (default Great Belt, or a modal file), damping applied.
-
-    The damping is the model's own (the built-in model is built with
-    ``parameters.STRUCTURAL_DAMPING``; a modal file gives each mode's ``zeta``) unless the
-    scenario sets ``bridge.damping_ratio``, which then applies to every mode.
-
-    Returns
-    -------
-    ModalModel
-    """
-    from dataclasses import replace
-
-    from . import modal
-
-    b = scenario.bridge
-    if b.modal_file:
-        try:
-            model = modal.load(b.modal_file, renormalise=b.renormalise)
-        except modal.ModalModelError as err:
-            raise ScenarioError(f"bridge.modal_file: {err}") from None
-        model = model.subset(min(b.n_modes, model.n_modes))
-    else:
-        model = _default_bridge(
-            b.n_modes,
-            b.structure,
-            pylon_vertical_bearing=b.pylon_vertical_bearing,
-            longitudinal_buffers=b.longitudinal_buffers,
-        )
-    if b.damping_ratio is not None:  # set in the scenario: over the model's own
-        model = replace(model, zeta=np.full(model.n_modes, b.damping_ratio))
-    return model
-
-
-def vehicle_models(scenario: Scenario) -> list:
-    """The five classes' vehicle models with the scenario's overrides, in class-index order."""
-    from .vehicles import VehicleError, build
-
-    try:
-        return [build(name, scenario.vehicles.parameters(name)) for name in P.VEHICLE_CLASSES]
-    except VehicleError as err:
-        raise ScenarioError(f"vehicles: {err}") from None
-
-
-def aerodynamics(scenario: Scenario):
-    """The deck's aerodynamics: the default Great Belt coefficients or a coefficient file."""
-    from .aero import AeroCoefficients, AeroError, AeroParameters, DeckAerodynamics, greatbelt_linear
-
-    a = scenario.aero
-    try:
-        table = (
-            AeroCoefficients.from_file(
-                a.coefficients_file, a.width_m, a.drag_reference_m, a.lift_reference_m, a.moment_reference_m
-            )
-            if a.coefficients_file
-            else greatbelt_linear(width_m=a.width_m)
-        )
-    except AeroError as err:
-        raise ScenarioError(f"aero.coefficients_file: {err}") from None
-    params = AeroParameters(
-        air_density=a.air_density,
-        width_m=a.width_m,
-        reference_offsets=tuple(a.reference_offsets),
-        static_angle_rad=np.radians(a.static_angle_deg),
-    )
-    return DeckAerodynamics(table, params, linearised=a.linearised)
 
 
 # ---------------------------------------------------------------------------------------
 # 0. plan: everything checked before work starts
 # ---------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Plan:
-    """What one (scenario, W/T/WT, realisation) will run, checked before any work.
-
-    Attributes
-    ----------
-    scenario : Scenario
-    name : str
-        W, T or WT.
-    realisation : int
-    mean_speed : float
-        The realisation's mean wind speed U [m/s] (drawn even for T: it sets the limit).
-    speed_limit_kmh : float or None
-        The deck's speed limit from the wind rule [km/h] (None for W).
-    has_wind, has_traffic : bool
-        Whether the deck's aerodynamics and SUMO's traffic act.
-    streams : SeedStreams
-    model : ModalModel
-        The bridge model, damping applied (loaded once, for the check and the run).
-    """
-
-    scenario: Scenario
-    name: str
-    realisation: int
-    mean_speed: float
-    speed_limit_kmh: float | None
-    has_wind: bool
-    has_traffic: bool
-    streams: SeedStreams
-    model: object
-
-
 def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
     """Validate a run before any work: scenario name, closure, time step, inputs, caches,
     and the memory it needs (bridgesim.memory).
@@ -239,216 +210,9 @@ def _check_time_step(scenario: Scenario, dynamic: bool) -> None:
 # ---------------------------------------------------------------------------------------
 # 1. inputs
 # ---------------------------------------------------------------------------------------
-@dataclass
-class RealisationInputs:
-    """Everything a realisation needs except the traffic frames: no SUMO, no disk.
-
-    Attributes
-    ----------
-    plan : Plan
-    model : ModalModel
-        The bridge, damping applied.
-    wind : WindField or None
-        Turbulence at the wind points, covering run-up and duration (W and WT).
-    wind_t0 : float
-        Structural time [s] of the wind record's first sample (the start of the run-up).
-    aero : DeckAerodynamics or None
-    road : RoadSurface
-        The road under the wheels (flat when roughness is off or there is no traffic).
-    vehicle_models : list of VehicleModel
-        Indexed by class (empty without traffic).
-    settings : SolverSettings
-    envelope_x, station_x : ndarray
-        Envelope grid and output stations [m].
-    timing : dict
-        Seconds spent building the wind and the road.
-    vehicle_aero : VehicleAeroSetup or None
-        The vehicles' aerodynamic coefficients (``mechanisms.vehicle_aerodynamics``).
-    start_state : (ndarray, ndarray) or None
-        The modal state (dq, dq') the bridge starts with beyond its static equilibrium
-        (``solver.start = "stationary"`` with wind), else None.
-    deck_traffic : TrafficDeckAero or None
-        The deck's coefficient increments with traffic on it
-        (``mechanisms.traffic_deck_aerodynamics``, with wind and traffic), else None.
-    operation : (list of Decision, set of int) or None
-        The wind-responsive operation's decisions and the classes banned from the start
-        (``operation.wind_responsive`` with traffic), else None.
-    """
-
-    plan: Plan
-    model: object
-    wind: object | None
-    wind_t0: float
-    aero: object | None
-    road: object
-    vehicle_models: list
-    settings: object
-    envelope_x: np.ndarray
-    station_x: np.ndarray
-    timing: dict = field(default_factory=dict)
-    vehicle_aero: object | None = None
-    start_state: tuple | None = None
-    deck_traffic: object | None = None
-    operation: tuple | None = None
-
-    @property
-    def scenario(self) -> Scenario:
-        return self.plan.scenario
-
-    @property
-    def streams(self) -> SeedStreams:
-        return self.plan.streams
-
-    @property
-    def output_every(self) -> int:
-        """Traffic steps between rows of the modal and stations tables."""
-        sc = self.scenario
-        return int(round(sc.output.dt_s / sc.traffic.dt_s))
-
-    @property
-    def vehicle_output_every(self) -> int:
-        """Traffic steps between rows of the vehicles table."""
-        sc = self.scenario
-        return int(round(sc.output.vehicle_dt_s / sc.traffic.dt_s))
-
-    @property
-    def n_steps(self) -> int:
-        """Traffic steps of run-up plus recorded duration."""
-        return traffic_steps(self.scenario)
-
-    @property
-    def n_run_up_steps(self) -> int:
-        sc = self.scenario
-        return int(round(sc.solver.run_up_s / sc.traffic.dt_s))
-
-
-def solver_settings(scenario: Scenario, has_wind: bool, has_traffic: bool = True):
-    """The SolverSettings of a scenario's run (aerodynamics on when the wind acts; the
-    vehicles' aerodynamics when the mechanism is on and there are vehicles)."""
-    from .coupling import AeroMode, SolverSettings
-
-    s = scenario.solver
-    return SolverSettings(
-        dt=s.dt_s,
-        tolerance=s.tolerance,
-        max_iterations=s.max_iterations,
-        aero_mode=AeroMode.FULL if has_wind else AeroMode.OFF,
-        linearised_aero=scenario.aero.linearised,
-        moving_force=s.vehicle_model == "moving_force",
-        min_steps_per_period=s.min_steps_per_period,
-        unilateral_contact=scenario.mechanisms.unilateral_tyre_contact,
-        vehicle_aero=scenario.mechanisms.vehicle_aerodynamics and has_traffic,
-    )
-
-
-def deck_traffic_setup(scenario: Scenario):
-    """The deck's coefficient increments with traffic on it, or None when the mechanism is off."""
-    if not scenario.mechanisms.traffic_deck_aerodynamics:
-        return None
-    from .traffic_aero import TrafficDeckAero
-
-    return TrafficDeckAero.from_scenario(scenario)
-
-
-def vehicle_aero_setup(scenario: Scenario):
-    """The vehicles' aerodynamic coefficients and constants of a scenario, or None when off."""
-    if not scenario.mechanisms.vehicle_aerodynamics:
-        return None
-    from .vehicle_aero import VehicleAeroSetup
-
-    return VehicleAeroSetup.default(
-        scenario.vehicles.aero_coefficients_file,
-        rho=scenario.aero.air_density,
-        mu=P.FRICTION_COEFFICIENTS[scenario.vehicles.road_surface],
-        road_height=scenario.bridge.road_above_shear_centre_m,
-    )
-
-
-def wind_record(pl: Plan):
-    """The turbulence record of a realisation: u and w (and v with the vehicles'
-    aerodynamics) at the wind points over run-up and duration.
-
-    Returns
-    -------
-    WindField or SegmentedWind
-        The whole record, or with ``turbulence.segment_s > 0`` the record generated segment
-        by segment as the run asks for it (bridgesim.turbulence.SegmentedWind).
-    """
-    from .turbulence import SegmentedWind, generate, window_margin
-
-    sc = pl.scenario
-    tb = sc.turbulence
-    total = sc.solver.run_up_s + sc.duration_s
-    x_wind = np.linspace(0.0, P.DECK_LENGTH_M, tb.n_points)
-    n_wind = int(np.ceil(total / tb.dt_s)) + 2
-    n_wind += n_wind % 2
-    components = AERO_COMPONENTS + (("v",) if sc.mechanisms.vehicle_aerodynamics else ())
-    if tb.segment_s > 0:
-        return SegmentedWind(
-            x_wind,
-            pl.mean_speed,
-            n_wind,
-            tb.dt_s,
-            functools.partial(pl.streams.rng, "turbulence"),  # a fresh stream each pass; picklable
-            tb.segment_samples,
-            tb.overlap_samples,
-            margin=window_margin(sc.traffic.dt_s, tb.dt_s),
-            params=tb.parameters(),
-            method=tb.method,
-            components=components,
-        )
-    return generate(
-        x_wind,
-        pl.mean_speed,
-        n_wind * tb.dt_s,
-        tb.dt_s,
-        pl.streams.rng("turbulence"),
-        tb.parameters(),
-        method=tb.method,
-        components=components,
-    )
-
-
-def stationary_start(pl: Plan, aero):
-    """The bridge's starting motion: a modal state drawn from the stationary buffeting
-    response (linearised forces, the realisation's mean wind and turbulence; frequency
-    domain, bridgesim.buffeting) with the realisation's ``start`` stream. Its covariance
-    is integrated on a coarser frequency grid than the user-facing solver's and on at most
-    ``buffeting.START_MAX_WIND_POINTS`` wind points, which keeps it near a second a
-    realisation (both choices argued there)."""
-    from .buffeting import START_MAX_WIND_POINTS, BuffetingError, modal_covariance, stationary_state
-
-    sc = pl.scenario
-    n = min(sc.turbulence.n_points, START_MAX_WIND_POINTS)
-    try:
-        result = modal_covariance(pl.model, pl.mean_speed, sc.turbulence.parameters(), aero, n)
-    except BuffetingError as err:
-        raise ScenarioError(f'solver.start = "stationary": {err}') from None
-    return stationary_state(result, pl.streams.rng("start"))
-
-
-def road_surface(pl: Plan):
-    """The road under the wheels: ISO 8608 profiles with traffic and roughness, else flat."""
-    from .roughness import RoadSurface, default_track_lines, generate
-
-    sc = pl.scenario
-    margin = sc.traffic.entry_margin_m + 30.0
-    if pl.has_traffic and sc.road.enabled:
-        return generate(
-            -margin,
-            P.DECK_LENGTH_M + margin,
-            pl.streams.rng("road"),
-            sc.road.road_class,
-            default_track_lines(),
-            sc.road.dx_m,
-            tuple(sc.road.band_cycles_per_m),
-            contact_length_m=sc.road.contact_length_m,
-        )
-    return RoadSurface.flat(-margin, P.DECK_LENGTH_M + margin)
-
-
 def prepare_inputs(scenario: Scenario, name: str, realisation: int) -> RealisationInputs:
-    """Plan a realisation and build its inputs (step 1).
+    """Plan a realisation and build its inputs (step 1): :func:`plan`, then
+    :func:`bridgesim.inputs.build_inputs`.
 
     Parameters
     ----------
@@ -461,33 +225,7 @@ def prepare_inputs(scenario: Scenario, name: str, realisation: int) -> Realisati
     -------
     RealisationInputs
     """
-    pl = plan(scenario, name, realisation)
-    sc = scenario
-    t0 = time.perf_counter()
-    wind = wind_record(pl) if pl.has_wind else None
-    aero = aerodynamics(sc) if pl.has_wind else None
-    t1 = time.perf_counter()
-    road = road_surface(pl)
-    t2 = time.perf_counter()
-    start = stationary_start(pl, aero) if pl.has_wind and sc.solver.start == "stationary" else None
-    t3 = time.perf_counter()
-    return RealisationInputs(
-        plan=pl,
-        model=pl.model,
-        wind=wind,
-        wind_t0=-sc.solver.run_up_s,
-        aero=aero,
-        road=road,
-        vehicle_models=vehicle_models(sc) if pl.has_traffic else [],
-        settings=solver_settings(sc, pl.has_wind, pl.has_traffic),
-        envelope_x=deck_grid(sc.output.envelope_spacing_m),
-        station_x=deck_grid(sc.output.station_spacing_m),
-        timing={"wind": t1 - t0, "road": t2 - t1, **({"start": t3 - t2} if start is not None else {})},
-        vehicle_aero=vehicle_aero_setup(sc) if pl.has_traffic else None,
-        start_state=start,
-        deck_traffic=deck_traffic_setup(sc) if pl.has_traffic and pl.has_wind else None,
-        operation=operation_schedule(pl, wind),
-    )
+    return build_inputs(plan(scenario, name, realisation))
 
 
 # ---------------------------------------------------------------------------------------
@@ -533,184 +271,8 @@ def build_run(inputs: RealisationInputs, n_vehicle_ids: int = 1):
 
 
 # ---------------------------------------------------------------------------------------
-# traffic frames
-# ---------------------------------------------------------------------------------------
-class NoTraffic:
-    """Frames without vehicles, one per traffic step (scenario W)."""
-
-    busy_s = 0.0
-    stats = None
-
-    def __init__(self, dt_traffic: float):
-        self.dt = float(dt_traffic)
-
-    def first(self) -> TrafficFrame:
-        return empty_frame(0.0)
-
-    def next(self, k: int) -> TrafficFrame:
-        return empty_frame(k * self.dt)
-
-    def prefetch(self) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
-class SumoTraffic:
-    """Frames from a libsumo session, stepped in a thread of its own or in line.
-
-    ``prefetch`` begins the next SUMO step (in its thread) while the solver integrates the
-    current one; ``next`` collects it. Same frames either way.
-    """
-
-    def __init__(self, session, threaded: bool):
-        from .traffic import SteppedAhead
-
-        self.session = session
-        self.stepper = SteppedAhead(session, threaded)
-        self.stepper.start()
-
-    @property
-    def busy_s(self) -> float:
-        return self.stepper.busy_s
-
-    @property
-    def stats(self):
-        return self.session.stats
-
-    def first(self) -> TrafficFrame:
-        return self.stepper.frame()
-
-    def next(self, k: int) -> TrafficFrame:
-        return self.stepper.next_frame()
-
-    def prefetch(self) -> None:
-        self.stepper.request_step()
-
-    def close(self) -> None:
-        self.stepper.close()
-
-
-def traffic_thread_wanted(setting: str, concurrent_runs: int = 1) -> bool:
-    """Whether SUMO gets a thread of its own (``solver.traffic_thread``).
-
-    ``auto``: yes when the process may use at least two cores per concurrent run; a study
-    with a worker per core gains nothing from it (the cores are already busy).
-    """
-    if setting != "auto":
-        return setting == "on"
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    return cores >= 2 * max(int(concurrent_runs), 1)
-
-
-def sumo_traffic(inputs: RealisationInputs, threaded: bool) -> SumoTraffic:
-    """Start the realisation's SUMO session (its warm-up runs in the thread when threaded).
-
-    The session is :func:`bridgesim.traffic.session_for`, the one every entry point uses:
-    the same demand, ids, departure times and SUMO seed as ``bridgesim traffic``.
-    """
-    from .traffic import session_for
-
-    pl = inputs.plan
-    decisions, banned = inputs.operation or ((), ())
-    session = session_for(
-        pl.scenario, pl.speed_limit_kmh, pl.streams, read_accel=False, operation=decisions, banned_at_start=banned
-    )
-    return SumoTraffic(session, threaded)
-
-
-def traffic_steps(scenario: Scenario) -> int:
-    """Traffic steps of a run: run-up plus recorded duration."""
-    return int(round((scenario.solver.run_up_s + scenario.duration_s) / scenario.traffic.dt_s))
-
-
-def operation_schedule(pl: Plan, wind=None):
-    """The wind-responsive operation's decisions for a realisation with traffic, and the
-    classes banned from the start, or None when the operation is off.
-
-    The anemometer reads U + u at the wind point nearest ``operation.anemometer_x_m`` of the
-    realisation's own turbulence record (``wind``, or drawn here for a T run: the same
-    record as its WT run's, so both carry out the same decisions).
-    """
-    sc = pl.scenario
-    op = sc.operation
-    if not (op.wind_responsive and pl.has_traffic):
-        return None
-    from .operation import initial_bans, schedule
-
-    record = wind if wind is not None else wind_record(pl)
-    k = int(np.argmin(np.abs(record.x - op.anemometer_x_m)))
-    # a segmented record is read once more here, point k only (the run draws it again)
-    speed = pl.mean_speed + record.point_record("u", k)
-    t_record = np.arange(speed.size) * record.dt  # the record starts with the run-up: session time 0
-    step_times = np.arange(traffic_steps(sc)) * sc.traffic.dt_s
-    rules = [(r.lower_ms, r.upper_ms, r.limit_kmh) for r in sc.wind.speed_rules]
-    bans = [(P.VEHICLE_CLASSES.index(b.vclass), b.above_ms) for b in op.bans]
-    decisions = schedule(
-        t_record,
-        speed,
-        step_times,
-        rules,
-        sc.wind.closure_speed_ms,
-        bans,
-        op.mean_window_s,
-        op.gust_window_s,
-        prefill=pl.mean_speed,
-        hold_s=op.hold_s,
-    )
-    return decisions, initial_bans(bans, pl.mean_speed)
-
-
-# ---------------------------------------------------------------------------------------
 # 3. integration with recorders
 # ---------------------------------------------------------------------------------------
-@dataclass
-class StepInfo:
-    """What one traffic step was: its index, recorded time and the seconds it took."""
-
-    k: int  # traffic step, 1..n_steps (0: the start state)
-    t: float | None  # time in the recorded window [s] (None during run-up)
-    k_rec: int | None  # step index in the recorded window (None during run-up)
-    wait_s: float = 0.0  # waiting for the traffic frame
-    sync_s: float = 0.0  # vehicles entering and leaving
-    solve_s: float = 0.0  # the compiled step
-
-
-@dataclass
-class IntegrationTotals:
-    steps: int = 0
-    vehicle_steps: int = 0  # sum over steps of the vehicles in the model
-    wait_s: float = 0.0
-    sync_s: float = 0.0
-    solve_s: float = 0.0
-    record_s: float = 0.0  # in the recorders
-
-
-class Recorder:
-    """Something that watches a run step by step. Every hook is optional.
-
-    ``start(run, n_steps)`` once after the static start; ``frame(run, k)`` when traffic
-    frame k has arrived, while SUMO is idle (draw on the terminal here); ``step(run,
-    info)`` after every traffic step, and once with ``k = 0`` for the start state when
-    there is no run-up; ``window(run)`` when the recorded window begins (after the
-    run-up; the run's records were just reset); ``finish(run, totals)`` after the last
-    step (vehicles retired); ``close()`` to commit what was recorded; ``abort()`` on
-    failure (nothing half-written may remain).
-    """
-
-    def start(self, run, n_steps: int) -> None: ...
-    def frame(self, run, k: int) -> None: ...
-    def window(self, run) -> None: ...
-    def step(self, run, info: StepInfo) -> None: ...
-    def finish(self, run, totals: IntegrationTotals) -> None: ...
-    def close(self) -> None: ...
-    def abort(self) -> None: ...
-
-
 def integrate(run, frames, inputs: RealisationInputs, recorders=()) -> IntegrationTotals:
     """Static start on the first frame, then every traffic step with the recorders (step 3).
 
@@ -730,35 +292,9 @@ def integrate(run, frames, inputs: RealisationInputs, recorders=()) -> Integrati
     n_steps, n_run_up = inputs.n_steps, inputs.n_run_up_steps
     dt_traffic = inputs.scenario.traffic.dt_s
     totals = IntegrationTotals()
-    t1 = time.perf_counter()
-    prev = frames.first()
-    totals.wait_s += time.perf_counter() - t1
-    frames.prefetch()
-    static_start.initialise(run, prev)
-    if inputs.start_state is not None:  # solver.start = "stationary"
-        static_start.add_stationary_motion(run, *inputs.start_state)
-    for rec in recorders:
-        rec.start(run, n_steps)
-    if n_run_up == 0:
-        run.reset_records()
-        for rec in recorders:
-            rec.window(run)
-            rec.step(run, StepInfo(k=0, t=0.0, k_rec=0))
+    prev = _start(run, frames, inputs, recorders, totals)
     for k in range(1, n_steps + 1):
-        # With the traffic thread, SUMO computes frame k + 1 while the kernel integrates
-        # step k; the recorders' frame hook runs while that thread is idle (SUMO's step
-        # briefly points stderr at the run's console log, which would swallow output).
-        t1 = time.perf_counter()
-        nxt = frames.next(k)
-        t2 = time.perf_counter()
-        for rec in recorders:
-            rec.frame(run, k)
-        run.sync(prev, nxt)
-        t3 = time.perf_counter()
-        if k < n_steps:
-            frames.prefetch()
-        run.advance()
-        t4 = time.perf_counter()
+        nxt, seconds, solved = _advance(run, frames, recorders, prev, k, last=k == n_steps)
         totals.vehicle_steps += run.fleet.n_active()
         if k == n_run_up:
             run.reset_records()
@@ -769,16 +305,9 @@ def integrate(run, frames, inputs: RealisationInputs, recorders=()) -> Integrati
             k=k,
             t=k_rec * dt_traffic if k_rec >= 0 else None,
             k_rec=k_rec if k_rec >= 0 else None,
-            wait_s=t2 - t1,
-            sync_s=t3 - t2,
-            solve_s=t4 - t3,
+            **seconds,
         )
-        for rec in recorders:
-            rec.step(run, info)
-        totals.wait_s += info.wait_s
-        totals.sync_s += info.sync_s
-        totals.solve_s += info.solve_s
-        totals.record_s += time.perf_counter() - t4
+        _record(run, recorders, totals, info, solved)
         prev = nxt
     totals.steps = n_steps
     run.retire_all()
@@ -787,295 +316,70 @@ def integrate(run, frames, inputs: RealisationInputs, recorders=()) -> Integrati
     return totals
 
 
-class ProgressBar(Recorder):
-    """A bar over the traffic steps (drawn while SUMO is idle), :func:`bridgesim.progress.step_bar`:
-    no rate or ETA until the first step (which compiles the kernels on a new machine) is
-    done; in a study's pool worker it reports to the study's bars in the main process."""
+def _start(run, frames, inputs: RealisationInputs, recorders, totals: IntegrationTotals):
+    """The static start on the first frame (SUMO steps on to the next meanwhile), the
+    recorders' start and, without a run-up, the recorded window opened on the start state.
 
-    def __init__(self, description: str):
-        self.description = description
-        self.bar = None
-
-    def start(self, run, n_steps):
-        from .progress import step_bar
-
-        self.bar = step_bar(n_steps, self.description)
-
-    def frame(self, run, k):
-        self.bar.update(1)
-
-    def finish(self, run, totals):
-        self.close()
-
-    def close(self, done: bool = True):
-        if self.bar is not None:
-            self.bar.close(done)
-            self.bar = None
-
-    def abort(self):
-        self.close(done=False)
+    Returns
+    -------
+    TrafficFrame
+        The first frame.
+    """
+    t1 = time.perf_counter()
+    prev = frames.first()
+    totals.wait_s += time.perf_counter() - t1
+    frames.prefetch()
+    static_start.initialise(run, prev)
+    if inputs.start_state is not None:  # solver.start = "stationary"
+        static_start.add_stationary_motion(run, *inputs.start_state)
+    for rec in recorders:
+        rec.start(run, inputs.n_steps)
+    if inputs.n_run_up_steps == 0:
+        run.reset_records()
+        for rec in recorders:
+            rec.window(run)
+            rec.step(run, StepInfo(k=0, t=0.0, k_rec=0))
+    return prev
 
 
-class Timing(Recorder):
-    """Seconds per part of the realisation (the ``timing_json`` of the runs table)."""
+def _advance(run, frames, recorders, prev, k: int, last: bool):
+    """Traffic step k: frame k in, the vehicles synchronised to it, the kernel's step.
 
-    def __init__(self, wall0: float, prepared: dict):
-        self.wall0 = wall0
-        # with the traffic thread, ``traffic`` is SUMO's own time (it overlaps the set-up
-        # and the solve) and ``traffic_wait`` the time the solver waited for a frame
-        self.seconds = dict(
-            setup=0.0,
-            wind=prepared.get("wind", 0.0),
-            road=prepared.get("road", 0.0),
-            start=prepared.get("start", 0.0),
-            traffic=0.0,
-            traffic_wait=0.0,
-            sync=0.0,
-            solve=0.0,
-            output=0.0,
-        )
-
-    def start(self, run, n_steps):
-        self.seconds["setup"] = time.perf_counter() - self.wall0  # wall time before the first step
-
-    def finish(self, run, totals):
-        s = self.seconds
-        s["traffic_wait"], s["sync"], s["solve"], s["output"] = (
-            totals.wait_s,
-            totals.sync_s,
-            totals.solve_s,
-            totals.record_s,
-        )
+    Returns
+    -------
+    nxt : TrafficFrame
+        Frame k.
+    seconds : dict
+        ``wait_s``, ``sync_s``, ``solve_s`` of the step (StepInfo's).
+    solved : float
+        ``time.perf_counter()`` when the kernel's step ended (the recorders' time from there).
+    """
+    # With the traffic thread, SUMO computes frame k + 1 while the kernel integrates
+    # step k; the recorders' frame hook runs while that thread is idle (SUMO's step
+    # briefly points stderr at the run's console log, which would swallow output).
+    t1 = time.perf_counter()
+    nxt = frames.next(k)
+    t2 = time.perf_counter()
+    for rec in recorders:
+        rec.frame(run, k)
+    run.sync(prev, nxt)
+    t3 = time.perf_counter()
+    if not last:
+        frames.prefetch()
+    run.advance()
+    t4 = time.perf_counter()
+    return nxt, dict(wait_s=t2 - t1, sync_s=t3 - t2, solve_s=t4 - t3), t4
 
 
-class ModalHistory(Recorder):
-    """The modal state at every output step, in memory (``t`` [s], ``q`` per mode)."""
-
-    def __init__(self, every: int = 1):
-        self.every = int(every)
-        self.t, self.q, self.qdd = [], [], []
-
-    def step(self, run, info):
-        if info.k_rec is not None and info.k_rec % self.every == 0:
-            self.t.append(info.t)
-            self.q.append(run.q.copy())
-            self.qdd.append(run.qdd.copy())
-
-    def arrays(self):
-        return np.array(self.t), np.array(self.q), np.array(self.qdd)
-
-
-# ---------------------------------------------------------------------------------------
-# Parquet recorders
-# ---------------------------------------------------------------------------------------
-class TableRecorder(Recorder):
-    """A recorder that writes one Parquet partition: committed by close, removed by abort."""
-
-    def __init__(self, writer):
-        self.writer = writer
-
-    def close(self):
-        self.writer.close()
-
-    def abort(self):
-        self.writer.abort()
-
-
-class ModalRows(TableRecorder):
-    """The ``modal`` table: t, q, qd, qdd of every mode at the output interval. Rows are
-    buffered as one block and handed to the writer a thousand at a time (one append per
-    row of ~90 columns would cost more than the solver's output step)."""
-
-    def __init__(self, writer, every: int, block: int = 1000):
-        self.writer, self.every, self.block = writer, every, block
-        self.names = list(writer.columns)
-        self.rows = []
-
-    def step(self, run, info):
-        if info.k_rec is not None and info.k_rec % self.every == 0:
-            self.rows.append(np.concatenate(([info.t], run.q, run.qd, run.qdd)))
-            if len(self.rows) >= self.block:
-                self._flush()
-
-    def _flush(self):
-        if self.rows:
-            m = np.array(self.rows)
-            self.writer.append(**{name: m[:, k] for k, name in enumerate(self.names)})
-            self.rows = []
-
-    def finish(self, run, totals):
-        self._flush()
-
-
-class StationRows(TableRecorder):
-    """The ``stations`` table: h, p, alpha and their accelerations at every output station,
-    buffered as blocks of steps (one table append per step cost more than the rows)."""
-
-    def __init__(self, writer, run, every: int, block: int = 1000):
-        self.writer, self.every, self.block = writer, every, block
-        self.x = run.station_x
-        self.shapes = np.vstack(run.station_shapes)  # (3 stations, modes): h, p, alpha rows
-        self.t = np.empty(block)
-        self.values = np.empty((block, 2, self.shapes.shape[0]))  # displacement, acceleration
-        self.n = 0
-
-    def step(self, run, info):
-        if info.k_rec is None or info.k_rec % self.every:
-            return
-        self.t[self.n] = info.t
-        self.values[self.n] = (self.shapes @ np.stack((run.q, run.qdd), axis=1)).T
-        self.n += 1
-        if self.n == self.block:
-            self._flush()
-
-    def _flush(self):
-        if self.n == 0:
-            return
-        ns, n = self.x.size, self.n
-        v = self.values[:n].reshape(n, 2, 3, ns)
-        cols = {
-            name: v[:, kind, comp].ravel()
-            for kind, suffix in ((0, ""), (1, "_acc"))
-            for comp, name in ((0, "h" + suffix), (1, "p" + suffix), (2, "alpha" + suffix))
-        }
-        self.writer.append(t=np.repeat(self.t[:n], ns), x=np.tile(self.x, n), **cols)
-        self.n = 0
-
-    def finish(self, run, totals):
-        self._flush()
-
-
-class VehicleRows(TableRecorder):
-    """The ``vehicles`` table: every vehicle on the deck at the vehicle output interval
-    (``enabled`` False, ``output.vehicles = false``: the table is written empty)."""
-
-    def __init__(self, writer, every: int, enabled: bool = True):
-        self.writer, self.every, self.enabled = writer, every, enabled
-
-    def step(self, run, info):
-        if not self.enabled or info.k_rec is None or info.k_rec % self.every:
-            return
-        from .kernel import NWHEEL_MAX
-
-        f = run.fleet
-        slots = np.flatnonzero(f.active & f.on_deck)
-        if slots.size:
-            forces = np.where(np.arange(NWHEEL_MAX)[None, :] < f.nw[slots, None], f.fc_last[slots], np.nan)
-            cols = {f"f_{w + 1:02d}": forces[:, w] for w in range(NWHEEL_MAX)}
-            left, right = forces[:, 0::2], forces[:, 1::2]
-            with np.errstate(invalid="ignore", divide="ignore"):
-                ltr = np.nanmax(np.abs(left - right) / (left + right), axis=1)
-            side, v_rel, yaw, mu = run.vehicle_wind()
-            total = np.nansum(forces, axis=1)
-            names = np.array(P.VEHICLE_CLASSES, dtype=object)[f.vclass[slots]]
-            self.writer.append(
-                t=info.t,
-                vehicle_id=f.id[slots],
-                **{"class": names},
-                lane=f.lane[slots],
-                x=f.x1[slots],
-                speed=np.abs(f.v1[slots]),
-                acc_bounce=f.ua[slots, 0],
-                acc_pitch=f.ua[slots, 1],
-                acc_roll=f.ua[slots, 2],
-                ltr=ltr,
-                side_slip_index=np.abs(side[slots]) / (mu * total),
-                relative_wind=v_rel[slots],
-                yaw_deg=np.degrees(yaw[slots]),
-                **cols,
-            )
-
-
-class VehicleSummary(TableRecorder):
-    """The ``vehicle_summary`` and ``wheel_summary`` tables: one row per vehicle that was
-    on the deck in the window, with every per-vehicle record
-    (bridgesim.kernel.VEHICLE_RECORDS) and its wheels' dynamic load coefficients and
-    lift-offs; one row per wheel station of those vehicles
-    (bridgesim.wheel_loads.crossing_tables)."""
-
-    def __init__(self, writer, wheel_writer=None):
-        self.writer, self.wheel_writer = writer, wheel_writer
-
-    def finish(self, run, totals):
-        from .wheel_loads import crossing_tables
-
-        vehicles, wheels = crossing_tables(run.retired, run.settings.dt)
-        if vehicles:
-            self.writer.append(**vehicles)
-            if self.wheel_writer is not None:
-                self.wheel_writer.append(**wheels)
-
-    def close(self):
-        try:
-            self.writer.close()
-        finally:  # the wheel table is committed with the vehicle table, or removed with the run
-            if self.wheel_writer is not None:
-                self.wheel_writer.close()
-
-    def abort(self):
-        try:
-            self.writer.abort()
-        finally:
-            if self.wheel_writer is not None:
-                self.wheel_writer.abort()
-
-
-class TrafficEvents(TableRecorder):
-    """The ``traffic_events`` table: incidents, lane closures and the operation's decisions,
-    one row each, with the time and the anemometer's reading (written when the run's
-    result is known: the events are the traffic session's log)."""
-
-    def record(self, events: list) -> None:
-        if not events:
-            return
-        # an event without a value in a column: NaN, -1 or "" by the column's type
-        missing = {"float64": np.nan, "string": ""}
-        self.writer.append(
-            **{
-                name: [missing.get(dtype, -1) if e.get(name) is None else e[name] for e in events]
-                for name, dtype in self.writer.columns.items()
-            }
-        )
-
-
-class EnvelopeTable(TableRecorder):
-    """The ``envelopes`` table: the run envelopes (every structural step) of h, p, alpha."""
-
-    def __init__(self, writer):
-        self.writer = writer
-
-    def finish(self, run, totals):
-        self.writer.append(
-            x=run.envelope_x,
-            h_min=run.env_min[0],
-            h_max=run.env_max[0],
-            p_min=run.env_min[1],
-            p_max=run.env_max[1],
-            alpha_min=run.env_min[2],
-            alpha_max=run.env_max[2],
-        )
-
-
-def parquet_recorders(out_dir, inputs: RealisationInputs, run) -> dict:
-    """The Parquet tables of a realisation as recorders, keyed by table name (``runs`` aside)."""
-    from .results import open_table
-
-    pl, sc = inputs.plan, inputs.scenario
-
-    def table(name, **kw):
-        return open_table(out_dir, name, sc.case, pl.name, pl.realisation, **kw)
-
-    return {
-        "modal": ModalRows(
-            table("modal", n_modes=inputs.model.n_modes, metadata={"bridgesim.modes": inputs.model.table()}),
-            every=inputs.output_every,
-        ),
-        "stations": StationRows(table("stations"), run, every=inputs.output_every),
-        "envelopes": EnvelopeTable(table("envelopes")),
-        "vehicles": VehicleRows(table("vehicles"), every=inputs.vehicle_output_every, enabled=sc.output.vehicles),
-        "vehicle_summary": VehicleSummary(table("vehicle_summary"), table("wheel_summary")),
-        "traffic_events": TrafficEvents(table("traffic_events")),
-    }
+def _record(run, recorders, totals: IntegrationTotals, info: StepInfo, solved: float) -> None:
+    """The recorders' step hook, and the step's seconds added to the totals (the recorders'
+    counted from ``solved``, the end of the kernel's step)."""
+    for rec in recorders:
+        rec.step(run, info)
+    totals.wait_s += info.wait_s
+    totals.sync_s += info.sync_s
+    totals.solve_s += info.solve_s
+    totals.record_s += time.perf_counter() - solved
 
 
 # ---------------------------------------------------------------------------------------
@@ -1188,38 +492,6 @@ def midspan_extremes(run) -> dict:
     }
 
 
-def code_version() -> str:
-    """The version of the code that runs (from git in a checkout, else the installed one)."""
-    try:
-        from ._version import version
-
-        return version()
-    except ImportError:
-        from importlib.metadata import PackageNotFoundError, version
-
-        try:
-            return version("bridgesim")
-        except PackageNotFoundError:
-            return "unknown"
-
-
-def git_revision() -> str:
-    """Short git revision of the package's checkout, or "unknown"."""
-    import subprocess
-
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).parent,
-            timeout=5,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def run_realisation(
     scenario: Scenario,
     name: str,
@@ -1271,110 +543,176 @@ def run_realisation(
 
 
 def _run(scenario, name, realisation, out_dir, extra, progress, threaded) -> RealisationResult:
+    """Steps 1-4 of ``run_realisation``: with ``out_dir`` the tables are committed, the
+    ``runs`` row last; on failure nothing of the run is left (:func:`_abort`)."""
     wall0 = time.perf_counter()
     inputs = prepare_inputs(scenario, name, realisation)
-    pl, sc = inputs.plan, scenario
-    frames = tables = runs = None
+    opened = _Opened(extra=extra)
     try:
         if out_dir is not None:
             from .results import remove_run
 
             # a run redone is not complete until it is written again, and none of its old
             # tables may be left beside a failed redo
-            remove_run(out_dir, sc.case, name, realisation)
-        if pl.has_traffic:
-            # with the thread, SUMO's warm-up runs while the run is set up; the wind came
-            # first because its many small numpy calls would wait on libsumo's lock
-            frames = sumo_traffic(inputs, threaded)
-            n_ids = frames.session.n_vehicle_ids
-        else:
-            frames, n_ids = NoTraffic(sc.traffic.dt_s), 1
+            remove_run(out_dir, scenario.case, name, realisation)
+        n_ids = _open_traffic(opened, inputs, threaded)
         run = build_run(inputs, n_ids)
         timing = Timing(wall0, inputs.timing)
-        tables = parquet_recorders(out_dir, inputs, run) if out_dir is not None else {}
+        opened.tables = parquet_recorders(out_dir, inputs, run) if out_dir is not None else {}
         history = ModalHistory(every=inputs.output_every) if out_dir is None else None
-        recorders = list(tables.values()) + ([history] if history else []) + [timing] + extra
+        recorders = list(opened.tables.values()) + ([history] if history else []) + [timing] + extra
         if progress:
-            recorders.append(ProgressBar(f"case {sc.case} {name} r{realisation}"))
-        totals = integrate(run, frames, inputs, recorders)
-        stats = frames.stats
-        frames.close()
-        timing.seconds["traffic"] = frames.busy_s
-        frames = None
-        n_vehicles = int(sum(np.count_nonzero(~np.isnan(r["t_enter"])) for r in run.retired))
-        modal_model = None
-        version = code_version()
-        from .results import fingerprint, fingerprint_parts
-
-        parts = fingerprint_parts(sc, inputs.model, version)
-        if out_dir is not None:
-            from .results import save_model
-
-            modal_model = save_model(out_dir, inputs.model)
-        result = RealisationResult(
-            case=sc.case,
-            scenario=name,
-            realisation=realisation,
-            seed=sc.seed,
-            U=pl.mean_speed,
-            speed_limit_kmh=np.nan if pl.speed_limit_kmh is None else pl.speed_limit_kmh,
-            duration_s=sc.duration_s,
-            run_up_s=sc.solver.run_up_s,
-            dt_s=sc.solver.dt_s,
-            dt_traffic_s=sc.traffic.dt_s,
-            n_modes=inputs.model.n_modes,
-            n_vehicles=n_vehicles,
-            wall_s=0.0,
-            collisions=stats.collisions if stats else 0,
-            teleports=stats.teleports if stats else 0,
-            emergency_brakings=stats.emergency_brakings if stats else 0,
-            traffic_events=[{**e, "t": round(e["t"] - sc.solver.run_up_s, 9)} for e in stats.events] if stats else [],
-            iterations_max=run.iterations_max,
-            version=version,
-            git_revision=git_revision(),
-            modal_model=modal_model,
-            damping_source="model" if sc.bridge.damping_ratio is None else "scenario",
-            scenario_json=sc.model_dump_json(),
-            fingerprint=fingerprint(parts),
-            fingerprint_parts=parts,
-            files=None,
-            timing=timing.seconds,
-            traffic_thread=bool(threaded and pl.has_traffic),
-            mean_vehicles_in_model=totals.vehicle_steps / max(totals.steps, 1),
-            midspan=midspan_extremes(run),
-            envelope_x=run.envelope_x.copy(),
-            env_min=run.env_min.copy(),
-            env_max=run.env_max.copy(),
-            model=inputs.model,
-            history=history,
-        )
+            recorders.append(ProgressBar(f"case {scenario.case} {name} r{realisation}"))
+        totals = integrate(run, opened.frames, inputs, recorders)
+        stats = _close_traffic(opened, timing)
+        result = _result(inputs, run, stats, totals, timing, history, out_dir, threaded)
         result.wall_s = time.perf_counter() - wall0
         if out_dir is not None:
-            from .integrity import run_manifest
-            from .results import open_table
-
-            tables["traffic_events"].record(result.traffic_events)
-            for rec in tables.values():
-                rec.close()
-            # the manifest of what the run wrote goes into its runs row, written last
-            result.files = run_manifest(out_dir, sc.case, name, realisation, modal_model)
-            runs = open_table(out_dir, "runs", sc.case, name, realisation)
-            runs.append(**result.runs_row())
-            runs.close()  # last: its presence marks the run complete
-            runs = tables = None  # committed: nothing of it is taken back
+            _commit(out_dir, result, opened)
         for rec in extra:
             rec.close()
         return result
     except BaseException:
-        # the run leaves nothing: every table's partition (temporary or already renamed)
-        # is removed, SUMO is closed (its run folder with it)
-        for rec in [runs, *(tables or {}).values(), *extra]:
-            if rec is None:
-                continue
-            try:
-                rec.abort()
-            except Exception:
-                pass
-        if frames is not None:
-            frames.close()
+        _abort(opened)
         raise
+
+
+@dataclass
+class _Opened:
+    """What a run holds open, for its commit or its abort: the traffic source, the Parquet
+    tables' recorders, the ``runs`` table once opened, the user's recorders. A part set
+    back to None is done with (closed, or committed)."""
+
+    extra: list
+    frames: object = None
+    tables: dict | None = None
+    runs: object = None
+
+
+def _open_traffic(opened: _Opened, inputs: RealisationInputs, threaded: bool) -> int:
+    """Open the run's traffic source (into ``opened``); how many vehicle ids it may show."""
+    if inputs.plan.has_traffic:
+        # with the thread, SUMO's warm-up runs while the run is set up; the wind came
+        # first because its many small numpy calls would wait on libsumo's lock
+        opened.frames = sumo_traffic(inputs, threaded)
+        return opened.frames.session.n_vehicle_ids
+    opened.frames = NoTraffic(inputs.scenario.traffic.dt_s)
+    return 1
+
+
+def _close_traffic(opened: _Opened, timing: Timing):
+    """Close the traffic source after the last step, its busy seconds into the timing.
+
+    Returns
+    -------
+    TrafficStats or None
+        SUMO's counts and events (None without traffic).
+    """
+    frames = opened.frames
+    stats = frames.stats
+    frames.close()
+    timing.seconds["traffic"] = frames.busy_s
+    opened.frames = None
+    return stats
+
+
+def _result(inputs: RealisationInputs, run, stats, totals, timing, history, out_dir, threaded) -> RealisationResult:
+    """The realisation's result (its ``wall_s`` set by the caller, its ``files`` by the commit)."""
+    pl, sc = inputs.plan, inputs.scenario
+    n_vehicles = int(sum(np.count_nonzero(~np.isnan(r["t_enter"])) for r in run.retired))
+    return RealisationResult(
+        case=sc.case,
+        scenario=pl.name,
+        realisation=pl.realisation,
+        seed=sc.seed,
+        U=pl.mean_speed,
+        speed_limit_kmh=np.nan if pl.speed_limit_kmh is None else pl.speed_limit_kmh,
+        duration_s=sc.duration_s,
+        run_up_s=sc.solver.run_up_s,
+        dt_s=sc.solver.dt_s,
+        dt_traffic_s=sc.traffic.dt_s,
+        n_modes=inputs.model.n_modes,
+        n_vehicles=n_vehicles,
+        wall_s=0.0,
+        **_provenance(sc, inputs.model, out_dir),
+        **_traffic_counts(stats, sc.solver.run_up_s),
+        iterations_max=run.iterations_max,
+        files=None,
+        timing=timing.seconds,
+        traffic_thread=bool(threaded and pl.has_traffic),
+        mean_vehicles_in_model=totals.vehicle_steps / max(totals.steps, 1),
+        midspan=midspan_extremes(run),
+        envelope_x=run.envelope_x.copy(),
+        env_min=run.env_min.copy(),
+        env_max=run.env_max.copy(),
+        model=inputs.model,
+        history=history,
+    )
+
+
+def _provenance(sc: Scenario, model, out_dir) -> dict:
+    """The result's fields that say what produced it: the code's version and revision, the
+    modal model (stored beside the results when they are written), where the damping came
+    from, the resolved scenario and the fingerprint."""
+    from .results import fingerprint, fingerprint_parts
+
+    version = code_version()
+    parts = fingerprint_parts(sc, model, version)
+    modal_model = None
+    if out_dir is not None:
+        from .results import save_model
+
+        modal_model = save_model(out_dir, model)
+    return dict(
+        version=version,
+        git_revision=git_revision(),
+        modal_model=modal_model,
+        damping_source="model" if sc.bridge.damping_ratio is None else "scenario",
+        scenario_json=sc.model_dump_json(),
+        fingerprint=fingerprint(parts),
+        fingerprint_parts=parts,
+    )
+
+
+def _traffic_counts(stats, run_up_s: float) -> dict:
+    """SUMO's counts and its event log for the result (none without traffic), the events'
+    times moved into the recorded window."""
+    if not stats:
+        return dict(collisions=0, teleports=0, emergency_brakings=0, traffic_events=[])
+    return dict(
+        collisions=stats.collisions,
+        teleports=stats.teleports,
+        emergency_brakings=stats.emergency_brakings,
+        traffic_events=[{**e, "t": round(e["t"] - run_up_s, 9)} for e in stats.events],
+    )
+
+
+def _commit(out_dir, result: RealisationResult, opened: _Opened) -> None:
+    """Commit the run's tables, then its ``runs`` row with the manifest of what they wrote."""
+    from .integrity import run_manifest
+    from .results import open_table
+
+    r = result
+    opened.tables["traffic_events"].record(r.traffic_events)
+    for rec in opened.tables.values():
+        rec.close()
+    # the manifest of what the run wrote goes into its runs row, written last
+    r.files = run_manifest(out_dir, r.case, r.scenario, r.realisation, r.modal_model)
+    opened.runs = open_table(out_dir, "runs", r.case, r.scenario, r.realisation)
+    opened.runs.append(**r.runs_row())
+    opened.runs.close()  # last: its presence marks the run complete
+    opened.runs = opened.tables = None  # committed: nothing of it is taken back
+
+
+def _abort(opened: _Opened) -> None:
+    """The run leaves nothing: every table's partition (temporary or already renamed) is
+    removed, SUMO is closed (its run folder with it)."""
+    for rec in [opened.runs, *(opened.tables or {}).values(), *opened.extra]:
+        if rec is None:
+            continue
+        try:
+            rec.abort()
+        except Exception:
+            pass
+    if opened.frames is not None:
+        opened.frames.close()
