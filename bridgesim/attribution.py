@@ -41,22 +41,18 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from . import mechanisms
 from . import parameters as P
 from .config import Scenario
 from .recorders import Recorder
 from .results import deck_grid, read_table
 
-#: the mechanisms in the order they are switched on
-MECHANISMS = (
-    "vehicle_bridge_interaction",
-    "nonlinear_deck_forces",
-    "vehicle_aerodynamics",
-    "traffic_deck_aerodynamics",
-)
+#: the mechanisms in the order they are switched on (their table: bridgesim.mechanisms)
+MECHANISMS = mechanisms.attribution_order()
 #: the mechanisms a W run depends on (it has no vehicles), and those a T run depends on (it
 #: has no wind, but the vehicles' own motion makes a relative wind: their lift in still air)
-W_DEPENDS_ON = ("nonlinear_deck_forces",)
-T_DEPENDS_ON = ("vehicle_bridge_interaction", "vehicle_aerodynamics")
+W_DEPENDS_ON = tuple(m for m in mechanisms.changes("W") if m in MECHANISMS)
+T_DEPENDS_ON = tuple(m for m in mechanisms.changes("T") if m in MECHANISMS)
 COMPONENTS = ("h", "p", "alpha")
 METRICS = ("max", "min", "rms")
 LOCATIONS = ("midspan", "span")
@@ -112,15 +108,15 @@ def steps() -> list[Step]:
 
 
 def variant(scenario: Scenario, on) -> Scenario:
-    """``scenario`` with exactly the mechanisms ``on`` switched on (the others off); the older
-    keys of the first two (solver.vehicle_model, aero.linearised) set to agree.
+    """``scenario`` with exactly the mechanisms ``on`` switched on (the others of the
+    attribution off).
 
     Examples
     --------
     >>> from bridgesim.config import Scenario
     >>> v = variant(Scenario(), ["nonlinear_deck_forces"])
-    >>> v.solver.vehicle_model, v.aero.linearised, v.mechanisms.vehicle_aerodynamics
-    ('moving_force', False, False)
+    >>> v.mechanisms.vehicle_bridge_interaction, v.mechanisms.nonlinear_deck_forces, v.mechanisms.vehicle_aerodynamics
+    (False, True, False)
     """
     on = set(on)
     unknown = on - set(MECHANISMS)
@@ -129,8 +125,6 @@ def variant(scenario: Scenario, on) -> Scenario:
     data = scenario.model_dump(mode="json")
     for m in MECHANISMS:
         data["mechanisms"][m] = m in on
-    data["solver"]["vehicle_model"] = "dynamic" if "vehicle_bridge_interaction" in on else "moving_force"
-    data["aero"]["linearised"] = "nonlinear_deck_forces" not in on
     return Scenario.model_validate(data)
 
 

@@ -29,6 +29,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator, model_validator
 
+from . import mechanisms
 from . import parameters as P
 
 
@@ -374,7 +375,6 @@ class AeroConfig(_Section):
     drag_reference_m: PositiveFloat | None = None
     lift_reference_m: PositiveFloat | None = None
     moment_reference_m: PositiveFloat | None = None
-    linearised: bool = False
     #: increments of (C_D, C_L, C_M, dC_D, dC_L, dC_M) per unit occupancy of the windward
     #: (y < 0) and leeward side, and the vehicle height of a unit occupancy [m]
     #: (mechanisms.traffic_deck_aerodynamics; bridgesim.traffic_aero)
@@ -572,36 +572,20 @@ class VehiclesConfig(_Section):
         return np.array([float(types[c]["length"]) for c in P.VEHICLE_CLASSES])
 
 
-class MechanismsConfig(_Section):
-    """Physical mechanisms that can be switched off, each on its own (defaults in
-    bridgesim.parameters). With a mechanism off the results are those of the revision
-    before it existed, bit for bit (tests/test_reference.py).
-
-    ``vehicle_bridge_interaction`` and ``nonlinear_deck_forces`` are kept in step with their
-    older keys (``solver.vehicle_model``, ``aero.linearised``) when a scenario is validated
-    (:meth:`Scenario._mechanisms_agree`); the run reads the older keys. A variant made with
-    pydantic's ``model_copy(update=...)`` is not validated, so change these two through
-    ``Scenario.model_validate`` (or ``bridgesim.attribution.variant``), not ``model_copy``."""
-
-    #: tyres cannot pull; a wheel whose tyre would be in tension leaves the road
-    #: (false: bilateral contact, the linear tyre)
-    unilateral_tyre_contact: bool = P.UNILATERAL_TYRE_CONTACT
-    #: aerodynamic loads on the vehicles from the relative wind (bridgesim.vehicle_aero);
-    #: off by default while its coefficients are assumed (parameters.VEHICLE_AERO)
-    vehicle_aerodynamics: bool = P.VEHICLE_AERODYNAMICS
-    #: vehicle-bridge interaction: the vehicles' mass, suspension and tyres on the deck, and
-    #: the road roughness under them (false: their static axle loads as moving forces; the
-    #: same switch as ``solver.vehicle_model = "moving_force"``)
-    vehicle_bridge_interaction: bool = True
-    #: the full non-linear quasi-steady deck forces (false: their first-order expansion about
-    #: the mean state; the same switch as ``aero.linearised = true``)
-    nonlinear_deck_forces: bool = True
-    #: the deck's static coefficients change with the vehicles on it, by side and class
-    #: (bridgesim.traffic_aero); off by default while its increments are assumed
-    #: (parameters.TRAFFIC_DECK_AERO)
-    traffic_deck_aerodynamics: bool = P.TRAFFIC_DECK_AERODYNAMICS
-    #: factor on those increments (a sensitivity study: 0 is the bare deck, 2 doubles them)
-    traffic_deck_aero_scale: Annotated[float, Field(ge=0.0, le=10.0)] = 1.0
+#: Physical mechanisms that can be switched off, each on its own: one field per row of
+#: bridgesim.mechanisms.MECHANISMS (their defaults, graded in bridgesim.parameters), and
+#: the factor on the traffic's deck increments (a sensitivity study: 0 is the bare deck, 2
+#: doubles them). With a mechanism off the results are those of the revision before it
+#: existed, bit for bit (tests/test_reference.py). The older keys of two of them
+#: (``solver.vehicle_model``, ``aero.linearised``) are read as the mechanism when a scenario
+#: is validated (:meth:`Scenario._older_mechanism_keys`) and are not kept.
+MechanismsConfig = create_model(
+    "MechanismsConfig",
+    __base__=_Section,
+    __module__=__name__,
+    **mechanisms.config_fields(),
+    traffic_deck_aero_scale=(Annotated[float, Field(ge=0.0, le=10.0)], 1.0),
+)
 
 
 class BridgeConfig(_Section):
@@ -640,7 +624,6 @@ class SolverConfig(_Section):
     #: wind and the first vehicles), or "stationary" (plus a modal state drawn from the
     #: stationary buffeting response at the realisation's mean wind; bridgesim.buffeting)
     start: Literal["static", "stationary"] = P.BRIDGE_START
-    vehicle_model: Literal["dynamic", "moving_force"] = "dynamic"
     #: initial size of the vehicle pool; it doubles when full (the deck window holds ~100-200)
     vehicle_capacity: Annotated[int, Field(ge=1, le=100_000)] = 256
     #: SUMO in a thread of its own, one step ahead of the solver (same results): "auto" uses
@@ -716,32 +699,35 @@ class Scenario(_Section):
             raise ValueError('[] runs nothing; allowed: a non-empty list of W, T, WT, e.g. ["W", "T", "WT"]')
         return names
 
-    @model_validator(mode="after")
-    def _mechanisms_agree(self):
-        """``mechanisms.vehicle_bridge_interaction`` and ``nonlinear_deck_forces`` name two
-        switches that also have older keys (``solver.vehicle_model``, ``aero.linearised``):
-        either key may be given; given both, they must agree; the other follows."""
-        pairs = (
-            ("vehicle_bridge_interaction", "solver", "vehicle_model", {True: "dynamic", False: "moving_force"}),
-            ("nonlinear_deck_forces", "aero", "linearised", {True: False, False: True}),
-        )
-        for switch, section, key, value_of in pairs:
-            mech, sec = self.mechanisms, getattr(self, section)
-            on = getattr(mech, switch)
-            old = getattr(sec, key)
-            if old == value_of[on]:
+    @model_validator(mode="before")
+    @classmethod
+    def _older_mechanism_keys(cls, data):
+        """Read ``solver.vehicle_model`` and ``aero.linearised``, the older keys of two
+        mechanisms (bridgesim.mechanisms.OLDER_KEYS), as the mechanism, and drop them: the
+        mechanism is the one switch. Given with the mechanism's own key, they must agree."""
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        for section, key, name, on_for in mechanisms.OLDER_KEYS:
+            table = data.get(section)
+            if not isinstance(table, dict) or key not in table:
                 continue
-            if switch in mech.model_fields_set and key in sec.model_fields_set:
+            table = dict(table)
+            old = table.pop(key)
+            data[section] = table
+            if isinstance(old, bool) is not isinstance(next(iter(on_for)), bool) or old not in on_for:
+                allowed = " or ".join(repr(v) for v in on_for)
+                raise ValueError(f"{section}.{key} = {old!r}: allowed {allowed} (the older key of mechanisms.{name})")
+            switches = dict(data.get("mechanisms") or {})
+            if name in switches and switches[name] != on_for[old]:
+                agreeing = next(v for v, on in on_for.items() if on == switches[name])
                 raise ValueError(
-                    f"mechanisms.{switch} = {str(on).lower()} and {section}.{key} = {old!r} disagree "
-                    f"(they are the same switch: give one, or {section}.{key} = {value_of[on]!r})"
+                    f"mechanisms.{name} = {str(switches[name]).lower()} and {section}.{key} = {old!r} disagree "
+                    f"(they are the same switch: give one, or {section}.{key} = {agreeing!r})"
                 )
-            if switch in mech.model_fields_set:  # the mechanism key was given: the old key follows
-                object.__setattr__(self, section, sec.model_copy(update={key: value_of[on]}))
-            else:
-                on_from_old = next(k for k, v in value_of.items() if v == old)
-                object.__setattr__(self, "mechanisms", mech.model_copy(update={switch: on_from_old}))
-        return self
+            switches[name] = on_for[old]
+            data["mechanisms"] = switches
+        return data
 
     @model_validator(mode="after")
     def _steps_fit(self):

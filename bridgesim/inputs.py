@@ -223,13 +223,15 @@ def aerodynamics(scenario: Scenario):
         reference_offsets=tuple(a.reference_offsets),
         static_angle_rad=np.radians(a.static_angle_deg),
     )
-    return DeckAerodynamics(table, params, linearised=a.linearised)
+    # the first-order forces when the non-linear ones are switched off (bridgesim.mechanisms)
+    return DeckAerodynamics(table, params, linearised=not scenario.mechanisms.nonlinear_deck_forces)
 
 
 def solver_settings(scenario: Scenario, has_wind: bool, has_traffic: bool = True):
     """The SolverSettings of a scenario's run (aerodynamics on when the wind acts; the
-    vehicles' aerodynamics when the mechanism is on and there are vehicles)."""
+    mechanisms' flags from their table, bridgesim.mechanisms.solver_flags)."""
     from .coupling import AeroMode, SolverSettings
+    from .mechanisms import solver_flags
 
     s = scenario.solver
     return SolverSettings(
@@ -237,11 +239,8 @@ def solver_settings(scenario: Scenario, has_wind: bool, has_traffic: bool = True
         tolerance=s.tolerance,
         max_iterations=s.max_iterations,
         aero_mode=AeroMode.FULL if has_wind else AeroMode.OFF,
-        linearised_aero=scenario.aero.linearised,
-        moving_force=s.vehicle_model == "moving_force",
         min_steps_per_period=s.min_steps_per_period,
-        unilateral_contact=scenario.mechanisms.unilateral_tyre_contact,
-        vehicle_aero=scenario.mechanisms.vehicle_aerodynamics and has_traffic,
+        **solver_flags(scenario.mechanisms, has_traffic),
     )
 
 

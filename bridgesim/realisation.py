@@ -170,7 +170,7 @@ def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
     if "T" in name:
         scenario.check_open_for_traffic()  # the whole wind range, not only this draw
         limit = scenario.wind.speed_limit_kmh(U)  # raises BridgeClosedError above closure
-    dynamic = has_traffic and scenario.solver.vehicle_model == "dynamic"
+    dynamic = has_traffic and scenario.mechanisms.vehicle_bridge_interaction
     _check_time_step(scenario, dynamic)
     model = bridge_model(scenario)
     if model.x[0] > 1e-6 or model.x[-1] < P.DECK_LENGTH_M - 1e-6:

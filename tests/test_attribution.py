@@ -28,26 +28,26 @@ def test_steps_switch_one_mechanism_on_at_a_time_and_rerun_only_what_it_changes(
     assert steps[4].w_folder == steps[2].folder and steps[4].t_folder == steps[3].folder
 
 
-def test_variant_sets_every_switch_and_the_older_keys_with_them():
+def test_variant_sets_every_switch_of_the_attribution():
     none = A.variant(Scenario(), [])
     assert not any(getattr(none.mechanisms, m) for m in A.MECHANISMS)
-    assert none.solver.vehicle_model == "moving_force" and none.aero.linearised
     every = A.variant(Scenario(), A.MECHANISMS)
     assert all(getattr(every.mechanisms, m) for m in A.MECHANISMS)
-    assert every.solver.vehicle_model == "dynamic" and not every.aero.linearised
+    assert every.mechanisms.unilateral_tyre_contact == Scenario().mechanisms.unilateral_tyre_contact  # not its switch
     with pytest.raises(ValueError, match="unknown mechanisms"):
         A.variant(Scenario(), ["wishful_thinking"])
 
 
-def test_old_and_new_keys_of_a_switch_follow_each_other():
+def test_the_older_keys_of_a_switch_are_read_as_the_mechanism():
     s = Scenario.model_validate({"solver": {"vehicle_model": "moving_force"}})
     assert s.mechanisms.vehicle_bridge_interaction is False
-    s = Scenario.model_validate({"mechanisms": {"nonlinear_deck_forces": False}})
-    assert s.aero.linearised is True
+    assert "vehicle_model" not in s.model_dump()["solver"]  # one switch is kept, the mechanism
     s = Scenario.model_validate({"aero": {"linearised": True}, "mechanisms": {"nonlinear_deck_forces": False}})
-    assert s.aero.linearised is True
+    assert s.mechanisms.nonlinear_deck_forces is False and "linearised" not in s.model_dump()["aero"]
     with pytest.raises(ValueError, match="disagree"):
         Scenario.model_validate({"aero": {"linearised": True}, "mechanisms": {"nonlinear_deck_forces": True}})
+    with pytest.raises(ValueError, match="allowed 'dynamic' or 'moving_force'"):
+        Scenario.model_validate({"solver": {"vehicle_model": "sticky"}})
 
 
 def test_contributions_are_paired_differences_that_add_up_to_the_last_step():
