@@ -172,11 +172,14 @@ def check_run(out_dir, case: int, scenario: str, realisation: int, checksums: bo
         if not loc.exists(rel):
             check.problems.append(f"{rel}: missing")
             continue
-        size = loc.size(rel)
-        if size != want["bytes"]:
-            check.problems.append(f"{rel}: {size} bytes, the run wrote {want['bytes']}")
-        elif checksums and file_record(loc, rel)["sha256"] != want["sha256"]:
-            check.problems.append(f"{rel}: its content is not what the run wrote (SHA-256)")
+        try:
+            size = loc.size(rel)
+            if size != want["bytes"]:
+                check.problems.append(f"{rel}: {size} bytes, the run wrote {want['bytes']}")
+            elif checksums and file_record(loc, rel)["sha256"] != want["sha256"]:
+                check.problems.append(f"{rel}: its content is not what the run wrote (SHA-256)")
+        except OSError as err:  # removed while checked, unreadable (permissions, a failing disk)
+            check.problems.append(f"{rel}: cannot be read ({short_error(err)})")
     return check
 
 

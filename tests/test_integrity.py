@@ -295,3 +295,21 @@ def test_repair_refuses_by_name_a_recorded_scenario_this_bridgesim_does_not_read
     err = capsys.readouterr().err
     assert "the scenario recorded for case 3 does not validate in this bridgesim" in err
     assert "run the study's command again" in err and "Traceback" not in err
+
+
+def test_a_file_that_cannot_be_read_is_damage_not_a_traceback(copy, monkeypatch):
+    from bridgesim import storage
+
+    real_open = storage.Location.open
+
+    def failing(self, rel):
+        if "table=stations/case=3/scenario=T" in rel:
+            raise PermissionError(13, "Permission denied")
+        return real_open(self, rel)
+
+    monkeypatch.setattr(storage.Location, "open", failing)
+    (damaged,) = check_folder(copy).damaged
+    assert damaged.label == "case 3 T realisation 0"
+    assert damaged.problems == [
+        "table=stations/case=3/scenario=T/realisation=0/part-0.parquet: cannot be read ([Errno 13] Permission denied)"
+    ]
