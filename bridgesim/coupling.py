@@ -402,7 +402,7 @@ class CoupledRun:
         if end <= self.wind_first + self.wind_length - 1:
             return
         held = np.zeros((self.wind_x.size, 1))
-        self._wind = self._wind._replace(u=held, v=held, w=held)
+        self._wind_in = self._wind_in._replace(u=held, v=held, w=held)
         self.wind_u = self.wind_v = self.wind_w = held
         self.wind_length = 1
         for window in self._windows:
@@ -410,7 +410,9 @@ class CoupledRun:
             if end <= self.wind_first + self.wind_length - 1:
                 break
         # past the record's end the kernel reports the time outside it
-        self._wind = self._wind._replace(u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first)
+        self._wind_in = self._wind_in._replace(
+            u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first
+        )
 
     def _wind_bundle(self) -> K.Wind:
         if self.aero_mode == AeroMode.OFF:
@@ -419,12 +421,8 @@ class CoupledRun:
                 mode=0,
                 linearised=False,
                 U=1.0,
-                u=self.wind_u,
-                v=self.wind_v,
-                w=self.wind_w,
                 dt=1.0,
                 t0=0.0,
-                first_sample=0,
                 points=K.projection(self.wind_shapes),
                 weights=self.wweights,
                 rho=0.0,
@@ -447,12 +445,8 @@ class CoupledRun:
             mode=int(self.aero_mode),
             linearised=bool(self.settings.linearised_aero),
             U=self.U,
-            u=self.wind_u,
-            v=self.wind_v,
-            w=self.wind_w,
             dt=float(self.dt_wind),
             t0=self.wind_t0,
-            first_sample=self.wind_first,
             points=K.projection(self.wind_shapes),
             weights=self.wweights,
             rho=float(pr.air_density),
@@ -474,23 +468,11 @@ class CoupledRun:
     @staticmethod
     def _no_traffic_fields() -> dict:
         two = np.zeros((2, 2))
-        return dict(
-            traffic=False,
-            occupancy=two,
-            dcd=two,
-            dcl=two,
-            dcm=two,
-            dc0=np.zeros((2, 3)),
-            dc1=np.zeros((2, 3)),
-            tD=np.zeros(2),
-            tL=np.zeros(2),
-            tM=np.zeros(2),
-        )
+        return dict(traffic=False, dcd=two, dcl=two, dcm=two, dc0=np.zeros((2, 3)), dc1=np.zeros((2, 3)))
 
     def _traffic_fields(self, grid, static_angle: float) -> dict:
-        """The Wind bundle's traffic part: increment tables and the occupancy it reads
-        (``self.occupancy``, rewritten every traffic step by :meth:`sync`)."""
-        self.occupancy = np.zeros((2, self.wind_x.size))
+        """The Wind bundle's traffic part: the increment tables (the occupancy they are
+        weighted with is the WindInputs bundle's)."""
         if self.deck_traffic is None:
             return self._no_traffic_fields()
         from .traffic_aero import tributary_bounds
@@ -499,19 +481,7 @@ class CoupledRun:
         #: each side's increment deck, for the Python-side static start
         self.traffic_side_aero = self.deck_traffic.side_aerodynamics(self.aero)
         cd, cl, cm, c0, c1 = self.deck_traffic.tables(grid, static_angle)
-        n = self.wind_x.size
-        return dict(
-            traffic=True,
-            occupancy=self.occupancy,
-            dcd=cd,
-            dcl=cl,
-            dcm=cm,
-            dc0=c0,
-            dc1=c1,
-            tD=np.zeros(n),
-            tL=np.zeros(n),
-            tM=np.zeros(n),
-        )
+        return dict(traffic=True, dcd=cd, dcl=cl, dcm=cm, dc0=c0, dc1=c1)
 
     def update_occupancy(self, front, y) -> None:
         """Occupancy of the deck's sides by the vehicles in the pool, with their front
@@ -557,7 +527,12 @@ class CoupledRun:
             xs=self.xs,
             stations=K.projection((m.h, m.dh, m.alpha)),
         )
+        #: the deck's occupancy by traffic per side, rewritten every traffic step by :meth:`sync`
+        self.occupancy = np.zeros((2, self.wind_x.size))
         self._wind = self._wind_bundle()
+        self._wind_in = K.WindInputs(
+            u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first, occupancy=self.occupancy
+        )
         r = self.road
         self._road = K.Road(
             x0=float(r.x0),
@@ -795,6 +770,7 @@ class CoupledRun:
             self._num,
             self._bridge,
             self._wind,
+            self._wind_in,
             self._veh,
             self._road,
             self.envelopes,

@@ -276,17 +276,13 @@ class Bridge(NamedTuple):
 
 
 class Wind(NamedTuple):
-    """Turbulence record and quasi-steady coefficients at the wind points."""
+    """Parameters of the deck's aerodynamic forces at the wind points (read-only for a run)."""
 
     mode: int  # AeroMode
     linearised: bool
     U: float  # mean wind speed [m/s]
-    u: np.ndarray  # along-wind turbulence (points, samples) [m/s]
-    v: np.ndarray  # along-span turbulence (points, samples) [m/s]; (2, 2) zeros without vehicle aerodynamics
-    w: np.ndarray  # vertical turbulence (points, samples) [m/s]
     dt: float  # record sample interval [s]
     t0: float  # structural time of the record's first sample [s]
-    first_sample: int  # index in the record of these arrays' first sample (a window of a segmented record; else 0)
     points: Projection  # (h, p, alpha) at the wind points
     weights: np.ndarray  # trapezoid weights of the wind points [m]
     rho: float  # air density [kg/m^3]
@@ -304,15 +300,23 @@ class Wind(NamedTuple):
     M0: np.ndarray
     # traffic in the deck's wind (bridgesim.traffic_aero): per side (windward, leeward)
     traffic: bool  # the deck's coefficients change with the vehicles on it
-    occupancy: np.ndarray  # (2, points) [-], set every traffic step by the caller
     dcd: np.ndarray  # (2, angles) increments per unit occupancy on the coefficient grid
     dcl: np.ndarray
     dcm: np.ndarray
     dc0: np.ndarray  # (2, 3) increments at the static angle (linearised forces)
     dc1: np.ndarray  # (2, 3) their slopes [1/rad]
-    tD: np.ndarray  # (points,) work arrays: one side's increment forces
-    tL: np.ndarray
-    tM: np.ndarray
+
+
+class WindInputs(NamedTuple):
+    """What the caller sets between calls at the wind points: the window of the turbulence
+    record held (replaced when a segmented record slides on) and the deck's occupancy by
+    traffic (rewritten every traffic step); read-only in the kernel."""
+
+    u: np.ndarray  # along-wind turbulence (points, samples) [m/s]
+    v: np.ndarray  # along-span turbulence (points, samples) [m/s]; (2, 2) zeros without vehicle aerodynamics
+    w: np.ndarray  # vertical turbulence (points, samples) [m/s]
+    first_sample: int  # index in the record of these arrays' first sample (a window of a segmented record; else 0)
+    occupancy: np.ndarray  # (2, points) [-] per side (windward, leeward), traffic in the deck's wind
 
 
 class Vehicles(NamedTuple):
@@ -467,6 +471,10 @@ class Scratch(NamedTuple):
     qB_w: np.ndarray
     cphi_w: np.ndarray
     sphi_w: np.ndarray
+    # traffic in the deck's wind: one side's increment forces at the wind points
+    tD: np.ndarray
+    tL: np.ndarray
+    tM: np.ndarray
 
 
 class WheelScratch(NamedTuple):
@@ -562,6 +570,9 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
         qB_w=np.zeros(n_wind),
         cphi_w=np.zeros(n_wind),
         sphi_w=np.zeros(n_wind),
+        tD=np.zeros(n_wind),
+        tL=np.zeros(n_wind),
+        tM=np.zeros(n_wind),
     )
 
 
@@ -767,13 +778,13 @@ def _envelope(ET, modes, q, lo, hi, acc):
 # Steps of one structural step
 # ---------------------------------------------------------------------------------------
 @numba.njit(cache=True, inline="always")
-def _wind_at_points(wind, t, uw, ww, vw, with_v):
+def _wind_at_points(wind, wind_in, t, uw, ww, vw, with_v):
     """Turbulence at the wind points at time t, linear between samples (zero in
     motion-only mode); the along-span v too when ``with_v``. Returns False when t is
     outside the record (or the window of it the arrays hold: subtracting the window's
     first index is exact, so a window gives the same samples and weights as the whole)."""
-    ft = (t - wind.t0) / wind.dt - wind.first_sample
-    nt = wind.u.shape[1]
+    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
+    nt = wind_in.u.shape[1]
     if ft < 0.0 or ft > nt - 1:
         return False
     i0 = int(np.floor(ft))
@@ -781,11 +792,11 @@ def _wind_at_points(wind, t, uw, ww, vw, with_v):
     i1 = i0 + 1 if i0 + 1 < nt else i0
     turbulence = 1.0 if wind.mode == 1 else 0.0
     for k in range(uw.size):
-        uw[k] = turbulence * (wind.u[k, i0] * (1 - fr) + wind.u[k, i1] * fr)
-        ww[k] = turbulence * (wind.w[k, i0] * (1 - fr) + wind.w[k, i1] * fr)
+        uw[k] = turbulence * (wind_in.u[k, i0] * (1 - fr) + wind_in.u[k, i1] * fr)
+        ww[k] = turbulence * (wind_in.w[k, i0] * (1 - fr) + wind_in.w[k, i1] * fr)
     if with_v:
         for k in range(vw.size):
-            vw[k] = turbulence * (wind.v[k, i0] * (1 - fr) + wind.v[k, i1] * fr)
+            vw[k] = turbulence * (wind_in.v[k, i0] * (1 - fr) + wind_in.v[k, i1] * fr)
     return True
 
 
@@ -1004,7 +1015,7 @@ def _bare_deck_forces(wind, sc):
 
 
 @numba.njit(cache=True, inline="always")
-def _traffic_increment_forces(wind, sc):
+def _traffic_increment_forces(wind, wind_in, sc):
     """D, L, M += phi_s x (the forces of a deck whose coefficients are side s's increments),
     with the same relative wind (the forces are linear in the coefficients;
     bridgesim.traffic_aero)."""
@@ -1013,7 +1024,7 @@ def _traffic_increment_forces(wind, sc):
         if shared_flow:  # the relative flow of _bare_deck_forces in this pass
             forces_from_inflow(
                 sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.dcd[s_], wind.dcl[s_], wind.dcm[s_],
-                wind.tD, wind.tL, wind.tM,
+                sc.tD, sc.tL, sc.tM,
             )  # fmt: skip
         else:
             _section_forces(
@@ -1024,19 +1035,19 @@ def _traffic_increment_forces(wind, sc):
                 wind.dcd[s_],
                 wind.dcl[s_],
                 wind.dcm[s_],
-                wind.tD,
-                wind.tL,
-                wind.tM,
+                sc.tD,
+                sc.tL,
+                sc.tM,
             )
-        phi = wind.occupancy[s_]
+        phi = wind_in.occupancy[s_]
         for k in range(sc.D.size):
-            sc.D[k] += phi[k] * wind.tD[k]
-            sc.L[k] += phi[k] * wind.tL[k]
-            sc.M[k] += phi[k] * wind.tM[k]
+            sc.D[k] += phi[k] * sc.tD[k]
+            sc.L[k] += phi[k] * sc.tL[k]
+            sc.M[k] += phi[k] * sc.tM[k]
 
 
 @numba.njit(cache=True, inline="always")
-def _deck_aero_forces(wind, sc, q_new, a1, with_vehicles):
+def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
     """Quasi-steady forces at the wind points with the trial deck motion (its rate from
     Newmark's relation), weighted by the tributary lengths and projected: Q += ..."""
     _expand(wind.points, q_new, sc.hw, sc.pw, sc.aw)
@@ -1046,7 +1057,7 @@ def _deck_aero_forces(wind, sc, q_new, a1, with_vehicles):
         sc.adw[k] = a1 * (sc.aw[k] - sc.aw0[k]) - sc.adw0[k]
     _bare_deck_forces(wind, sc)
     if wind.traffic:  # the coefficients' traffic increments, side by side
-        _traffic_increment_forces(wind, sc)
+        _traffic_increment_forces(wind, wind_in, sc)
     if wind.mode == 2:  # motion only: the still-deck forces removed
         for k in range(sc.D.size):
             sc.D[k] -= wind.D0[k]
@@ -1442,7 +1453,7 @@ def _envelopes(env, q, acc):
 # taken out of a bundle inside the loops, which made the step 3.5 times dearer (measured
 # with benchmarks/bench_solver.py: 348 against 97 us per step with 106 vehicles).
 @numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
-def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
+def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf):
     """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
 
     Deck motion under the wheels and tyre loads on the modes both go through the station
@@ -1458,6 +1469,8 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         Structural time of the current state [s].
     num, bridge, wind, veh, road, env : Numerics, Bridge, Wind, Vehicles, Road, Envelopes
         Inputs; the states in ``bridge``, ``veh`` and ``env`` are updated in place.
+    wind_in : WindInputs
+        The turbulence record's window and the deck's occupancy, set by the caller.
     va : VehicleAero
         The vehicles' aerodynamic coefficients (read when ``num.vehicle_aero``).
     cf : Comfort
@@ -1494,7 +1507,7 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         # 1-2. wind at the points and the deck's start-of-step state where forces act
         with_vehicle_loads = num.vehicle_aero and wind.mode != 0 and n_active > 0
         if wind.mode != 0:
-            if not _wind_at_points(wind, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
+            if not _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
             _expand(wind.points, q, sc.hw0, sc.pw0, sc.aw0)
             _expand(wind.points, qd, sc.hdw0, sc.pdw0, sc.adw0)
@@ -1528,7 +1541,7 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
             for j in range(omega.size):
                 sc.Q[j] = 0.0
             if wind.mode != 0:
-                _deck_aero_forces(wind, sc, sc.q_new, a1, with_vehicle_loads)
+                _deck_aero_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
             if n_active > 0:
                 _expand(bridge.stations, sc.q_new, sc.H, sc.G, sc.A)
                 for k in range(sc.FH.size):
