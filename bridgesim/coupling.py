@@ -75,12 +75,17 @@ RECORD_INITIAL = np.array([r.initial for r in VEHICLE_RECORDS])
 WHEEL_RECORD_INITIAL = np.array([r.initial for r in WHEEL_RECORDS])
 
 
+#: the kernel's bundles of the pool, by role: parameters, inputs, state
+ROLES = (K.Vehicles, K.VehicleInputs, K.VehicleState)
+
+
 class TimeStepError(ValueError):
     """The structural step does not fit the traffic step or the vehicles' fastest mode."""
 
 
 class Fleet:
-    """Fixed-capacity struct-of-arrays pool of the vehicles in the dynamic model."""
+    """Fixed-capacity struct-of-arrays pool of the vehicles in the dynamic model (the
+    kernel's Vehicles, VehicleInputs and VehicleState, and the Python side's own arrays)."""
 
     def __init__(self, capacity: int, n_ids: int):
         self.capacity = capacity
@@ -141,9 +146,9 @@ class Fleet:
         bigger.free = list(range(2 * self.capacity - 1, self.capacity - 1, -1)) + self.free
         return bigger
 
-    def bundle(self) -> K.Vehicles:
-        """The pool's arrays as the kernel reads them (views: updated in place)."""
-        return K.Vehicles(*(getattr(self, name) for name in K.Vehicles._fields))
+    def bundles(self) -> tuple[K.Vehicles, K.VehicleInputs, K.VehicleState]:
+        """The pool's arrays as the kernel reads them, by role (views: updated in place)."""
+        return tuple(kind(*(getattr(self, name) for name in kind._fields)) for kind in ROLES)
 
 
 @dataclass
@@ -549,7 +554,7 @@ class CoupledRun:
         )
         self._scratch = K.scratch(m.n_modes, self.wind_x.size, m.x.size, self.envelope_x.size)
         self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
-        self._veh = self.fleet.bundle()
+        self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
         self._vaero = self._vehicle_aero_bundle()
         self._comfort = K.Comfort(
             sos_k=weighting_sos("Wk", s.dt),
@@ -600,7 +605,7 @@ class CoupledRun:
         self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
         for new, kept in zip(self._wheels, old):
             new[: kept.shape[0]] = kept
-        self._veh = self.fleet.bundle()
+        self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
 
     @property
     def env_min(self) -> np.ndarray:
@@ -772,6 +777,8 @@ class CoupledRun:
             self._wind,
             self._wind_in,
             self._veh,
+            self._veh_in,
+            self._veh_st,
             self._road,
             self.envelopes,
             self._scratch,

@@ -30,6 +30,22 @@ a core's cache, and reads in a row overlap). Then per substep:
    per-wheel records: ``_safety_records``, ``_seat_comfort``, ``_wheel_records``),
    ``_envelopes``.
 
+Bundles by role (each quantity declared once, in the bundle of its role, in the spirit of
+OpenFAST's registry)::
+
+    parameters  read-only for a run (a vehicle slot's row: while its vehicle is in the
+                model): Numerics, Bridge (omega, zeta, xs, stations), Wind, Vehicles,
+                Road, VehicleAero, Comfort, Envelopes (grid)
+    inputs      set by the caller between calls, read-only here: WindInputs (the
+                turbulence record's window, the deck's occupancy), VehicleInputs (the
+                slots in the model, their traffic frames)
+    state       carried from step to step, updated in place: Bridge (q, qd, qdd),
+                VehicleState (DOFs, filters, contact, records), Envelopes (lo, hi)
+    scratch     work arrays overwritten within a call: Scratch, WheelScratch (the caller
+                reads the last substep's Scratch.D, L, M and WheelScratch.fy, vrel, psi;
+                the search hints Scratch.lo_w and WheelScratch.wline are kept between
+                calls as first guesses and change no result)
+
 Legend (one structural step ``dt``; modal mass 1)::
 
     q, qd, qdd      modal displacement, velocity, acceleration       [m sqrt(kg) / sqrt(kg)^2 = per modal mass]
@@ -320,10 +336,9 @@ class WindInputs(NamedTuple):
 
 
 class Vehicles(NamedTuple):
-    """The vehicle pool (struct of arrays, one row a slot), updated in place."""
+    """Parameters of the vehicle pool (struct of arrays, one row a slot): a slot's row is
+    written by the caller when a vehicle enters it and read-only while it is in the model."""
 
-    active: np.ndarray
-    force_only: np.ndarray
     ndof: np.ndarray
     nw: np.ndarray
     PT: np.ndarray
@@ -338,27 +353,41 @@ class Vehicles(NamedTuple):
     ct: np.ndarray  # tyre damping [N s/m]
     fstat: np.ndarray  # static tyre forces on a flat road [N]
     dsign: np.ndarray  # +1 eastbound, -1 westbound
-    x0: np.ndarray  # front bumper at the start / end of the traffic step [m]
-    v0: np.ndarray  # signed speed along x at the start / end [m/s]
-    x1: np.ndarray
-    v1: np.ndarray
-    y0: np.ndarray  # lateral position at the start / end [m]
-    y1: np.ndarray
-    u: np.ndarray
-    ud: np.ndarray
-    ua: np.ndarray
-    fc_last: np.ndarray  # tyre forces of the last accepted step [N]
-    on_deck: np.ndarray  # any wheel on the deck in the last accepted step
-    records: np.ndarray  # (slots, len(VEHICLE_RECORDS))
-    lifted: np.ndarray  # (slots, wheels) off the road (or in tension) in the last accepted step
-    wheel_records: np.ndarray  # (slots, wheels, len(WHEEL_RECORDS))
     aero_class: np.ndarray  # row of the coefficient tables
     aero_area: np.ndarray  # reference (side) area [m^2]
     aero_height: np.ndarray  # reference height of the moments [m]
     aero_cp: np.ndarray  # centre of pressure behind the front bumper [m]
     aero_AG: np.ndarray  # A^-1 G packed by column (lift, roll moment, pitch moment), (slots, 3 * NDOF_MAX)
     seat: np.ndarray  # driver's seat: forward of body 0's centre of mass, left, above the road [m]
+
+
+class VehicleInputs(NamedTuple):
+    """What the caller sets every traffic step in the pool: which slots are in the model
+    and the traffic frames at the step's start and end; read-only in the kernel."""
+
+    active: np.ndarray
+    x0: np.ndarray  # front bumper at the start / end of the traffic step [m]
+    v0: np.ndarray  # signed speed along x at the start / end [m/s]
+    x1: np.ndarray
+    v1: np.ndarray
+    y0: np.ndarray  # lateral position at the start / end [m]
+    y1: np.ndarray
+
+
+class VehicleState(NamedTuple):
+    """The pool's state, carried from step to step and updated in place by the kernel
+    (the caller initialises a slot's row when a vehicle enters and reads the records)."""
+
+    u: np.ndarray
+    ud: np.ndarray
+    ua: np.ndarray
+    force_only: np.ndarray  # carried as its static loads (moving forces; or overturned, unilateral contact)
+    lifted: np.ndarray  # (slots, wheels) off the road (or in tension) in the last accepted step
     seat_filter: np.ndarray  # states of the Wk and Wd sections, (slots, 4 * N_SECTIONS)
+    fc_last: np.ndarray  # tyre forces of the last accepted step [N]
+    on_deck: np.ndarray  # any wheel on the deck in the last accepted step
+    records: np.ndarray  # (slots, len(VEHICLE_RECORDS))
+    wheel_records: np.ndarray  # (slots, wheels, len(WHEEL_RECORDS))
 
 
 class Comfort(NamedTuple):
@@ -817,12 +846,12 @@ def _hermite_weights(tau, dt_traffic):
 
 
 @numba.njit(cache=True, inline="always")
-def _front_and_lateral(veh, i, hermite, dt_traffic, tau):
+def _front_and_lateral(veh_in, i, hermite, dt_traffic, tau):
     """Vehicle i's front bumper x [m] (cubic Hermite between the traffic frames) and lateral
     position [m] (linear) at the substep."""
     h00, h10, h01, h11 = hermite[0], hermite[1], hermite[2], hermite[3]
-    xf = h00 * veh.x0[i] + h10 * dt_traffic * veh.v0[i] + h01 * veh.x1[i] + h11 * dt_traffic * veh.v1[i]
-    return xf, (1 - tau) * veh.y0[i] + tau * veh.y1[i]
+    xf = h00 * veh_in.x0[i] + h10 * dt_traffic * veh_in.v0[i] + h01 * veh_in.x1[i] + h11 * dt_traffic * veh_in.v1[i]
+    return xf, (1 - tau) * veh_in.y0[i] + tau * veh_in.y1[i]
 
 
 @numba.njit(cache=True, inline="always")
@@ -840,7 +869,7 @@ def _new_axle(veh, i, w):
 
 
 @numba.njit(cache=True, inline="always")
-def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
+def _road_sweep(veh, veh_in, road, ws, i, n_sub, dt_traffic):
     """Roughness height and slope under each wheel of vehicle i at every substep of this
     traffic step, into ``ws.road``: one sweep along the vehicle's path before the substeps.
 
@@ -851,7 +880,7 @@ def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
     interpolation as a read at the substep (same expressions), so the same numbers."""
     for s in range(n_sub):
         tau = (s + 1) / n_sub
-        xf, yv = _front_and_lateral(veh, i, _hermite_weights(tau, dt_traffic), dt_traffic, tau)
+        xf, yv = _front_and_lateral(veh_in, i, _hermite_weights(tau, dt_traffic), dt_traffic, tau)
         ir, tr = 0, 0.0
         for w in range(veh.nw[i]):
             xw, yw = _wheel_position(veh, i, w, xf, yv)
@@ -864,14 +893,14 @@ def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
 
 
 @numba.njit(cache=True, inline="always")
-def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
+def _vehicle_kinematics(veh, veh_in, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
     """Position and speed of vehicle i at substep s (cubic Hermite between the traffic
     frames; lateral position linear), and each wheel's element, station weights, roughness
     height and slope (from :func:`_road_sweep`), and the deck height and rate under it at
     the start of the step."""
     g00, g10, g01, g11 = hermite[4], hermite[5], hermite[6], hermite[7]
-    xf, yv = _front_and_lateral(veh, i, hermite, dt_traffic, tau)
-    ws.vel[i] = g00 * veh.x0[i] + g10 * veh.v0[i] + g01 * veh.x1[i] + g11 * veh.v1[i]
+    xf, yv = _front_and_lateral(veh_in, i, hermite, dt_traffic, tau)
+    ws.vel[i] = g00 * veh_in.x0[i] + g10 * veh_in.v0[i] + g01 * veh_in.x1[i] + g11 * veh_in.v1[i]
     ws.xf[i] = xf
     ws.yv[i] = yv
     deck = False
@@ -892,14 +921,14 @@ def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
 
 
 @numba.njit(cache=True, inline="always")
-def _vehicle_predictor(veh, sc, ws, i, a0, a1, dt):
+def _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt):
     """Vehicle i's Newmark state without this step's tyre forces,
     u_pred = A^-1 (g + M va + C vc) = cg + PT^T va + RT^T vc, and its wheel displacements."""
     n = veh.ndof[i]
     va, vc = sc.va, sc.vc
     for c in range(n):
-        va[c] = a0 * veh.u[i, c] + 4.0 / dt * veh.ud[i, c] + veh.ua[i, c]
-        vc[c] = a1 * veh.u[i, c] + veh.ud[i, c]
+        va[c] = a0 * veh_st.u[i, c] + 4.0 / dt * veh_st.ud[i, c] + veh_st.ua[i, c]
+        vc[c] = a1 * veh_st.u[i, c] + veh_st.ud[i, c]
     for r in range(n):
         ws.upred[i, r] = veh.cg[i, r]
     for c in range(n):
@@ -1077,7 +1106,7 @@ def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
 
 
 @numba.njit(cache=True, inline="always")
-def _tyre_forces_and_lumping(veh, sc, ws, i, a1, unilateral):
+def _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
     """Vehicle i's tyre forces with the trial deck state, lumped onto the station fields.
 
     Road input under each wheel r = roughness + deck, r' = v (roughness' + deck') + deck
@@ -1088,7 +1117,7 @@ def _tyre_forces_and_lumping(veh, sc, ws, i, a1, unilateral):
     solution within its pivoting budget.
     """
     nw = veh.nw[i]
-    if veh.force_only[i]:
+    if veh_st.force_only[i]:
         for w in range(nw):
             ws.fc[i, w] = veh.fstat[i, w]
     else:
@@ -1106,7 +1135,7 @@ def _tyre_forces_and_lumping(veh, sc, ws, i, a1, unilateral):
             for w2 in range(nw):
                 acc += veh.Zw[i, w * nw + w2] * ws.gw[i, w2]
             d = veh.wdof[i, w]
-            wdot = a1 * (acc - veh.u[i, d]) - veh.ud[i, d]
+            wdot = a1 * (acc - veh_st.u[i, d]) - veh_st.ud[i, d]
             ws.fc[i, w] = veh.kt[i, w] * (sc.r_w[w] - acc) + veh.ct[i, w] * (sc.rd_w[w] - wdot)
             ws.wr[i, w] = sc.r_w[w]
             ws.lift[i, w] = False
@@ -1277,14 +1306,14 @@ def _wheel_off(ws, i, w, unilateral):
 
 
 @numba.njit(cache=True, inline="always")
-def _accept_vehicles(veh, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc, va, wind_mode):
+def _accept_vehicles(veh, veh_in, veh_st, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc, va, wind_mode):
     """Newmark update of every vehicle, u_new = u_pred + A^-1 B_t g_w, and its records;
     False when a state is non-finite."""
-    for i in range(veh.active.size):
-        if not veh.active[i]:
+    for i in range(veh_in.active.size):
+        if not veh_in.active[i]:
             continue
         n = veh.ndof[i]
-        if not veh.force_only[i]:
+        if not veh_st.force_only[i]:
             for w in range(veh.nw[i]):
                 base = w * n
                 g_ = ws.gw[i, w]
@@ -1292,18 +1321,18 @@ def _accept_vehicles(veh, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc
                     ws.upred[i, r_] += veh.AwT[i, base + r_] * g_
             for r_ in range(n):
                 un = ws.upred[i, r_]
-                ua_new = a0 * (un - veh.u[i, r_]) - 4.0 / dt * veh.ud[i, r_] - veh.ua[i, r_]
-                veh.ud[i, r_] = a1 * (un - veh.u[i, r_]) - veh.ud[i, r_]
-                veh.ua[i, r_] = ua_new
-                veh.u[i, r_] = un
+                ua_new = a0 * (un - veh_st.u[i, r_]) - 4.0 / dt * veh_st.ud[i, r_] - veh_st.ua[i, r_]
+                veh_st.ud[i, r_] = a1 * (un - veh_st.u[i, r_]) - veh_st.ud[i, r_]
+                veh_st.ua[i, r_] = ua_new
+                veh_st.u[i, r_] = un
                 if not np.isfinite(un):
                     return False
-            _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, ws.on_deck[i])
+            _seat_comfort(veh, veh_st, ws, cf, sc, va, i, wind_mode, ws.on_deck[i])
         for w in range(veh.nw[i]):
-            veh.fc_last[i, w] = ws.fc[i, w]
-        veh.on_deck[i] = ws.on_deck[i]
+            veh_st.fc_last[i, w] = ws.fc[i, w]
+        veh_st.on_deck[i] = ws.on_deck[i]
         if ws.on_deck[i]:
-            rec = veh.records[i]
+            rec = veh_st.records[i]
             lifted = False
             for w in range(veh.nw[i]):
                 ratio = ws.fc[i, w] / veh.fstat[i, w]
@@ -1313,21 +1342,21 @@ def _accept_vehicles(veh, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc
                     rec[R_X_CONTACT_MIN] = ws.xf[i]
                 if _wheel_off(ws, i, w, unilateral):
                     lifted = True
-            _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic)
+            _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic)
             if lifted:
                 rec[R_LIFT_STEPS] += 1.0
             rec[R_STEPS_ON_DECK] += 1.0
             rec[R_SPEED_SUM] += abs(ws.vel[i])
             for kk in range(3):
-                a_abs = abs(veh.ua[i, ACC_DOFS[kk]])
+                a_abs = abs(veh_st.ua[i, ACC_DOFS[kk]])
                 if a_abs > rec[R_ACC_BOUNCE + kk]:
                     rec[R_ACC_BOUNCE + kk] = a_abs
-            _wheel_records(veh, ws, i, unilateral)
+            _wheel_records(veh, veh_st, ws, i, unilateral)
         else:
             # off the deck nothing is recorded: a flight under way when the vehicle
             # reaches the deck then counts as a lift-off there
             for w in range(veh.nw[i]):
-                veh.lifted[i, w] = False
+                veh_st.lifted[i, w] = False
     return True
 
 
@@ -1347,7 +1376,7 @@ def _section_cascade(sos, x, state, offset):
 
 
 @numba.njit(cache=True, inline="always")
-def _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, on_deck):
+def _seat_comfort(veh, veh_st, ws, cf, sc, va, i, wind_mode, on_deck):
     """Weighted accelerations at the driver's seat of vehicle i (bridgesim.comfort): Wk of
     the vertical z'' + xi theta'' + eta phi'', Wd of the lateral
     d (p'' + e alpha'') - h_s phi'' + g phi (the road surface's lateral acceleration, e above
@@ -1355,18 +1384,18 @@ def _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, on_deck):
     fourth powers summed on the deck. The filters run off the deck too, so they have
     settled."""
     xi, eta, hs = veh.seat[i, 0], veh.seat[i, 1], veh.seat[i, 2]
-    az = veh.ua[i, 0] + xi * veh.ua[i, 1] + eta * veh.ua[i, 2]
+    az = veh_st.ua[i, 0] + xi * veh_st.ua[i, 1] + eta * veh_st.ua[i, 2]
     p_acc = 0.0
     if wind_mode != 0:
         k, fr = _wind_point_bracket(ws.xf[i], va, sc.pddw.size)
         p_acc = sc.pddw[k] * (1 - fr) + sc.pddw[k + 1] * fr
         p_acc += cf.road_height * (sc.addw[k] * (1 - fr) + sc.addw[k + 1] * fr)
-    ay = veh.dsign[i] * p_acc - hs * veh.ua[i, 2] + cf.gravity * veh.u[i, 2]
+    ay = veh.dsign[i] * p_acc - hs * veh_st.ua[i, 2] + cf.gravity * veh_st.u[i, 2]
     n_sec = cf.sos_k.shape[0]
-    wz = _section_cascade(cf.sos_k, az, veh.seat_filter[i], 0)
-    wy = _section_cascade(cf.sos_d, ay, veh.seat_filter[i], 2 * n_sec)
+    wz = _section_cascade(cf.sos_k, az, veh_st.seat_filter[i], 0)
+    wy = _section_cascade(cf.sos_d, ay, veh_st.seat_filter[i], 2 * n_sec)
     if on_deck:
-        rec = veh.records[i]
+        rec = veh_st.records[i]
         rec[R_AWZ_SQ] += wz * wz
         rec[R_AWZ_4] += wz * wz * wz * wz
         rec[R_AWY_SQ] += wy * wy
@@ -1374,7 +1403,7 @@ def _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, on_deck):
 
 
 @numba.njit(cache=True, inline="always")
-def _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic):
+def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
     """Load-transfer ratios (per axle: wheels 2a, 2a + 1 are its left and right; and of
     the whole vehicle), the side-slip index |F_y| / (mu sum F) and the relative wind, with
     the time and the front bumper's x of each maximum. A vehicle whose |LTR| reaches 1
@@ -1402,7 +1431,7 @@ def _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic):
         if aerodynamic and ltr_v >= 1.0 - 1e-9 and np.isnan(rec[R_T_OVERTURN]):
             rec[R_T_OVERTURN] = t
             if unilateral:
-                veh.force_only[i] = True
+                veh_st.force_only[i] = True
         ssi = abs(ws.fy[i]) / (mu * total)
         if ssi > rec[R_SSI_MAX]:
             rec[R_SSI_MAX] = ssi
@@ -1413,13 +1442,13 @@ def _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic):
 
 
 @numba.njit(cache=True, inline="always")
-def _wheel_records(veh, ws, i, unilateral):
+def _wheel_records(veh, veh_st, ws, i, unilateral):
     """Vehicle i's per-wheel records of an accepted step on the deck: load sums for the
     dynamic load coefficient, smallest load ratio, lift-offs, time off the road and the
     largest gap (wheel above the point where its unstretched tyre meets the road)."""
     for w in range(veh.nw[i]):
         f = ws.fc[i, w]
-        wr = veh.wheel_records[i, w]
+        wr = veh_st.wheel_records[i, w]
         dev = f - veh.fstat[i, w]
         wr[W_STEPS] += 1.0
         wr[W_DEV_SUM] += dev
@@ -1429,13 +1458,13 @@ def _wheel_records(veh, ws, i, unilateral):
             wr[W_RATIO_MIN] = ratio
         off = _wheel_off(ws, i, w, unilateral)
         if off:
-            if not veh.lifted[i, w]:
+            if not veh_st.lifted[i, w]:
                 wr[W_LIFT_OFFS] += 1.0
             wr[W_LIFT_STEPS] += 1.0
-            gap = veh.u[i, veh.wdof[i, w]] - ws.wr[i, w]
+            gap = veh_st.u[i, veh.wdof[i, w]] - ws.wr[i, w]
             if gap > wr[W_GAP_MAX]:
                 wr[W_GAP_MAX] = gap
-        veh.lifted[i, w] = off
+        veh_st.lifted[i, w] = off
 
 
 @numba.njit(cache=True, inline="always")
@@ -1453,7 +1482,7 @@ def _envelopes(env, q, acc):
 # taken out of a bundle inside the loops, which made the step 3.5 times dearer (measured
 # with benchmarks/bench_solver.py: 348 against 97 us per step with 106 vehicles).
 @numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
-def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf):
+def advance(t_start, num, bridge, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf):
     """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
 
     Deck motion under the wheels and tyre loads on the modes both go through the station
@@ -1468,9 +1497,12 @@ def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf)
     t_start : float
         Structural time of the current state [s].
     num, bridge, wind, veh, road, env : Numerics, Bridge, Wind, Vehicles, Road, Envelopes
-        Inputs; the states in ``bridge``, ``veh`` and ``env`` are updated in place.
-    wind_in : WindInputs
-        The turbulence record's window and the deck's occupancy, set by the caller.
+        Parameters; the states in ``bridge`` and ``env`` are updated in place.
+    wind_in, veh_in : WindInputs, VehicleInputs
+        Set by the caller between calls: the turbulence record's window and the deck's
+        occupancy; the slots in the model and their traffic frames.
+    veh_st : VehicleState
+        The vehicles' state and records, updated in place.
     va : VehicleAero
         The vehicles' aerodynamic coefficients (read when ``num.vehicle_aero``).
     cf : Comfort
@@ -1485,7 +1517,7 @@ def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf)
         substep took.
     """
     dt, dt_traffic, n_sub = num.dt, num.dt_traffic, num.n_sub
-    nv = veh.active.size
+    nv = veh_in.active.size
     a0 = 4.0 / (dt * dt)
     a1 = 2.0 / dt
     omega, zeta = bridge.omega, bridge.zeta
@@ -1494,13 +1526,13 @@ def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf)
         sc.kb[j] = omega[j] * omega[j] + a0 + a1 * 2.0 * zeta[j] * omega[j]
     n_active = 0
     for i in range(nv):
-        if veh.active[i]:
+        if veh_in.active[i]:
             n_active += 1
     it_max = 0
     # the road under every wheel for the whole traffic step, vehicle by vehicle
     for i in range(nv):
-        if veh.active[i]:
-            _road_sweep(veh, road, ws, i, n_sub, dt_traffic)
+        if veh_in.active[i]:
+            _road_sweep(veh, veh_in, road, ws, i, n_sub, dt_traffic)
     for s in range(n_sub):
         t = t_start + (s + 1) * dt
         tau = (s + 1) / n_sub
@@ -1524,11 +1556,11 @@ def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf)
                 sc.Dv[k] = 0.0
                 sc.Mv[k] = 0.0
         for i in range(nv):
-            if not veh.active[i]:
+            if not veh_in.active[i]:
                 continue
-            _vehicle_kinematics(veh, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
-            _vehicle_predictor(veh, sc, ws, i, a0, a1, dt)
-            if num.vehicle_aero and not veh.force_only[i]:
+            _vehicle_kinematics(veh, veh_in, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
+            _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
+            if num.vehicle_aero and not veh_st.force_only[i]:
                 _vehicle_aero_loads(veh, wind, va, sc, ws, i, road.deck_length)
         # bridge predictor
         for j in range(omega.size):
@@ -1549,7 +1581,7 @@ def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf)
                     sc.FG[k] = 0.0
                     sc.FA[k] = 0.0
             for i in range(nv):
-                if veh.active[i] and not _tyre_forces_and_lumping(veh, sc, ws, i, a1, num.unilateral):
+                if veh_in.active[i] and not _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, num.unilateral):
                     return Status.CONTACT_NOT_SOLVED, s, it_max
             if n_active > 0:
                 _lump(bridge.stations, sc.FH, sc.FG, sc.FA, sc.Q, sc.Q_acc)
@@ -1576,7 +1608,9 @@ def advance(t_start, num, bridge, wind, wind_in, veh, road, env, sc, ws, va, cf)
         # 5. accept the step
         if not _accept_bridge(bridge, sc, a0, a1, dt, num.q_limit):
             return Status.DIVERGED, s, it_max
-        if not _accept_vehicles(veh, ws, a0, a1, dt, num.unilateral, t, va.mu, num.vehicle_aero, cf, sc, va, wind.mode):
+        if not _accept_vehicles(
+            veh, veh_in, veh_st, ws, a0, a1, dt, num.unilateral, t, va.mu, num.vehicle_aero, cf, sc, va, wind.mode
+        ):
             return Status.DIVERGED, s, it_max
         _envelopes(env, q, sc.env_acc)
     return Status.OK, n_sub, it_max
