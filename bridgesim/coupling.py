@@ -526,12 +526,11 @@ class CoupledRun:
         self._bridge = K.Bridge(
             omega=np.ascontiguousarray(m.omega),
             zeta=np.ascontiguousarray(m.zeta),
-            q=self.q,
-            qd=self.qd,
-            qdd=self.qdd,
             xs=self.xs,
             stations=K.projection((m.h, m.dh, m.alpha)),
+            envelope=K.projection(m.shapes(self.envelope_x)),
         )
+        self._bridge_st = K.BridgeState(q=self.q, qd=self.qd, qdd=self.qdd)
         #: the deck's occupancy by traffic per side, rewritten every traffic step by :meth:`sync`
         self.occupancy = np.zeros((2, self.wind_x.size))
         self._wind = self._wind_bundle()
@@ -548,7 +547,6 @@ class CoupledRun:
             deck_length=self.deck_length,
         )
         self.envelopes = K.Envelopes(
-            grid=K.projection(m.shapes(self.envelope_x)),
             lo=np.full((3, self.envelope_x.size), np.inf),
             hi=np.full((3, self.envelope_x.size), -np.inf),
         )
@@ -774,6 +772,7 @@ class CoupledRun:
             self.t,
             self._num,
             self._bridge,
+            self._bridge_st,
             self._wind,
             self._wind_in,
             self._veh,

@@ -1,12 +1,13 @@
 """The compiled step of the coupled solver: one traffic step of bridge, vehicles and wind.
 
 :func:`advance` is the one numba call per traffic step. It releases the GIL (SUMO may
-step in another thread meanwhile) and keeps Python out of the loop. Its inputs come in
-named bundles (:class:`typing.NamedTuple` of arrays, built once by
-:class:`bridgesim.coupling.CoupledRun` and rebuilt only when the vehicle pool grows), its
-scratch is preallocated, and its body is a sequence of inlined steps named after what
-they do. Once per traffic step, ``_road_sweep``: the road roughness under every wheel at
-each of the step's substeps (one sweep along each vehicle's path: the profiles are beyond
+step in another thread meanwhile) and keeps Python out of the loop. Its arguments come in
+named bundles, parameters, inputs, state and scratch apart (:class:`typing.NamedTuple` of
+arrays, built once by :class:`bridgesim.coupling.CoupledRun` and rebuilt only when the
+vehicle pool grows or the wind record's window slides on; table below), its scratch is
+preallocated, and its body is a sequence of inlined steps named after what they do.
+Once per traffic step, ``_road_sweep``: the road roughness under every wheel at each of
+the step's substeps (one sweep along each vehicle's path: the profiles are beyond
 a core's cache, and reads in a row overlap). Then per substep:
 
 1. ``_wind_at_points``: turbulence at the wind points at time t (linear in time);
@@ -34,13 +35,12 @@ Bundles by role (each quantity declared once, in the bundle of its role, in the 
 OpenFAST's registry)::
 
     parameters  read-only for a run (a vehicle slot's row: while its vehicle is in the
-                model): Numerics, Bridge (omega, zeta, xs, stations), Wind, Vehicles,
-                Road, VehicleAero, Comfort, Envelopes (grid)
+                model): Numerics, Bridge, Wind, Vehicles, Road, VehicleAero, Comfort
     inputs      set by the caller between calls, read-only here: WindInputs (the
                 turbulence record's window, the deck's occupancy), VehicleInputs (the
                 slots in the model, their traffic frames)
-    state       carried from step to step, updated in place: Bridge (q, qd, qdd),
-                VehicleState (DOFs, filters, contact, records), Envelopes (lo, hi)
+    state       carried from step to step, updated in place: BridgeState, VehicleState
+                (DOFs, filters, contact, records), Envelopes (running extremes)
     scratch     work arrays overwritten within a call: Scratch, WheelScratch (the caller
                 reads the last substep's Scratch.D, L, M and WheelScratch.fy, vrel, psi;
                 the search hints Scratch.lo_w and WheelScratch.wline are kept between
@@ -280,15 +280,22 @@ class Numerics(NamedTuple):
 
 
 class Bridge(NamedTuple):
-    """The modal model and its state (modal mass 1; q in sqrt(kg) m), updated in place."""
+    """The modal model (modal mass 1) and its shapes where the kernel reads the deck
+    (read-only for a run)."""
 
     omega: np.ndarray  # [rad/s]
     zeta: np.ndarray  # [-]
-    q: np.ndarray  # modal state, updated in place
-    qd: np.ndarray
-    qdd: np.ndarray
     xs: np.ndarray  # station positions [m]
     stations: Projection  # (h, h', alpha) at the stations
+    envelope: Projection  # (h, p, alpha) at the envelope grid (transposed parts used)
+
+
+class BridgeState(NamedTuple):
+    """The modal state (q in sqrt(kg) m), carried from step to step and updated in place."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
 
 
 class Wind(NamedTuple):
@@ -425,10 +432,10 @@ class Road(NamedTuple):
 
 
 class Envelopes(NamedTuple):
-    """Running extremes of h [m], p [m] and alpha [rad] at the envelope grid."""
+    """Running extremes of h [m], p [m] and alpha [rad] at the envelope grid (state,
+    updated in place; the grid's shapes are :attr:`Bridge.envelope`)."""
 
-    grid: Projection  # (h, p, alpha) at the envelope grid (transposed parts used)
-    lo: np.ndarray  # (3, grid) running minima, updated in place
+    lo: np.ndarray  # (3, grid) running minima
     hi: np.ndarray  # (3, grid) running maxima
 
 
@@ -1283,9 +1290,9 @@ def _modal_update(bridge, sc):
 
 
 @numba.njit(cache=True, inline="always")
-def _accept_bridge(bridge, sc, a0, a1, dt, q_limit):
+def _accept_bridge(bridge_st, sc, a0, a1, dt, q_limit):
     """Newmark update of the modal state; False when it is non-finite or beyond the limit."""
-    q, qd, qdd = bridge.q, bridge.qd, bridge.qdd
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
     for j in range(q.size):
         qdd_j = a0 * (sc.q_new[j] - q[j]) - 4.0 / dt * qd[j] - qdd[j]
         qd[j] = a1 * (sc.q_new[j] - q[j]) - qd[j]
@@ -1468,8 +1475,8 @@ def _wheel_records(veh, veh_st, ws, i, unilateral):
 
 
 @numba.njit(cache=True, inline="always")
-def _envelopes(env, q, acc):
-    g = env.grid
+def _envelopes(g, env, q, acc):
+    """Running extremes of the deck fields of modal state q at the grid of projection g."""
     _envelope(g.aT, g.modes_a, q, env.lo[0], env.hi[0], acc)
     _envelope(g.bT, g.modes_b, q, env.lo[1], env.hi[1], acc)
     _envelope(g.cT, g.modes_c, q, env.lo[2], env.hi[2], acc)
@@ -1482,7 +1489,7 @@ def _envelopes(env, q, acc):
 # taken out of a bundle inside the loops, which made the step 3.5 times dearer (measured
 # with benchmarks/bench_solver.py: 348 against 97 us per step with 106 vehicles).
 @numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
-def advance(t_start, num, bridge, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf):
+def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf):
     """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
 
     Deck motion under the wheels and tyre loads on the modes both go through the station
@@ -1496,13 +1503,14 @@ def advance(t_start, num, bridge, wind, wind_in, veh, veh_in, veh_st, road, env,
     ----------
     t_start : float
         Structural time of the current state [s].
-    num, bridge, wind, veh, road, env : Numerics, Bridge, Wind, Vehicles, Road, Envelopes
-        Parameters; the states in ``bridge`` and ``env`` are updated in place.
+    num, bridge, wind, veh, road : Numerics, Bridge, Wind, Vehicles, Road
+        Parameters.
     wind_in, veh_in : WindInputs, VehicleInputs
         Set by the caller between calls: the turbulence record's window and the deck's
         occupancy; the slots in the model and their traffic frames.
-    veh_st : VehicleState
-        The vehicles' state and records, updated in place.
+    bridge_st, veh_st, env : BridgeState, VehicleState, Envelopes
+        State, updated in place: the modal state; the vehicles' state and records; the
+        running extremes at the envelope grid.
     va : VehicleAero
         The vehicles' aerodynamic coefficients (read when ``num.vehicle_aero``).
     cf : Comfort
@@ -1521,7 +1529,7 @@ def advance(t_start, num, bridge, wind, wind_in, veh, veh_in, veh_st, road, env,
     a0 = 4.0 / (dt * dt)
     a1 = 2.0 / dt
     omega, zeta = bridge.omega, bridge.zeta
-    q, qd, qdd = bridge.q, bridge.qd, bridge.qdd
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
     for j in range(omega.size):
         sc.kb[j] = omega[j] * omega[j] + a0 + a1 * 2.0 * zeta[j] * omega[j]
     n_active = 0
@@ -1606,11 +1614,11 @@ def advance(t_start, num, bridge, wind, wind_in, veh, veh_in, veh_st, road, env,
         if not converged:
             return Status.NOT_CONVERGED, s, it_max
         # 5. accept the step
-        if not _accept_bridge(bridge, sc, a0, a1, dt, num.q_limit):
+        if not _accept_bridge(bridge_st, sc, a0, a1, dt, num.q_limit):
             return Status.DIVERGED, s, it_max
         if not _accept_vehicles(
             veh, veh_in, veh_st, ws, a0, a1, dt, num.unilateral, t, va.mu, num.vehicle_aero, cf, sc, va, wind.mode
         ):
             return Status.DIVERGED, s, it_max
-        _envelopes(env, q, sc.env_acc)
+        _envelopes(bridge.envelope, env, q, sc.env_acc)
     return Status.OK, n_sub, it_max
