@@ -511,7 +511,8 @@ class CoupledRun:
         )
 
     def _build_bundles(self):
-        """The kernel's inputs, built once; the vehicle parts again when the pool grows."""
+        """The kernel's bundles (parameters, inputs, state, scratch: bridgesim.kernel's
+        table of roles), built once; the vehicle pool's again when it grows."""
         m, s = self.model, self.settings
         self._num = K.Numerics(
             n_sub=self.n_sub,
