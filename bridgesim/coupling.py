@@ -75,12 +75,17 @@ RECORD_INITIAL = np.array([r.initial for r in VEHICLE_RECORDS])
 WHEEL_RECORD_INITIAL = np.array([r.initial for r in WHEEL_RECORDS])
 
 
+#: the kernel's bundles of the pool, by role: parameters, inputs, state
+ROLES = (K.Vehicles, K.VehicleInputs, K.VehicleState)
+
+
 class TimeStepError(ValueError):
     """The structural step does not fit the traffic step or the vehicles' fastest mode."""
 
 
 class Fleet:
-    """Fixed-capacity struct-of-arrays pool of the vehicles in the dynamic model."""
+    """Fixed-capacity struct-of-arrays pool of the vehicles in the dynamic model (the
+    kernel's Vehicles, VehicleInputs and VehicleState, and the Python side's own arrays)."""
 
     def __init__(self, capacity: int, n_ids: int):
         self.capacity = capacity
@@ -141,9 +146,9 @@ class Fleet:
         bigger.free = list(range(2 * self.capacity - 1, self.capacity - 1, -1)) + self.free
         return bigger
 
-    def bundle(self) -> K.Vehicles:
-        """The pool's arrays as the kernel reads them (views: updated in place)."""
-        return K.Vehicles(*(getattr(self, name) for name in K.Vehicles._fields))
+    def bundles(self) -> tuple[K.Vehicles, K.VehicleInputs, K.VehicleState]:
+        """The pool's arrays as the kernel reads them, by role (views: updated in place)."""
+        return tuple(kind(*(getattr(self, name) for name in kind._fields)) for kind in ROLES)
 
 
 @dataclass
@@ -402,7 +407,7 @@ class CoupledRun:
         if end <= self.wind_first + self.wind_length - 1:
             return
         held = np.zeros((self.wind_x.size, 1))
-        self._wind = self._wind._replace(u=held, v=held, w=held)
+        self._wind_in = self._wind_in._replace(u=held, v=held, w=held)
         self.wind_u = self.wind_v = self.wind_w = held
         self.wind_length = 1
         for window in self._windows:
@@ -410,7 +415,9 @@ class CoupledRun:
             if end <= self.wind_first + self.wind_length - 1:
                 break
         # past the record's end the kernel reports the time outside it
-        self._wind = self._wind._replace(u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first)
+        self._wind_in = self._wind_in._replace(
+            u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first
+        )
 
     def _wind_bundle(self) -> K.Wind:
         if self.aero_mode == AeroMode.OFF:
@@ -419,12 +426,8 @@ class CoupledRun:
                 mode=0,
                 linearised=False,
                 U=1.0,
-                u=self.wind_u,
-                v=self.wind_v,
-                w=self.wind_w,
                 dt=1.0,
                 t0=0.0,
-                first_sample=0,
                 points=K.projection(self.wind_shapes),
                 weights=self.wweights,
                 rho=0.0,
@@ -447,12 +450,8 @@ class CoupledRun:
             mode=int(self.aero_mode),
             linearised=bool(self.settings.linearised_aero),
             U=self.U,
-            u=self.wind_u,
-            v=self.wind_v,
-            w=self.wind_w,
             dt=float(self.dt_wind),
             t0=self.wind_t0,
-            first_sample=self.wind_first,
             points=K.projection(self.wind_shapes),
             weights=self.wweights,
             rho=float(pr.air_density),
@@ -474,23 +473,11 @@ class CoupledRun:
     @staticmethod
     def _no_traffic_fields() -> dict:
         two = np.zeros((2, 2))
-        return dict(
-            traffic=False,
-            occupancy=two,
-            dcd=two,
-            dcl=two,
-            dcm=two,
-            dc0=np.zeros((2, 3)),
-            dc1=np.zeros((2, 3)),
-            tD=np.zeros(2),
-            tL=np.zeros(2),
-            tM=np.zeros(2),
-        )
+        return dict(traffic=False, dcd=two, dcl=two, dcm=two, dc0=np.zeros((2, 3)), dc1=np.zeros((2, 3)))
 
     def _traffic_fields(self, grid, static_angle: float) -> dict:
-        """The Wind bundle's traffic part: increment tables and the occupancy it reads
-        (``self.occupancy``, rewritten every traffic step by :meth:`sync`)."""
-        self.occupancy = np.zeros((2, self.wind_x.size))
+        """The Wind bundle's traffic part: the increment tables (the occupancy they are
+        weighted with is the WindInputs bundle's)."""
         if self.deck_traffic is None:
             return self._no_traffic_fields()
         from .traffic_aero import tributary_bounds
@@ -499,19 +486,7 @@ class CoupledRun:
         #: each side's increment deck, for the Python-side static start
         self.traffic_side_aero = self.deck_traffic.side_aerodynamics(self.aero)
         cd, cl, cm, c0, c1 = self.deck_traffic.tables(grid, static_angle)
-        n = self.wind_x.size
-        return dict(
-            traffic=True,
-            occupancy=self.occupancy,
-            dcd=cd,
-            dcl=cl,
-            dcm=cm,
-            dc0=c0,
-            dc1=c1,
-            tD=np.zeros(n),
-            tL=np.zeros(n),
-            tM=np.zeros(n),
-        )
+        return dict(traffic=True, dcd=cd, dcl=cl, dcm=cm, dc0=c0, dc1=c1)
 
     def update_occupancy(self, front, y) -> None:
         """Occupancy of the deck's sides by the vehicles in the pool, with their front
@@ -536,7 +511,8 @@ class CoupledRun:
         )
 
     def _build_bundles(self):
-        """The kernel's inputs, built once; the vehicle parts again when the pool grows."""
+        """The kernel's bundles (parameters, inputs, state, scratch: bridgesim.kernel's
+        table of roles), built once; the vehicle pool's again when it grows."""
         m, s = self.model, self.settings
         self._num = K.Numerics(
             n_sub=self.n_sub,
@@ -551,13 +527,17 @@ class CoupledRun:
         self._bridge = K.Bridge(
             omega=np.ascontiguousarray(m.omega),
             zeta=np.ascontiguousarray(m.zeta),
-            q=self.q,
-            qd=self.qd,
-            qdd=self.qdd,
             xs=self.xs,
             stations=K.projection((m.h, m.dh, m.alpha)),
+            envelope=K.projection(m.shapes(self.envelope_x)),
         )
+        self._bridge_st = K.BridgeState(q=self.q, qd=self.qd, qdd=self.qdd)
+        #: the deck's occupancy by traffic per side, rewritten every traffic step by :meth:`sync`
+        self.occupancy = np.zeros((2, self.wind_x.size))
         self._wind = self._wind_bundle()
+        self._wind_in = K.WindInputs(
+            u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first, occupancy=self.occupancy
+        )
         r = self.road
         self._road = K.Road(
             x0=float(r.x0),
@@ -568,13 +548,12 @@ class CoupledRun:
             deck_length=self.deck_length,
         )
         self.envelopes = K.Envelopes(
-            grid=K.projection(m.shapes(self.envelope_x)),
             lo=np.full((3, self.envelope_x.size), np.inf),
             hi=np.full((3, self.envelope_x.size), -np.inf),
         )
         self._scratch = K.scratch(m.n_modes, self.wind_x.size, m.x.size, self.envelope_x.size)
         self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
-        self._veh = self.fleet.bundle()
+        self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
         self._vaero = self._vehicle_aero_bundle()
         self._comfort = K.Comfort(
             sos_k=weighting_sos("Wk", s.dt),
@@ -625,7 +604,7 @@ class CoupledRun:
         self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
         for new, kept in zip(self._wheels, old):
             new[: kept.shape[0]] = kept
-        self._veh = self.fleet.bundle()
+        self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
 
     @property
     def env_min(self) -> np.ndarray:
@@ -794,8 +773,12 @@ class CoupledRun:
             self.t,
             self._num,
             self._bridge,
+            self._bridge_st,
             self._wind,
+            self._wind_in,
             self._veh,
+            self._veh_in,
+            self._veh_st,
             self._road,
             self.envelopes,
             self._scratch,

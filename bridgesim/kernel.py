@@ -1,12 +1,13 @@
 """The compiled step of the coupled solver: one traffic step of bridge, vehicles and wind.
 
 :func:`advance` is the one numba call per traffic step. It releases the GIL (SUMO may
-step in another thread meanwhile) and keeps Python out of the loop. Its inputs come in
-named bundles (:class:`typing.NamedTuple` of arrays, built once by
-:class:`bridgesim.coupling.CoupledRun` and rebuilt only when the vehicle pool grows), its
-scratch is preallocated, and its body is a sequence of inlined steps named after what
-they do. Once per traffic step, ``_road_sweep``: the road roughness under every wheel at
-each of the step's substeps (one sweep along each vehicle's path: the profiles are beyond
+step in another thread meanwhile) and keeps Python out of the loop. Its arguments come in
+named bundles, parameters, inputs, state and scratch apart (:class:`typing.NamedTuple` of
+arrays, built once by :class:`bridgesim.coupling.CoupledRun` and rebuilt only when the
+vehicle pool grows or the wind record's window slides on; table below), its scratch is
+preallocated, and its body is a sequence of inlined steps named after what they do.
+Once per traffic step, ``_road_sweep``: the road roughness under every wheel at each of
+the step's substeps (one sweep along each vehicle's path: the profiles are beyond
 a core's cache, and reads in a row overlap). Then per substep:
 
 1. ``_wind_at_points``: turbulence at the wind points at time t (linear in time);
@@ -29,6 +30,21 @@ a core's cache, and reads in a row overlap). Then per substep:
 5. step acceptance: ``_accept_bridge``, ``_accept_vehicles`` (with the per-vehicle and
    per-wheel records: ``_safety_records``, ``_seat_comfort``, ``_wheel_records``),
    ``_envelopes``.
+
+Bundles by role (each quantity declared once, in the bundle of its role, in the spirit of
+OpenFAST's registry)::
+
+    parameters  read-only for a run (a vehicle slot's row: while its vehicle is in the
+                model): Numerics, Bridge, Wind, Vehicles, Road, VehicleAero, Comfort
+    inputs      set by the caller between calls, read-only here: WindInputs (the
+                turbulence record's window, the deck's occupancy), VehicleInputs (the
+                slots in the model, their traffic frames)
+    state       carried from step to step, updated in place: BridgeState, VehicleState
+                (DOFs, filters, contact, records), Envelopes (running extremes)
+    scratch     work arrays overwritten within a call: Scratch, WheelScratch (the caller
+                reads the last substep's Scratch.D, L, M and WheelScratch.fy, vrel, psi;
+                the search hints Scratch.lo_w and WheelScratch.wline are kept between
+                calls as first guesses and change no result)
 
 Legend (one structural step ``dt``; modal mass 1)::
 
@@ -264,29 +280,32 @@ class Numerics(NamedTuple):
 
 
 class Bridge(NamedTuple):
-    """The modal model and its state (modal mass 1; q in sqrt(kg) m), updated in place."""
+    """The modal model (modal mass 1) and its shapes where the kernel reads the deck
+    (read-only for a run)."""
 
     omega: np.ndarray  # [rad/s]
     zeta: np.ndarray  # [-]
-    q: np.ndarray  # modal state, updated in place
-    qd: np.ndarray
-    qdd: np.ndarray
     xs: np.ndarray  # station positions [m]
     stations: Projection  # (h, h', alpha) at the stations
+    envelope: Projection  # (h, p, alpha) at the envelope grid (transposed parts used)
+
+
+class BridgeState(NamedTuple):
+    """The modal state (q in sqrt(kg) m), carried from step to step and updated in place."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
 
 
 class Wind(NamedTuple):
-    """Turbulence record and quasi-steady coefficients at the wind points."""
+    """Parameters of the deck's aerodynamic forces at the wind points (read-only for a run)."""
 
     mode: int  # AeroMode
     linearised: bool
     U: float  # mean wind speed [m/s]
-    u: np.ndarray  # along-wind turbulence (points, samples) [m/s]
-    v: np.ndarray  # along-span turbulence (points, samples) [m/s]; (2, 2) zeros without vehicle aerodynamics
-    w: np.ndarray  # vertical turbulence (points, samples) [m/s]
     dt: float  # record sample interval [s]
     t0: float  # structural time of the record's first sample [s]
-    first_sample: int  # index in the record of these arrays' first sample (a window of a segmented record; else 0)
     points: Projection  # (h, p, alpha) at the wind points
     weights: np.ndarray  # trapezoid weights of the wind points [m]
     rho: float  # air density [kg/m^3]
@@ -304,22 +323,29 @@ class Wind(NamedTuple):
     M0: np.ndarray
     # traffic in the deck's wind (bridgesim.traffic_aero): per side (windward, leeward)
     traffic: bool  # the deck's coefficients change with the vehicles on it
-    occupancy: np.ndarray  # (2, points) [-], set every traffic step by the caller
     dcd: np.ndarray  # (2, angles) increments per unit occupancy on the coefficient grid
     dcl: np.ndarray
     dcm: np.ndarray
     dc0: np.ndarray  # (2, 3) increments at the static angle (linearised forces)
     dc1: np.ndarray  # (2, 3) their slopes [1/rad]
-    tD: np.ndarray  # (points,) work arrays: one side's increment forces
-    tL: np.ndarray
-    tM: np.ndarray
+
+
+class WindInputs(NamedTuple):
+    """What the caller sets between calls at the wind points: the window of the turbulence
+    record held (replaced when a segmented record slides on) and the deck's occupancy by
+    traffic (rewritten every traffic step); read-only in the kernel."""
+
+    u: np.ndarray  # along-wind turbulence (points, samples) [m/s]
+    v: np.ndarray  # along-span turbulence (points, samples) [m/s]; (2, 2) zeros without vehicle aerodynamics
+    w: np.ndarray  # vertical turbulence (points, samples) [m/s]
+    first_sample: int  # index in the record of these arrays' first sample (a window of a segmented record; else 0)
+    occupancy: np.ndarray  # (2, points) [-] per side (windward, leeward), traffic in the deck's wind
 
 
 class Vehicles(NamedTuple):
-    """The vehicle pool (struct of arrays, one row a slot), updated in place."""
+    """Parameters of the vehicle pool (struct of arrays, one row a slot): a slot's row is
+    written by the caller when a vehicle enters it and read-only while it is in the model."""
 
-    active: np.ndarray
-    force_only: np.ndarray
     ndof: np.ndarray
     nw: np.ndarray
     PT: np.ndarray
@@ -334,27 +360,41 @@ class Vehicles(NamedTuple):
     ct: np.ndarray  # tyre damping [N s/m]
     fstat: np.ndarray  # static tyre forces on a flat road [N]
     dsign: np.ndarray  # +1 eastbound, -1 westbound
-    x0: np.ndarray  # front bumper at the start / end of the traffic step [m]
-    v0: np.ndarray  # signed speed along x at the start / end [m/s]
-    x1: np.ndarray
-    v1: np.ndarray
-    y0: np.ndarray  # lateral position at the start / end [m]
-    y1: np.ndarray
-    u: np.ndarray
-    ud: np.ndarray
-    ua: np.ndarray
-    fc_last: np.ndarray  # tyre forces of the last accepted step [N]
-    on_deck: np.ndarray  # any wheel on the deck in the last accepted step
-    records: np.ndarray  # (slots, len(VEHICLE_RECORDS))
-    lifted: np.ndarray  # (slots, wheels) off the road (or in tension) in the last accepted step
-    wheel_records: np.ndarray  # (slots, wheels, len(WHEEL_RECORDS))
     aero_class: np.ndarray  # row of the coefficient tables
     aero_area: np.ndarray  # reference (side) area [m^2]
     aero_height: np.ndarray  # reference height of the moments [m]
     aero_cp: np.ndarray  # centre of pressure behind the front bumper [m]
     aero_AG: np.ndarray  # A^-1 G packed by column (lift, roll moment, pitch moment), (slots, 3 * NDOF_MAX)
     seat: np.ndarray  # driver's seat: forward of body 0's centre of mass, left, above the road [m]
+
+
+class VehicleInputs(NamedTuple):
+    """What the caller sets every traffic step in the pool: which slots are in the model
+    and the traffic frames at the step's start and end; read-only in the kernel."""
+
+    active: np.ndarray
+    x0: np.ndarray  # front bumper at the start / end of the traffic step [m]
+    v0: np.ndarray  # signed speed along x at the start / end [m/s]
+    x1: np.ndarray
+    v1: np.ndarray
+    y0: np.ndarray  # lateral position at the start / end [m]
+    y1: np.ndarray
+
+
+class VehicleState(NamedTuple):
+    """The pool's state, carried from step to step and updated in place by the kernel
+    (the caller initialises a slot's row when a vehicle enters and reads the records)."""
+
+    u: np.ndarray
+    ud: np.ndarray
+    ua: np.ndarray
+    force_only: np.ndarray  # carried as its static loads (moving forces; or overturned, unilateral contact)
+    lifted: np.ndarray  # (slots, wheels) off the road (or in tension) in the last accepted step
     seat_filter: np.ndarray  # states of the Wk and Wd sections, (slots, 4 * N_SECTIONS)
+    fc_last: np.ndarray  # tyre forces of the last accepted step [N]
+    on_deck: np.ndarray  # any wheel on the deck in the last accepted step
+    records: np.ndarray  # (slots, len(VEHICLE_RECORDS))
+    wheel_records: np.ndarray  # (slots, wheels, len(WHEEL_RECORDS))
 
 
 class Comfort(NamedTuple):
@@ -392,10 +432,10 @@ class Road(NamedTuple):
 
 
 class Envelopes(NamedTuple):
-    """Running extremes of h [m], p [m] and alpha [rad] at the envelope grid."""
+    """Running extremes of h [m], p [m] and alpha [rad] at the envelope grid (state,
+    updated in place; the grid's shapes are :attr:`Bridge.envelope`)."""
 
-    grid: Projection  # (h, p, alpha) at the envelope grid (transposed parts used)
-    lo: np.ndarray  # (3, grid) running minima, updated in place
+    lo: np.ndarray  # (3, grid) running minima
     hi: np.ndarray  # (3, grid) running maxima
 
 
@@ -467,6 +507,10 @@ class Scratch(NamedTuple):
     qB_w: np.ndarray
     cphi_w: np.ndarray
     sphi_w: np.ndarray
+    # traffic in the deck's wind: one side's increment forces at the wind points
+    tD: np.ndarray
+    tL: np.ndarray
+    tM: np.ndarray
 
 
 class WheelScratch(NamedTuple):
@@ -562,6 +606,9 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
         qB_w=np.zeros(n_wind),
         cphi_w=np.zeros(n_wind),
         sphi_w=np.zeros(n_wind),
+        tD=np.zeros(n_wind),
+        tL=np.zeros(n_wind),
+        tM=np.zeros(n_wind),
     )
 
 
@@ -767,13 +814,13 @@ def _envelope(ET, modes, q, lo, hi, acc):
 # Steps of one structural step
 # ---------------------------------------------------------------------------------------
 @numba.njit(cache=True, inline="always")
-def _wind_at_points(wind, t, uw, ww, vw, with_v):
+def _wind_at_points(wind, wind_in, t, uw, ww, vw, with_v):
     """Turbulence at the wind points at time t, linear between samples (zero in
     motion-only mode); the along-span v too when ``with_v``. Returns False when t is
     outside the record (or the window of it the arrays hold: subtracting the window's
     first index is exact, so a window gives the same samples and weights as the whole)."""
-    ft = (t - wind.t0) / wind.dt - wind.first_sample
-    nt = wind.u.shape[1]
+    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
+    nt = wind_in.u.shape[1]
     if ft < 0.0 or ft > nt - 1:
         return False
     i0 = int(np.floor(ft))
@@ -781,11 +828,11 @@ def _wind_at_points(wind, t, uw, ww, vw, with_v):
     i1 = i0 + 1 if i0 + 1 < nt else i0
     turbulence = 1.0 if wind.mode == 1 else 0.0
     for k in range(uw.size):
-        uw[k] = turbulence * (wind.u[k, i0] * (1 - fr) + wind.u[k, i1] * fr)
-        ww[k] = turbulence * (wind.w[k, i0] * (1 - fr) + wind.w[k, i1] * fr)
+        uw[k] = turbulence * (wind_in.u[k, i0] * (1 - fr) + wind_in.u[k, i1] * fr)
+        ww[k] = turbulence * (wind_in.w[k, i0] * (1 - fr) + wind_in.w[k, i1] * fr)
     if with_v:
         for k in range(vw.size):
-            vw[k] = turbulence * (wind.v[k, i0] * (1 - fr) + wind.v[k, i1] * fr)
+            vw[k] = turbulence * (wind_in.v[k, i0] * (1 - fr) + wind_in.v[k, i1] * fr)
     return True
 
 
@@ -806,12 +853,12 @@ def _hermite_weights(tau, dt_traffic):
 
 
 @numba.njit(cache=True, inline="always")
-def _front_and_lateral(veh, i, hermite, dt_traffic, tau):
+def _front_and_lateral(veh_in, i, hermite, dt_traffic, tau):
     """Vehicle i's front bumper x [m] (cubic Hermite between the traffic frames) and lateral
     position [m] (linear) at the substep."""
     h00, h10, h01, h11 = hermite[0], hermite[1], hermite[2], hermite[3]
-    xf = h00 * veh.x0[i] + h10 * dt_traffic * veh.v0[i] + h01 * veh.x1[i] + h11 * dt_traffic * veh.v1[i]
-    return xf, (1 - tau) * veh.y0[i] + tau * veh.y1[i]
+    xf = h00 * veh_in.x0[i] + h10 * dt_traffic * veh_in.v0[i] + h01 * veh_in.x1[i] + h11 * dt_traffic * veh_in.v1[i]
+    return xf, (1 - tau) * veh_in.y0[i] + tau * veh_in.y1[i]
 
 
 @numba.njit(cache=True, inline="always")
@@ -829,7 +876,7 @@ def _new_axle(veh, i, w):
 
 
 @numba.njit(cache=True, inline="always")
-def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
+def _road_sweep(veh, veh_in, road, ws, i, n_sub, dt_traffic):
     """Roughness height and slope under each wheel of vehicle i at every substep of this
     traffic step, into ``ws.road``: one sweep along the vehicle's path before the substeps.
 
@@ -840,7 +887,7 @@ def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
     interpolation as a read at the substep (same expressions), so the same numbers."""
     for s in range(n_sub):
         tau = (s + 1) / n_sub
-        xf, yv = _front_and_lateral(veh, i, _hermite_weights(tau, dt_traffic), dt_traffic, tau)
+        xf, yv = _front_and_lateral(veh_in, i, _hermite_weights(tau, dt_traffic), dt_traffic, tau)
         ir, tr = 0, 0.0
         for w in range(veh.nw[i]):
             xw, yw = _wheel_position(veh, i, w, xf, yv)
@@ -853,14 +900,14 @@ def _road_sweep(veh, road, ws, i, n_sub, dt_traffic):
 
 
 @numba.njit(cache=True, inline="always")
-def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
+def _vehicle_kinematics(veh, veh_in, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
     """Position and speed of vehicle i at substep s (cubic Hermite between the traffic
     frames; lateral position linear), and each wheel's element, station weights, roughness
     height and slope (from :func:`_road_sweep`), and the deck height and rate under it at
     the start of the step."""
     g00, g10, g01, g11 = hermite[4], hermite[5], hermite[6], hermite[7]
-    xf, yv = _front_and_lateral(veh, i, hermite, dt_traffic, tau)
-    ws.vel[i] = g00 * veh.x0[i] + g10 * veh.v0[i] + g01 * veh.x1[i] + g11 * veh.v1[i]
+    xf, yv = _front_and_lateral(veh_in, i, hermite, dt_traffic, tau)
+    ws.vel[i] = g00 * veh_in.x0[i] + g10 * veh_in.v0[i] + g01 * veh_in.x1[i] + g11 * veh_in.v1[i]
     ws.xf[i] = xf
     ws.yv[i] = yv
     deck = False
@@ -881,14 +928,14 @@ def _vehicle_kinematics(veh, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
 
 
 @numba.njit(cache=True, inline="always")
-def _vehicle_predictor(veh, sc, ws, i, a0, a1, dt):
+def _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt):
     """Vehicle i's Newmark state without this step's tyre forces,
     u_pred = A^-1 (g + M va + C vc) = cg + PT^T va + RT^T vc, and its wheel displacements."""
     n = veh.ndof[i]
     va, vc = sc.va, sc.vc
     for c in range(n):
-        va[c] = a0 * veh.u[i, c] + 4.0 / dt * veh.ud[i, c] + veh.ua[i, c]
-        vc[c] = a1 * veh.u[i, c] + veh.ud[i, c]
+        va[c] = a0 * veh_st.u[i, c] + 4.0 / dt * veh_st.ud[i, c] + veh_st.ua[i, c]
+        vc[c] = a1 * veh_st.u[i, c] + veh_st.ud[i, c]
     for r in range(n):
         ws.upred[i, r] = veh.cg[i, r]
     for c in range(n):
@@ -1004,7 +1051,7 @@ def _bare_deck_forces(wind, sc):
 
 
 @numba.njit(cache=True, inline="always")
-def _traffic_increment_forces(wind, sc):
+def _traffic_increment_forces(wind, wind_in, sc):
     """D, L, M += phi_s x (the forces of a deck whose coefficients are side s's increments),
     with the same relative wind (the forces are linear in the coefficients;
     bridgesim.traffic_aero)."""
@@ -1013,7 +1060,7 @@ def _traffic_increment_forces(wind, sc):
         if shared_flow:  # the relative flow of _bare_deck_forces in this pass
             forces_from_inflow(
                 sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.dcd[s_], wind.dcl[s_], wind.dcm[s_],
-                wind.tD, wind.tL, wind.tM,
+                sc.tD, sc.tL, sc.tM,
             )  # fmt: skip
         else:
             _section_forces(
@@ -1024,19 +1071,19 @@ def _traffic_increment_forces(wind, sc):
                 wind.dcd[s_],
                 wind.dcl[s_],
                 wind.dcm[s_],
-                wind.tD,
-                wind.tL,
-                wind.tM,
+                sc.tD,
+                sc.tL,
+                sc.tM,
             )
-        phi = wind.occupancy[s_]
+        phi = wind_in.occupancy[s_]
         for k in range(sc.D.size):
-            sc.D[k] += phi[k] * wind.tD[k]
-            sc.L[k] += phi[k] * wind.tL[k]
-            sc.M[k] += phi[k] * wind.tM[k]
+            sc.D[k] += phi[k] * sc.tD[k]
+            sc.L[k] += phi[k] * sc.tL[k]
+            sc.M[k] += phi[k] * sc.tM[k]
 
 
 @numba.njit(cache=True, inline="always")
-def _deck_aero_forces(wind, sc, q_new, a1, with_vehicles):
+def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
     """Quasi-steady forces at the wind points with the trial deck motion (its rate from
     Newmark's relation), weighted by the tributary lengths and projected: Q += ..."""
     _expand(wind.points, q_new, sc.hw, sc.pw, sc.aw)
@@ -1046,7 +1093,7 @@ def _deck_aero_forces(wind, sc, q_new, a1, with_vehicles):
         sc.adw[k] = a1 * (sc.aw[k] - sc.aw0[k]) - sc.adw0[k]
     _bare_deck_forces(wind, sc)
     if wind.traffic:  # the coefficients' traffic increments, side by side
-        _traffic_increment_forces(wind, sc)
+        _traffic_increment_forces(wind, wind_in, sc)
     if wind.mode == 2:  # motion only: the still-deck forces removed
         for k in range(sc.D.size):
             sc.D[k] -= wind.D0[k]
@@ -1066,7 +1113,7 @@ def _deck_aero_forces(wind, sc, q_new, a1, with_vehicles):
 
 
 @numba.njit(cache=True, inline="always")
-def _tyre_forces_and_lumping(veh, sc, ws, i, a1, unilateral):
+def _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
     """Vehicle i's tyre forces with the trial deck state, lumped onto the station fields.
 
     Road input under each wheel r = roughness + deck, r' = v (roughness' + deck') + deck
@@ -1077,7 +1124,7 @@ def _tyre_forces_and_lumping(veh, sc, ws, i, a1, unilateral):
     solution within its pivoting budget.
     """
     nw = veh.nw[i]
-    if veh.force_only[i]:
+    if veh_st.force_only[i]:
         for w in range(nw):
             ws.fc[i, w] = veh.fstat[i, w]
     else:
@@ -1095,7 +1142,7 @@ def _tyre_forces_and_lumping(veh, sc, ws, i, a1, unilateral):
             for w2 in range(nw):
                 acc += veh.Zw[i, w * nw + w2] * ws.gw[i, w2]
             d = veh.wdof[i, w]
-            wdot = a1 * (acc - veh.u[i, d]) - veh.ud[i, d]
+            wdot = a1 * (acc - veh_st.u[i, d]) - veh_st.ud[i, d]
             ws.fc[i, w] = veh.kt[i, w] * (sc.r_w[w] - acc) + veh.ct[i, w] * (sc.rd_w[w] - wdot)
             ws.wr[i, w] = sc.r_w[w]
             ws.lift[i, w] = False
@@ -1243,9 +1290,9 @@ def _modal_update(bridge, sc):
 
 
 @numba.njit(cache=True, inline="always")
-def _accept_bridge(bridge, sc, a0, a1, dt, q_limit):
+def _accept_bridge(bridge_st, sc, a0, a1, dt, q_limit):
     """Newmark update of the modal state; False when it is non-finite or beyond the limit."""
-    q, qd, qdd = bridge.q, bridge.qd, bridge.qdd
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
     for j in range(q.size):
         qdd_j = a0 * (sc.q_new[j] - q[j]) - 4.0 / dt * qd[j] - qdd[j]
         qd[j] = a1 * (sc.q_new[j] - q[j]) - qd[j]
@@ -1266,14 +1313,14 @@ def _wheel_off(ws, i, w, unilateral):
 
 
 @numba.njit(cache=True, inline="always")
-def _accept_vehicles(veh, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc, va, wind_mode):
+def _accept_vehicles(veh, veh_in, veh_st, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc, va, wind_mode):
     """Newmark update of every vehicle, u_new = u_pred + A^-1 B_t g_w, and its records;
     False when a state is non-finite."""
-    for i in range(veh.active.size):
-        if not veh.active[i]:
+    for i in range(veh_in.active.size):
+        if not veh_in.active[i]:
             continue
         n = veh.ndof[i]
-        if not veh.force_only[i]:
+        if not veh_st.force_only[i]:
             for w in range(veh.nw[i]):
                 base = w * n
                 g_ = ws.gw[i, w]
@@ -1281,18 +1328,18 @@ def _accept_vehicles(veh, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc
                     ws.upred[i, r_] += veh.AwT[i, base + r_] * g_
             for r_ in range(n):
                 un = ws.upred[i, r_]
-                ua_new = a0 * (un - veh.u[i, r_]) - 4.0 / dt * veh.ud[i, r_] - veh.ua[i, r_]
-                veh.ud[i, r_] = a1 * (un - veh.u[i, r_]) - veh.ud[i, r_]
-                veh.ua[i, r_] = ua_new
-                veh.u[i, r_] = un
+                ua_new = a0 * (un - veh_st.u[i, r_]) - 4.0 / dt * veh_st.ud[i, r_] - veh_st.ua[i, r_]
+                veh_st.ud[i, r_] = a1 * (un - veh_st.u[i, r_]) - veh_st.ud[i, r_]
+                veh_st.ua[i, r_] = ua_new
+                veh_st.u[i, r_] = un
                 if not np.isfinite(un):
                     return False
-            _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, ws.on_deck[i])
+            _seat_comfort(veh, veh_st, ws, cf, sc, va, i, wind_mode, ws.on_deck[i])
         for w in range(veh.nw[i]):
-            veh.fc_last[i, w] = ws.fc[i, w]
-        veh.on_deck[i] = ws.on_deck[i]
+            veh_st.fc_last[i, w] = ws.fc[i, w]
+        veh_st.on_deck[i] = ws.on_deck[i]
         if ws.on_deck[i]:
-            rec = veh.records[i]
+            rec = veh_st.records[i]
             lifted = False
             for w in range(veh.nw[i]):
                 ratio = ws.fc[i, w] / veh.fstat[i, w]
@@ -1302,21 +1349,21 @@ def _accept_vehicles(veh, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc
                     rec[R_X_CONTACT_MIN] = ws.xf[i]
                 if _wheel_off(ws, i, w, unilateral):
                     lifted = True
-            _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic)
+            _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic)
             if lifted:
                 rec[R_LIFT_STEPS] += 1.0
             rec[R_STEPS_ON_DECK] += 1.0
             rec[R_SPEED_SUM] += abs(ws.vel[i])
             for kk in range(3):
-                a_abs = abs(veh.ua[i, ACC_DOFS[kk]])
+                a_abs = abs(veh_st.ua[i, ACC_DOFS[kk]])
                 if a_abs > rec[R_ACC_BOUNCE + kk]:
                     rec[R_ACC_BOUNCE + kk] = a_abs
-            _wheel_records(veh, ws, i, unilateral)
+            _wheel_records(veh, veh_st, ws, i, unilateral)
         else:
             # off the deck nothing is recorded: a flight under way when the vehicle
             # reaches the deck then counts as a lift-off there
             for w in range(veh.nw[i]):
-                veh.lifted[i, w] = False
+                veh_st.lifted[i, w] = False
     return True
 
 
@@ -1336,7 +1383,7 @@ def _section_cascade(sos, x, state, offset):
 
 
 @numba.njit(cache=True, inline="always")
-def _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, on_deck):
+def _seat_comfort(veh, veh_st, ws, cf, sc, va, i, wind_mode, on_deck):
     """Weighted accelerations at the driver's seat of vehicle i (bridgesim.comfort): Wk of
     the vertical z'' + xi theta'' + eta phi'', Wd of the lateral
     d (p'' + e alpha'') - h_s phi'' + g phi (the road surface's lateral acceleration, e above
@@ -1344,18 +1391,18 @@ def _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, on_deck):
     fourth powers summed on the deck. The filters run off the deck too, so they have
     settled."""
     xi, eta, hs = veh.seat[i, 0], veh.seat[i, 1], veh.seat[i, 2]
-    az = veh.ua[i, 0] + xi * veh.ua[i, 1] + eta * veh.ua[i, 2]
+    az = veh_st.ua[i, 0] + xi * veh_st.ua[i, 1] + eta * veh_st.ua[i, 2]
     p_acc = 0.0
     if wind_mode != 0:
         k, fr = _wind_point_bracket(ws.xf[i], va, sc.pddw.size)
         p_acc = sc.pddw[k] * (1 - fr) + sc.pddw[k + 1] * fr
         p_acc += cf.road_height * (sc.addw[k] * (1 - fr) + sc.addw[k + 1] * fr)
-    ay = veh.dsign[i] * p_acc - hs * veh.ua[i, 2] + cf.gravity * veh.u[i, 2]
+    ay = veh.dsign[i] * p_acc - hs * veh_st.ua[i, 2] + cf.gravity * veh_st.u[i, 2]
     n_sec = cf.sos_k.shape[0]
-    wz = _section_cascade(cf.sos_k, az, veh.seat_filter[i], 0)
-    wy = _section_cascade(cf.sos_d, ay, veh.seat_filter[i], 2 * n_sec)
+    wz = _section_cascade(cf.sos_k, az, veh_st.seat_filter[i], 0)
+    wy = _section_cascade(cf.sos_d, ay, veh_st.seat_filter[i], 2 * n_sec)
     if on_deck:
-        rec = veh.records[i]
+        rec = veh_st.records[i]
         rec[R_AWZ_SQ] += wz * wz
         rec[R_AWZ_4] += wz * wz * wz * wz
         rec[R_AWY_SQ] += wy * wy
@@ -1363,7 +1410,7 @@ def _seat_comfort(veh, ws, cf, sc, va, i, wind_mode, on_deck):
 
 
 @numba.njit(cache=True, inline="always")
-def _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic):
+def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
     """Load-transfer ratios (per axle: wheels 2a, 2a + 1 are its left and right; and of
     the whole vehicle), the side-slip index |F_y| / (mu sum F) and the relative wind, with
     the time and the front bumper's x of each maximum. A vehicle whose |LTR| reaches 1
@@ -1391,7 +1438,7 @@ def _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic):
         if aerodynamic and ltr_v >= 1.0 - 1e-9 and np.isnan(rec[R_T_OVERTURN]):
             rec[R_T_OVERTURN] = t
             if unilateral:
-                veh.force_only[i] = True
+                veh_st.force_only[i] = True
         ssi = abs(ws.fy[i]) / (mu * total)
         if ssi > rec[R_SSI_MAX]:
             rec[R_SSI_MAX] = ssi
@@ -1402,13 +1449,13 @@ def _safety_records(veh, ws, i, rec, t, mu, unilateral, aerodynamic):
 
 
 @numba.njit(cache=True, inline="always")
-def _wheel_records(veh, ws, i, unilateral):
+def _wheel_records(veh, veh_st, ws, i, unilateral):
     """Vehicle i's per-wheel records of an accepted step on the deck: load sums for the
     dynamic load coefficient, smallest load ratio, lift-offs, time off the road and the
     largest gap (wheel above the point where its unstretched tyre meets the road)."""
     for w in range(veh.nw[i]):
         f = ws.fc[i, w]
-        wr = veh.wheel_records[i, w]
+        wr = veh_st.wheel_records[i, w]
         dev = f - veh.fstat[i, w]
         wr[W_STEPS] += 1.0
         wr[W_DEV_SUM] += dev
@@ -1418,18 +1465,18 @@ def _wheel_records(veh, ws, i, unilateral):
             wr[W_RATIO_MIN] = ratio
         off = _wheel_off(ws, i, w, unilateral)
         if off:
-            if not veh.lifted[i, w]:
+            if not veh_st.lifted[i, w]:
                 wr[W_LIFT_OFFS] += 1.0
             wr[W_LIFT_STEPS] += 1.0
-            gap = veh.u[i, veh.wdof[i, w]] - ws.wr[i, w]
+            gap = veh_st.u[i, veh.wdof[i, w]] - ws.wr[i, w]
             if gap > wr[W_GAP_MAX]:
                 wr[W_GAP_MAX] = gap
-        veh.lifted[i, w] = off
+        veh_st.lifted[i, w] = off
 
 
 @numba.njit(cache=True, inline="always")
-def _envelopes(env, q, acc):
-    g = env.grid
+def _envelopes(g, env, q, acc):
+    """Running extremes of the deck fields of modal state q at the grid of projection g."""
     _envelope(g.aT, g.modes_a, q, env.lo[0], env.hi[0], acc)
     _envelope(g.bT, g.modes_b, q, env.lo[1], env.hi[1], acc)
     _envelope(g.cT, g.modes_c, q, env.lo[2], env.hi[2], acc)
@@ -1442,7 +1489,7 @@ def _envelopes(env, q, acc):
 # taken out of a bundle inside the loops, which made the step 3.5 times dearer (measured
 # with benchmarks/bench_solver.py: 348 against 97 us per step with 106 vehicles).
 @numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
-def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
+def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf):
     """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
 
     Deck motion under the wheels and tyre loads on the modes both go through the station
@@ -1456,8 +1503,14 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
     ----------
     t_start : float
         Structural time of the current state [s].
-    num, bridge, wind, veh, road, env : Numerics, Bridge, Wind, Vehicles, Road, Envelopes
-        Inputs; the states in ``bridge``, ``veh`` and ``env`` are updated in place.
+    num, bridge, wind, veh, road : Numerics, Bridge, Wind, Vehicles, Road
+        Parameters.
+    wind_in, veh_in : WindInputs, VehicleInputs
+        Set by the caller between calls: the turbulence record's window and the deck's
+        occupancy; the slots in the model and their traffic frames.
+    bridge_st, veh_st, env : BridgeState, VehicleState, Envelopes
+        State, updated in place: the modal state; the vehicles' state and records; the
+        running extremes at the envelope grid.
     va : VehicleAero
         The vehicles' aerodynamic coefficients (read when ``num.vehicle_aero``).
     cf : Comfort
@@ -1472,29 +1525,29 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         substep took.
     """
     dt, dt_traffic, n_sub = num.dt, num.dt_traffic, num.n_sub
-    nv = veh.active.size
+    nv = veh_in.active.size
     a0 = 4.0 / (dt * dt)
     a1 = 2.0 / dt
     omega, zeta = bridge.omega, bridge.zeta
-    q, qd, qdd = bridge.q, bridge.qd, bridge.qdd
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
     for j in range(omega.size):
         sc.kb[j] = omega[j] * omega[j] + a0 + a1 * 2.0 * zeta[j] * omega[j]
     n_active = 0
     for i in range(nv):
-        if veh.active[i]:
+        if veh_in.active[i]:
             n_active += 1
     it_max = 0
     # the road under every wheel for the whole traffic step, vehicle by vehicle
     for i in range(nv):
-        if veh.active[i]:
-            _road_sweep(veh, road, ws, i, n_sub, dt_traffic)
+        if veh_in.active[i]:
+            _road_sweep(veh, veh_in, road, ws, i, n_sub, dt_traffic)
     for s in range(n_sub):
         t = t_start + (s + 1) * dt
         tau = (s + 1) / n_sub
         # 1-2. wind at the points and the deck's start-of-step state where forces act
         with_vehicle_loads = num.vehicle_aero and wind.mode != 0 and n_active > 0
         if wind.mode != 0:
-            if not _wind_at_points(wind, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
+            if not _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
             _expand(wind.points, q, sc.hw0, sc.pw0, sc.aw0)
             _expand(wind.points, qd, sc.hdw0, sc.pdw0, sc.adw0)
@@ -1511,11 +1564,11 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
                 sc.Dv[k] = 0.0
                 sc.Mv[k] = 0.0
         for i in range(nv):
-            if not veh.active[i]:
+            if not veh_in.active[i]:
                 continue
-            _vehicle_kinematics(veh, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
-            _vehicle_predictor(veh, sc, ws, i, a0, a1, dt)
-            if num.vehicle_aero and not veh.force_only[i]:
+            _vehicle_kinematics(veh, veh_in, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
+            _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
+            if num.vehicle_aero and not veh_st.force_only[i]:
                 _vehicle_aero_loads(veh, wind, va, sc, ws, i, road.deck_length)
         # bridge predictor
         for j in range(omega.size):
@@ -1528,7 +1581,7 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
             for j in range(omega.size):
                 sc.Q[j] = 0.0
             if wind.mode != 0:
-                _deck_aero_forces(wind, sc, sc.q_new, a1, with_vehicle_loads)
+                _deck_aero_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
             if n_active > 0:
                 _expand(bridge.stations, sc.q_new, sc.H, sc.G, sc.A)
                 for k in range(sc.FH.size):
@@ -1536,7 +1589,7 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
                     sc.FG[k] = 0.0
                     sc.FA[k] = 0.0
             for i in range(nv):
-                if veh.active[i] and not _tyre_forces_and_lumping(veh, sc, ws, i, a1, num.unilateral):
+                if veh_in.active[i] and not _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, num.unilateral):
                     return Status.CONTACT_NOT_SOLVED, s, it_max
             if n_active > 0:
                 _lump(bridge.stations, sc.FH, sc.FG, sc.FA, sc.Q, sc.Q_acc)
@@ -1561,9 +1614,11 @@ def advance(t_start, num, bridge, wind, veh, road, env, sc, ws, va, cf):
         if not converged:
             return Status.NOT_CONVERGED, s, it_max
         # 5. accept the step
-        if not _accept_bridge(bridge, sc, a0, a1, dt, num.q_limit):
+        if not _accept_bridge(bridge_st, sc, a0, a1, dt, num.q_limit):
             return Status.DIVERGED, s, it_max
-        if not _accept_vehicles(veh, ws, a0, a1, dt, num.unilateral, t, va.mu, num.vehicle_aero, cf, sc, va, wind.mode):
+        if not _accept_vehicles(
+            veh, veh_in, veh_st, ws, a0, a1, dt, num.unilateral, t, va.mu, num.vehicle_aero, cf, sc, va, wind.mode
+        ):
             return Status.DIVERGED, s, it_max
-        _envelopes(env, q, sc.env_acc)
+        _envelopes(bridge.envelope, env, q, sc.env_acc)
     return Status.OK, n_sub, it_max
