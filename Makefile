@@ -13,8 +13,8 @@ WORKERS ?= 2
 help:
 	@echo "make demo     - set up and run a short Case 3 WT realisation on the default bridge"
 	@echo "make lint     - set up and check lint rules and formatting (ruff; [tool.ruff] in pyproject.toml)"
-	@echo "make test     - set up and run the short-horizon tests on both cores, with coverage (about 3 min)"
-	@echo "make verify   - the slower verification: convergence, statistics, reference digests, faults, notebooks (about 10 min)"
+	@echo "make test     - set up and run the short-horizon tests on both cores, with coverage (about 3.5 min)"
+	@echo "make verify   - the slower verification: convergence, statistics, reference digests, faults, notebooks (about 8 min)"
 	@echo "make smoke    - W, T, WT smoke study (30 s) into OUT=$(OUT)"
 	@echo "make case1|case2|case3|study - the study cases (W, T, WT x 6 realisations x 600 s)"
 	@echo "make attribution - WT - (W+T) of the study cases split by mechanism (every step, same seeds; ~45 min)"
