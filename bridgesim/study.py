@@ -658,7 +658,7 @@ def run_study(
                         fingerprints[i] = fingerprint_parts(sc, bridge_model(sc), code_version())
                     parts = fingerprints[i]
                     check = check_run(out, sc.case, name, r, checksums=False)
-                    if check.damaged:  # the runs file itself does not read: its run is redone
+                    if check.recorded is None:  # the runs file itself does not read: its run is redone
                         damaged.append(check)
                     elif check.recorded["fingerprint"] == fingerprint(parts):
                         # made from the same inputs: skipped only when its files are what it wrote
@@ -682,10 +682,10 @@ def run_study(
                 if i not in fingerprints:
                     fingerprints[i] = fingerprint_parts(sc, bridge_model(sc), code_version())
                 check = check_run(out, sc.case, name, r, checksums=False)
-                if check.damaged:
-                    elsewhere.append(check)
-                elif check.recorded["fingerprint"] != fingerprint(fingerprints[i]):
+                if check.recorded is not None and check.recorded["fingerprint"] != fingerprint(fingerprints[i]):
                     stale.append((sc, name, r, _run_differences(check.recorded, fingerprints[i], sc)))
+                elif check.damaged:
+                    elsewhere.append(check)
         if stale:
             sc, name, r, diffs = stale[0]
             raise ResultsFolderError(

@@ -313,3 +313,18 @@ def test_a_file_that_cannot_be_read_is_damage_not_a_traceback(copy, monkeypatch)
     assert damaged.problems == [
         "table=stations/case=3/scenario=T/realisation=0/part-0.parquet: cannot be read ([Errno 13] Permission denied)"
     ]
+
+
+def test_a_damaged_run_of_other_inputs_is_refused_as_such_not_rerun(copy):
+    """Damage does not make a run of other inputs this study's to redo: the folder still
+    holds one set of inputs per case, so the command is refused naming what differs."""
+    from bridgesim.results import ResultsFolderError
+
+    truncate(part(copy, "modal", "WT", 0))
+    before = sha256(part(copy, "modal", "WT", 0))
+    other = load_scenario(TINY, {"duration_s": 1.0})
+    with pytest.raises(ResultsFolderError, match="made from other inputs.*duration_s = 2.0 there, 1.0 here"):
+        run_study([other], ["WT"], [0], copy, progress=False)
+    with pytest.raises(ResultsFolderError, match="made from other inputs"):
+        run_study([other], ["W"], [5], copy, progress=False)  # the damaged run is not this command's
+    assert sha256(part(copy, "modal", "WT", 0)) == before  # nothing was run over it
