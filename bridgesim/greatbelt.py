@@ -262,18 +262,12 @@ def cable_height(par: DeckCableParameters, x: np.ndarray) -> np.ndarray:
 
 @dataclass
 class FieldSystem:
-    """Reduced K, M of one field and the map back to nodal values.
+    """One field of the deflection-theory model: the fields every model's system holds
+    (``field``, ``K``, ``M``, ``free``, ``n_full``: :class:`bridgesim.structure.FieldSystem`)
+    and this model's own.
 
     Attributes
     ----------
-    field : str
-        "vertical", "lateral" or "torsional".
-    K, M : ndarray
-        Stiffness and consistent mass on the free DOFs (SI units of the field's DOFs).
-    free : ndarray
-        Free DOF indices of the full field vector.
-    n_full : int
-        Size of the full field vector.
     hermite : bool
         Whether the DOFs are Hermite (value, slope) pairs.
     load : ndarray
