@@ -657,18 +657,18 @@ def run_study(
                     if i not in fingerprints:
                         fingerprints[i] = fingerprint_parts(sc, bridge_model(sc), code_version())
                     parts = fingerprints[i]
-                    check = check_run(out, sc.case, name, r, checksums=False)
-                    if check.recorded is None:  # the runs file itself does not read: its run is redone
-                        damaged.append(check)
-                    elif check.recorded["fingerprint"] == fingerprint(parts):
-                        # made from the same inputs: skipped only when its files are what it wrote
-                        check = check_run(out, sc.case, name, r)
-                        if not check.damaged:
-                            skipped += 1
-                            continue
+                    # one read of its runs row and one hash of its files: a run of other inputs
+                    # is refused whatever its files hold; one of the same inputs is skipped only
+                    # when they are what it wrote, and redone otherwise (as when the row itself
+                    # does not read)
+                    check = check_run(out, sc.case, name, r)
+                    if check.recorded is not None and check.recorded["fingerprint"] != fingerprint(parts):
+                        stale.append((sc, name, r, _run_differences(check.recorded, parts, sc)))
+                    elif check.damaged:
                         damaged.append(check)
                     else:
-                        stale.append((sc, name, r, _run_differences(check.recorded, parts, sc)))
+                        skipped += 1
+                        continue
             tasks.append((sc.model_dump_json(), name, r, str(out), workers))
         # complete runs of the same cases that this study does not touch must come from the
         # same inputs too: W+T and the statistics across realisations combine them
