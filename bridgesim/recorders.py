@@ -19,6 +19,7 @@ import numpy as np
 
 from . import parameters as P
 from .inputs import RealisationInputs
+from .wheel_loads import dlc_from_sums
 
 
 @dataclass
@@ -270,14 +271,12 @@ class VehicleSummary(TableRecorder):
     on the deck in the window, with every per-vehicle record
     (bridgesim.kernel.VEHICLE_RECORDS) and its wheels' dynamic load coefficients and
     lift-offs; one row per wheel station of those vehicles
-    (bridgesim.wheel_loads.crossing_tables)."""
+    (:func:`crossing_tables`)."""
 
     def __init__(self, writer, wheel_writer=None):
         self.writer, self.wheel_writer = writer, wheel_writer
 
     def finish(self, run, totals):
-        from .wheel_loads import crossing_tables
-
         vehicles, wheels = crossing_tables(run.retired, run.settings.dt)
         if vehicles:
             self.writer.append(**vehicles)
@@ -355,3 +354,87 @@ def parquet_recorders(out_dir, inputs: RealisationInputs, run) -> dict:
         "vehicle_summary": VehicleSummary(table("vehicle_summary"), table("wheel_summary")),
         "traffic_events": TrafficEvents(table("traffic_events")),
     }
+
+
+def crossing_tables(retired, dt: float) -> tuple[dict, dict]:
+    """The ``vehicle_summary`` and ``wheel_summary`` columns of retired vehicles.
+
+    Parameters
+    ----------
+    retired : list of dict
+        :attr:`bridgesim.coupling.CoupledRun.retired` (raw per-vehicle records by name, wheel
+        records, static forces).
+    dt : float
+        Structural step [s].
+
+    Returns
+    -------
+    (vehicles, wheels) : dict, dict
+        Column arrays of the vehicles that were on the deck, and of their wheels.
+    """
+    from .kernel import (
+        VEHICLE_RECORDS,
+        W_DEV_SQ_SUM,
+        W_DEV_SUM,
+        W_GAP_MAX,
+        W_LIFT_OFFS,
+        W_LIFT_STEPS,
+        W_RATIO_MIN,
+        W_STEPS,
+    )
+
+    veh_cols: dict = {}
+    wheel_cols: dict = {}
+    classes = np.array(P.VEHICLE_CLASSES, dtype=object)
+    for r in retired:
+        seen = ~np.isnan(r["t_enter"])
+        if not seen.any():
+            continue
+        nw = r["n_wheels"][seen]
+        wrec = r["wheel_records"][seen]
+        fstat = r["static_force"][seen]
+        present = np.arange(wrec.shape[1])[None, :] < nw[:, None]
+        dlc, mean = dlc_from_sums(wrec[..., W_STEPS], wrec[..., W_DEV_SUM], wrec[..., W_DEV_SQ_SUM], fstat)
+        dlc = np.where(present, dlc, np.nan)
+        steps_on = r["steps_on_deck"][seen]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            speed_mean = np.where(steps_on > 0, r["speed_sum"][seen] / steps_on, np.nan)
+            comfort = {
+                "aw_z": np.sqrt(r["awz_sq_sum"][seen] / steps_on),
+                "aw_y": np.sqrt(r["awy_sq_sum"][seen] / steps_on),
+                "vdv_z": (r["awz_4_sum"][seen] * dt) ** 0.25,
+                "vdv_y": (r["awy_4_sum"][seen] * dt) ** 0.25,
+            }
+            dlc_max = np.nanmax(np.where(present, dlc, -np.inf), axis=1)
+        block = {
+            "vehicle_id": r["vehicle_id"][seen],
+            "class": classes[r["vclass"][seen]],
+            "lane": r["lane"][seen],
+            **{rec.column: r[rec.name][seen] * (dt if rec.times_dt else 1.0) for rec in VEHICLE_RECORDS if rec.column},
+            "speed_mean": speed_mean,
+            "dlc_max": np.where(np.isfinite(dlc_max), dlc_max, np.nan),  # NaN: fewer than two steps on the deck
+            "lift_off_count": np.where(present, wrec[..., W_LIFT_OFFS], 0.0).sum(axis=1).astype(np.int64),
+            "lift_off_gap_max": np.where(present, wrec[..., W_GAP_MAX], 0.0).max(axis=1),
+            **comfort,
+        }
+        for k, v in block.items():
+            veh_cols.setdefault(k, []).append(v)
+        vi, wi = np.nonzero(present)
+        wheel_block = {
+            "vehicle_id": r["vehicle_id"][seen][vi],
+            "class": classes[r["vclass"][seen]][vi],
+            "wheel": (wi + 1).astype(np.int8),
+            "static_load": fstat[vi, wi],
+            "load_mean": mean[vi, wi],
+            "dlc": dlc[vi, wi],
+            "load_ratio_min": wrec[vi, wi, W_RATIO_MIN],
+            "lift_off_count": wrec[vi, wi, W_LIFT_OFFS].astype(np.int64),
+            "lift_off_s": wrec[vi, wi, W_LIFT_STEPS] * dt,
+            "lift_off_gap_max": wrec[vi, wi, W_GAP_MAX],
+        }
+        for k, v in wheel_block.items():
+            wheel_cols.setdefault(k, []).append(v)
+    return (
+        {k: np.concatenate(v) for k, v in veh_cols.items()},
+        {k: np.concatenate(v) for k, v in wheel_cols.items()},
+    )

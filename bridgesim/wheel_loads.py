@@ -11,8 +11,9 @@ It is given three ways, each checking the others:
   wheel-force receptance (:func:`wheel_force_receptance`) over an ISO 8608 road with the
   transverse coherence of :mod:`bridgesim.roughness` and each axle's delay
   (random-vibration theory, Newland 1993, ch. 7). Bilateral contact, rigid road.
-* per crossing from the solver (the kernel's per-wheel records, :func:`crossing_tables`):
-  every wheel's force over its time on the deck, deck motion and lift-off included;
+* per crossing from the solver: every wheel's force over its time on the deck, deck
+  motion and lift-off included, from the kernel's per-wheel sums (:func:`dlc_from_sums`;
+  the table of each crossing is :func:`bridgesim.recorders.crossing_tables`);
 * in closed form for a quarter vehicle (:func:`quarter_vehicle_tyre_receptance`), with the
   road amplitude at which a harmonic road first lifts the wheel
   (:func:`lift_off_amplitude`).
@@ -321,87 +322,3 @@ def dlc_from_sums(steps, dev_sum, dev_sq_sum, static_force):
         mean = static_force + mean_dev
         dlc = np.where(steps > 1, np.sqrt(variance) / mean, np.nan)
     return dlc, mean
-
-
-def crossing_tables(retired, dt: float) -> tuple[dict, dict]:
-    """The ``vehicle_summary`` and ``wheel_summary`` columns of retired vehicles.
-
-    Parameters
-    ----------
-    retired : list of dict
-        :attr:`bridgesim.coupling.CoupledRun.retired` (raw per-vehicle records by name, wheel
-        records, static forces).
-    dt : float
-        Structural step [s].
-
-    Returns
-    -------
-    (vehicles, wheels) : dict, dict
-        Column arrays of the vehicles that were on the deck, and of their wheels.
-    """
-    from .kernel import (
-        VEHICLE_RECORDS,
-        W_DEV_SQ_SUM,
-        W_DEV_SUM,
-        W_GAP_MAX,
-        W_LIFT_OFFS,
-        W_LIFT_STEPS,
-        W_RATIO_MIN,
-        W_STEPS,
-    )
-
-    veh_cols: dict = {}
-    wheel_cols: dict = {}
-    classes = np.array(P.VEHICLE_CLASSES, dtype=object)
-    for r in retired:
-        seen = ~np.isnan(r["t_enter"])
-        if not seen.any():
-            continue
-        nw = r["n_wheels"][seen]
-        wrec = r["wheel_records"][seen]
-        fstat = r["static_force"][seen]
-        present = np.arange(wrec.shape[1])[None, :] < nw[:, None]
-        dlc, mean = dlc_from_sums(wrec[..., W_STEPS], wrec[..., W_DEV_SUM], wrec[..., W_DEV_SQ_SUM], fstat)
-        dlc = np.where(present, dlc, np.nan)
-        steps_on = r["steps_on_deck"][seen]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            speed_mean = np.where(steps_on > 0, r["speed_sum"][seen] / steps_on, np.nan)
-            comfort = {
-                "aw_z": np.sqrt(r["awz_sq_sum"][seen] / steps_on),
-                "aw_y": np.sqrt(r["awy_sq_sum"][seen] / steps_on),
-                "vdv_z": (r["awz_4_sum"][seen] * dt) ** 0.25,
-                "vdv_y": (r["awy_4_sum"][seen] * dt) ** 0.25,
-            }
-            dlc_max = np.nanmax(np.where(present, dlc, -np.inf), axis=1)
-        block = {
-            "vehicle_id": r["vehicle_id"][seen],
-            "class": classes[r["vclass"][seen]],
-            "lane": r["lane"][seen],
-            **{rec.column: r[rec.name][seen] * (dt if rec.times_dt else 1.0) for rec in VEHICLE_RECORDS if rec.column},
-            "speed_mean": speed_mean,
-            "dlc_max": np.where(np.isfinite(dlc_max), dlc_max, np.nan),  # NaN: fewer than two steps on the deck
-            "lift_off_count": np.where(present, wrec[..., W_LIFT_OFFS], 0.0).sum(axis=1).astype(np.int64),
-            "lift_off_gap_max": np.where(present, wrec[..., W_GAP_MAX], 0.0).max(axis=1),
-            **comfort,
-        }
-        for k, v in block.items():
-            veh_cols.setdefault(k, []).append(v)
-        vi, wi = np.nonzero(present)
-        wheel_block = {
-            "vehicle_id": r["vehicle_id"][seen][vi],
-            "class": classes[r["vclass"][seen]][vi],
-            "wheel": (wi + 1).astype(np.int8),
-            "static_load": fstat[vi, wi],
-            "load_mean": mean[vi, wi],
-            "dlc": dlc[vi, wi],
-            "load_ratio_min": wrec[vi, wi, W_RATIO_MIN],
-            "lift_off_count": wrec[vi, wi, W_LIFT_OFFS].astype(np.int64),
-            "lift_off_s": wrec[vi, wi, W_LIFT_STEPS] * dt,
-            "lift_off_gap_max": wrec[vi, wi, W_GAP_MAX],
-        }
-        for k, v in wheel_block.items():
-            wheel_cols.setdefault(k, []).append(v)
-    return (
-        {k: np.concatenate(v) for k, v in veh_cols.items()},
-        {k: np.concatenate(v) for k, v in wheel_cols.items()},
-    )
