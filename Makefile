@@ -38,7 +38,7 @@ $(STAMP): pyproject.toml requirements/tested.txt
 setup: $(STAMP)
 
 network: $(STAMP)
-	$(PY) -c "from bridgesim.traffic import build_network; print(build_network())"
+	$(PY) -c "from bridgesim.traffic.sumo import build_network; print(build_network())"
 
 demo: $(STAMP)
 	$(BRIDGESIM) run scenarios/case3.toml --scenario WT --realisations 0 --duration 120 --out $(OUT)/demo --no-resume
@@ -87,7 +87,7 @@ case1 case2 case3: $(STAMP)
 study: $(STAMP)
 	$(BRIDGESIM) run scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml --out $(OUT)/study --workers $(WORKERS)
 
-# WT - (W+T) split by mechanism (bridgesim.attribution): every step of the default study
+# WT - (W+T) split by mechanism (bridgesim.studies.attribution): every step of the default study
 attribution: $(STAMP)
 	$(BRIDGESIM) attribute scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml \
 	    --out $(OUT)/attribution/study --workers $(WORKERS) --location all --csv $(OUT)/attribution/study.csv

@@ -39,7 +39,7 @@ def child(scenario: str) -> dict:
     t0 = time.perf_counter()
     import bridgesim  # first: it points numba's cache at the user cache before numba reads its config
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import run_realisation
+    from bridgesim.studies.realisation import run_realisation
 
     numba = sys.modules["numba"]  # imported by bridgesim, after it set the cache folder
 

@@ -41,7 +41,7 @@ def _noop(i):
 
 
 def timed_study(scenario, reals, workers: int, scheduler):
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -53,8 +53,8 @@ def timed_study(scenario, reals, workers: int, scheduler):
 
 def publish_cost(scenario) -> float:
     """Seconds to publish one staged run of ``scenario`` (WT, realisation 0) into a folder."""
-    from bridgesim.realisation import run_realisation
-    from bridgesim.storage import publish, staging_folder
+    from bridgesim.results.storage import publish, staging_folder
+    from bridgesim.studies.realisation import run_realisation
 
     with tempfile.TemporaryDirectory() as tmp:
         staging = staging_folder(tmp)
@@ -98,7 +98,7 @@ def main() -> None:
     from distributed import Client, LocalCluster
 
     from bridgesim.config import load_scenario
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     case3 = load_scenario(ROOT / "scenarios" / "case3.toml", overrides={"duration_s": args.duration})
     reals = list(range(args.realisations))
@@ -143,7 +143,7 @@ def main() -> None:
     times = {s: [r.wall_s for r in measured if r.scenario == s] for s in ("W", "T", "WT")}
     source = "these runs"
     if args.times_from:
-        from bridgesim.results import read_table
+        from bridgesim.results.tables import read_table
 
         runs = read_table(args.times_from, "runs", case=3)
         times = {s: runs.loc[runs["scenario"] == s, "wall_s"].to_list() for s in ("W", "T", "WT")}

@@ -46,8 +46,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def child(mode: str, scenario: str, duration: float, out: str, mechanisms: str) -> dict:
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import plan, run_realisation
-    from bridgesim.traffic import session_for
+    from bridgesim.studies.realisation import plan, run_realisation
+    from bridgesim.traffic.sumo import session_for
 
     thread = "auto"
     if mode == "WT-inline":

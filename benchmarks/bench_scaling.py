@@ -11,7 +11,7 @@ cost should grow linearly with vehicles and duration.
 The ``memory`` sweep runs W realisations of 600, 1800 and 3600 s with the turbulence
 record generated whole (the default: it is what grows with duration; traffic, vehicles
 and tables stream), ``memory_segmented`` the same with the record generated in 600 s
-segments (``turbulence.segment_s = 600``, bridgesim.turbulence.SegmentedWind). Every new
+segments (``turbulence.segment_s = 600``, bridgesim.bridge.turbulence.SegmentedWind). Every new
 mechanism is on (``--mechanisms all``, the performance targets' condition). ``TARGET``
 lines: the solver's cost per vehicle flat from 20 to 200 vehicles present (the best
 straight line within 10 %), peak memory from 600 to 3600 s within 5 % ("flat": the
@@ -80,7 +80,7 @@ def overrides_for(key: str, value, duration: float, mechanisms: str, extra: dict
 
 def child(key: str, value, duration: float, scenario: str, mode: str, mechanisms: str, extra: dict) -> dict:
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import run_realisation
+    from bridgesim.studies.realisation import run_realisation
 
     sc = load_scenario(scenario, overrides=overrides_for(key, value, duration, mechanisms, extra))
     with tempfile.TemporaryDirectory() as tmp:

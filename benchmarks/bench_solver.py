@@ -42,7 +42,7 @@ def record(scenario: str, duration: float, path: Path, overrides: dict | None = 
     import numpy as np
 
     from bridgesim.config import load_scenario, merge
-    from bridgesim.realisation import prepare_inputs, sumo_traffic
+    from bridgesim.studies.realisation import prepare_inputs, sumo_traffic
 
     sc = load_scenario(scenario, overrides=merge({"duration_s": duration}, overrides or {}))
     inputs = prepare_inputs(sc, "WT", 0)
@@ -83,7 +83,7 @@ def load_frames(frames_path) -> tuple[list, int]:
     """The recorded frames and the number of vehicle ids SUMO handed out (the pool's size)."""
     import numpy as np
 
-    from bridgesim.frames import TrafficFrame
+    from bridgesim.traffic.frames import TrafficFrame
 
     data = np.load(frames_path)
     bounds = np.concatenate(([0], np.cumsum(data["counts"])))
@@ -101,7 +101,7 @@ def replay_once(scenario, name: str, frames: list, n_ids: int):
     """One realisation ``name`` of ``scenario`` (a loaded Scenario) through the realisation's
     own steps (prepare_inputs, build_run, integrate) on recorded ``frames`` (none for W).
     Returns (IntegrationTotals, CoupledRun)."""
-    from bridgesim.realisation import NoTraffic, build_run, integrate, prepare_inputs
+    from bridgesim.studies.realisation import NoTraffic, build_run, integrate, prepare_inputs
 
     inputs = prepare_inputs(scenario, name, 0)
     source = RecordedFrames(frames) if "T" in name else NoTraffic(scenario.traffic.dt_s)

@@ -34,7 +34,7 @@ def main() -> None:
     ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
     args = ap.parse_args()
     from bridgesim.config import load_scenario
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     overrides: dict = {"duration_s": args.duration}
     if args.mechanisms == "all":

@@ -26,7 +26,7 @@ import numpy as np
 
 def run_once(mode: str, duration: float, limit_kmh: float, volume: float, seed: int) -> dict:
     from bridgesim.config import TrafficConfig
-    from bridgesim.traffic import BRIDGE_EDGES, TrafficSession
+    from bridgesim.traffic.sumo import BRIDGE_EDGES, TrafficSession
 
     cfg = TrafficConfig(daily_volume=volume)
     session = TrafficSession(cfg, limit_kmh, duration, seed, np.random.default_rng(seed))

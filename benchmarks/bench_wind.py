@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from bridgesim import parameters as P
-from bridgesim import turbulence as T
+from bridgesim.bridge import turbulence as T
 
 
 def timed(fn, repeat):

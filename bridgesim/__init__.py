@@ -13,9 +13,9 @@ def _numba_cache_dir(package_dir=None) -> str:
     function, not of the functions it calls in other modules, so a changed helper can
     leave a stale compiled kernel in use. Keying the folder on every source file makes any
     change compile afresh, once per machine and version. ``package_dir``: the folder whose
-    ``*.py`` files are hashed (default: this package's).
+    ``*.py`` files, subpackages' included, are hashed (default: this package's).
     """
-    sources = sorted(_Path(package_dir or _Path(__file__).parent).glob("*.py"))
+    sources = _cache.package_sources(package_dir or _Path(__file__).parent)
     return str(_cache.user_cache_dir("numba-" + _cache.source_digest(sources)[:16]))
 
 
@@ -33,13 +33,13 @@ _API = {
     "Scenario": "bridgesim.config",
     "ScenarioError": "bridgesim.config",
     "seed_streams": "bridgesim.seeds",
-    "run_realisation": "bridgesim.realisation",
-    "prepare_inputs": "bridgesim.realisation",
-    "build_run": "bridgesim.realisation",
-    "integrate": "bridgesim.realisation",
-    "Recorder": "bridgesim.realisation",
-    "RealisationResult": "bridgesim.realisation",
-    "run_study": "bridgesim.study",
+    "run_realisation": "bridgesim.studies.realisation",
+    "prepare_inputs": "bridgesim.studies.realisation",
+    "build_run": "bridgesim.studies.realisation",
+    "integrate": "bridgesim.studies.realisation",
+    "Recorder": "bridgesim.studies.realisation",
+    "RealisationResult": "bridgesim.studies.realisation",
+    "run_study": "bridgesim.studies.study",
 }
 __all__ = ["__version__", *_API]
 

@@ -29,6 +29,7 @@ __all__ = [
     "check_locations",
     "digest",
     "numba_cache_read_only",
+    "package_sources",
     "scratch_dir",
     "source_digest",
     "user_cache_dir",
@@ -73,7 +74,7 @@ def digest(*parts, framed: bool = True) -> str:
         With True (the default) every part is preceded by its type tag and byte length,
         so different part sequences never hash the same bytes. False hashes the bare
         payloads one after another (what older bridgesim file names were made of; kept
-        only where a file name must not change, :func:`bridgesim.results.save_model`).
+        only where a file name must not change, :func:`bridgesim.results.tables.save_model`).
 
     Returns
     -------
@@ -87,6 +88,23 @@ def digest(*parts, framed: bool = True) -> str:
             h.update(tag + b":" + str(len(payload)).encode() + b":")
         h.update(payload)
     return h.hexdigest()
+
+
+def package_sources(package_dir) -> list:
+    """The package's Python sources, its subpackages' included, in a fixed order.
+
+    Parameters
+    ----------
+    package_dir : str or Path
+        The package's folder (``bridgesim/``).
+
+    Returns
+    -------
+    list of Path
+        Every ``*.py`` below it, sorted by path, so that :func:`source_digest` of the list
+        changes with any edit anywhere in the package.
+    """
+    return sorted(Path(package_dir).rglob("*.py"))
 
 
 def source_digest(paths) -> str:

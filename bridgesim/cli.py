@@ -8,10 +8,10 @@ import time
 
 from . import __version__
 from . import parameters as P
+from .bridge.modal import ModalModelError
 from .cache import CacheLocationError
 from .config import Scenario, ScenarioError, load_scenario
-from .coupling import DivergenceError
-from .modal import ModalModelError
+from .solver.coupling import DivergenceError
 
 
 def _load(path: str | None, overrides: dict | None = None) -> Scenario:
@@ -59,7 +59,7 @@ def _output_path(path: str, flag: str, suffixes: tuple[str, ...] = ()) -> None:
 
 
 def cmd_traffic(args) -> int:
-    from .traffic import simulate_traffic
+    from .traffic.sumo import simulate_traffic
 
     overrides = {}
     if args.duration is not None:
@@ -101,7 +101,7 @@ def cmd_traffic(args) -> int:
 def cmd_modes(args) -> int:
     import json
 
-    from . import modal, structure
+    from .bridge import modal, structure
 
     if args.save:
         _output_path(args.save, "--save", (".parquet", ".csv"))
@@ -144,7 +144,7 @@ def cmd_modes(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .study import SCENARIOS, parse_realisations, run_study
+    from .studies.study import SCENARIOS, parse_realisations, run_study
 
     overrides = {}
     if args.duration is not None:
@@ -157,7 +157,7 @@ def cmd_run(args) -> int:
         if n not in SCENARIOS:
             raise ScenarioError(f"--scenario {args.scenario!r}: unknown scenario {n!r}; use W, T, WT (comma-separated)")
     if args.scheduler is not None:
-        from .distributed import check_address
+        from .studies.distributed import check_address
 
         check_address(args.scheduler)
     t0 = time.perf_counter()
@@ -197,8 +197,8 @@ def cmd_run(args) -> int:
 
 def _precision_target(args):
     """--until and its companions as a PrecisionTarget; each bad value named."""
-    from .extremes import QUANTITIES, parse_precision
-    from .study import SCENARIOS, PrecisionTarget
+    from .analysis.extremes import QUANTITIES, parse_precision
+    from .studies.study import SCENARIOS, PrecisionTarget
 
     if args.until not in QUANTITIES:
         raise ScenarioError(f"--until {args.until!r}: allowed {', '.join(QUANTITIES)} (an envelopes extreme)")
@@ -232,7 +232,7 @@ def _print_wave(stats) -> None:
 
 
 def _run_until(args, scenarios, names, t0) -> int:
-    from .study import run_study_until
+    from .studies.study import run_study_until
 
     if args.realisations:
         raise ScenarioError("--realisations with --until: the study chooses how many; give --max-realisations")
@@ -261,7 +261,7 @@ def _run_until(args, scenarios, names, t0) -> int:
 
 
 def cmd_extremes(args) -> int:
-    from .extremes import QUANTITIES, extreme_statistics, parse_precision
+    from .analysis.extremes import QUANTITIES, extreme_statistics, parse_precision
 
     runs = _complete_runs(args.dir)
     if args.quantity not in QUANTITIES:
@@ -305,7 +305,7 @@ def _complete_runs(path: str):
     """The ``runs`` table of a results folder; refused (naming why) when there is none."""
     from pathlib import Path
 
-    from .results import read_table
+    from .results.tables import read_table
 
     folder = Path(path)
     if not folder.is_dir():
@@ -336,7 +336,7 @@ def _print_table(table, fmt: str, header: str, footer: str, digits: int = 4) -> 
 
 
 def cmd_wheels(args) -> int:
-    from . import crossings
+    from .analysis import crossings
 
     by, with_traffic = _traffic_runs(args.dir, args.by, "wheel loads")
     try:
@@ -353,8 +353,8 @@ def cmd_wheels(args) -> int:
 
 
 def cmd_dlc(args) -> int:
-    from . import wheel_loads
-    from .vehicles import build
+    from .vehicles import wheel_loads
+    from .vehicles.models import build
 
     scenario = _load(args.scenario)
     speeds = _speeds(args.speeds, allow_zero=False)
@@ -389,8 +389,8 @@ def _buffeting_rows(U, at, r) -> list:
 def cmd_buffeting(args) -> int:
     import pandas as pd
 
-    from .buffeting import BuffetingError, buffeting_response, grid_convergence
-    from .inputs import aerodynamics, bridge_model
+    from .bridge.buffeting import BuffetingError, buffeting_response, grid_convergence
+    from .studies.inputs import aerodynamics, bridge_model
 
     scenario = _load(args.scenario)
     winds = _numbers("--wind", args.wind, "m/s", "15,20,25", "U", 100.0, allow_zero=False)
@@ -490,8 +490,8 @@ def _traffic_runs(path: str, by_text: str, what: str):
 
 
 def cmd_crosswind(args) -> int:
-    from . import vehicle_aero as VA
-    from .vehicles import build
+    from .vehicles import vehicle_aero as VA
+    from .vehicles.models import build
 
     scenario = _load(args.scenario)
     speeds = _speeds(args.speeds, allow_zero=True)
@@ -531,7 +531,7 @@ def cmd_crosswind(args) -> int:
 
 
 def cmd_safety(args) -> int:
-    from . import crossings
+    from .analysis import crossings
 
     by, with_traffic = _traffic_runs(args.dir, args.by, "safety statistics")
     if args.scenario is not None:
@@ -564,7 +564,7 @@ def _t_critical(n: int) -> float:
 
 
 def cmd_compare(args) -> int:
-    from . import envelopes as E
+    from .analysis import envelopes as E
 
     for path in (args.base, args.other):
         runs = _complete_runs(path)
@@ -589,7 +589,7 @@ def _run_then_tabulate(args, what: str, no_files: str, run, tabulate):
     (unless ``--analyse-only``, which needs the folder), then the table of the folder."""
     from pathlib import Path
 
-    from .study import parse_realisations
+    from .studies.study import parse_realisations
 
     if not args.analyse_only:
         if not args.scenario_files:
@@ -608,7 +608,7 @@ def _run_then_tabulate(args, what: str, no_files: str, run, tabulate):
 
 def cmd_attribute(args) -> int:
 
-    from . import attribution as A
+    from .studies import attribution as A
 
     if not str(args.out).strip():
         raise ScenarioError("--out '': give an attribution folder (created if missing)")
@@ -639,7 +639,7 @@ def cmd_attribute(args) -> int:
 
 def cmd_worst(args) -> int:
 
-    from . import worst_case as WC
+    from .studies import worst_case as WC
 
     if not str(args.out).strip():
         raise ScenarioError("--out '': give a search folder (created if missing)")
@@ -673,7 +673,7 @@ def cmd_worst(args) -> int:
 
 
 def cmd_coherence(args) -> int:
-    from . import attribution as A
+    from .studies import attribution as A
 
     scales = _numbers("--scales", args.scales, "", "0,1,10", "scale", 10.0, allow_zero=True)
     separations = _numbers("--separations", args.separations, "m", "5,10,20", "separation", 500.0, False)
@@ -681,7 +681,7 @@ def cmd_coherence(args) -> int:
     if len(band) != 2 or band[0] >= band[1]:
         raise ScenarioError(f"--band {args.band}: give two frequencies, low then high (Hz, e.g. 0.05,0.5)")
     scenario = load_scenario(args.scenario, {} if args.duration is None else {"duration_s": args.duration})
-    from .realisation import plan
+    from .studies.realisation import plan
 
     plan(scenario, "WT", args.realisation)  # every input checked before the runs
     table = A.force_coherence(scenario, args.realisation, separations, tuple(band), scales)
@@ -699,7 +699,7 @@ def cmd_coherence(args) -> int:
 def cmd_envelopes(args) -> int:
     from pathlib import Path
 
-    from . import envelopes as E
+    from .analysis import envelopes as E
 
     runs = _complete_runs(args.dir)
     cases = sorted(int(c) for c in runs["case"].unique())
@@ -743,8 +743,8 @@ def cmd_envelopes(args) -> int:
 
 def cmd_check(args) -> int:
     """Check every complete run of a results folder against its manifest; optionally repair."""
-    from .integrity import check_folder
-    from .storage import is_url
+    from .results.integrity import check_folder
+    from .results.storage import is_url
 
     if not is_url(args.dir):
         from pathlib import Path
@@ -811,7 +811,7 @@ def cmd_check(args) -> int:
 def _repair(args, found) -> int:
     """Run a folder's damaged runs again, from the scenario the folder records for their case."""
     from .config import Scenario
-    from .study import run_study
+    from .studies.study import run_study
 
     recorded = {}
     for r in found.runs:
@@ -1049,7 +1049,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .results import ResultsFolderError, ResultsWriteError
+    from .results.tables import ResultsFolderError, ResultsWriteError
 
     args = build_parser().parse_args(argv)
     try:
@@ -1059,7 +1059,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, ModalModelError, DivergenceError, ResultsFolderError, CacheLocationError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1 if isinstance(err, ResultsWriteError) else 2
-    except KeyboardInterrupt as err:  # SIGINT, or SIGTERM during a study (bridgesim.study.StudyInterrupted)
+    except KeyboardInterrupt as err:  # SIGINT, or SIGTERM during a study (bridgesim.studies.study.StudyInterrupted)
         code = getattr(err, "exit_code", 130)
         where = getattr(err, "out_dir", None)
         if where is None:

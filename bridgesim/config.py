@@ -107,7 +107,7 @@ class IncidentConfig(_Section):
 
     SUMO inserts it at ``x_m`` in the chosen lane at ``start_s`` with a stop of
     ``duration_s`` there; the traffic behind it changes lanes or queues by SUMO's own car
-    following and lane changing (bridgesim.traffic). The stopped vehicle is a vehicle of the
+    following and lane changing (bridgesim.traffic.sumo). The stopped vehicle is a vehicle of the
     coupled model like any other: its weight stands on the deck.
     """
 
@@ -128,10 +128,10 @@ class LaneClosureConfig(_Section):
 
     Both directions' bridge edges are split at ``x_start_m`` and ``x_end_m`` and built
     without internal junction lanes (a network change, made only when a scenario has
-    closures; bridgesim.traffic.RoadLayout), and the lane of the stretch between is
+    closures; bridgesim.traffic.sumo.RoadLayout), and the lane of the stretch between is
     closed to every vehicle through libsumo (``lane.setDisallowed``) from ``start_s`` for
     ``duration_s``, then opened again: the traffic merges, queues and recovers by SUMO's
-    own lane changing and car following (bridgesim.traffic).
+    own lane changing and car following (bridgesim.traffic.sumo).
     """
 
     direction: Literal["eastbound", "westbound"] = "eastbound"
@@ -158,7 +158,7 @@ class LaneClosureConfig(_Section):
 
 
 class TrafficConfig(_Section):
-    """Demand and SUMO settings (defaults and their sources: bridgesim.parameters; bridgesim.traffic)."""
+    """Demand and SUMO settings (defaults and their sources: bridgesim.parameters; bridgesim.traffic.sumo)."""
 
     enabled: bool = True
     daily_volume: Annotated[float, Field(ge=0.0, le=300_000.0)] = P.DAILY_VOLUME_VEH
@@ -313,7 +313,7 @@ PositiveFloat = Annotated[float, Field(gt=0.0)]
 
 
 class TurbulenceConfig(_Section):
-    """Turbulence along the deck (defaults graded in bridgesim.parameters; bridgesim.turbulence)."""
+    """Turbulence along the deck (defaults graded in bridgesim.parameters; bridgesim.bridge.turbulence)."""
 
     intensity_u: Annotated[float, Field(ge=0.0, le=0.5)] = P.TURBULENCE_INTENSITY_U
     intensity_ratio_v: Annotated[float, Field(ge=0.0, le=2.0)] = P.INTENSITY_RATIO_V
@@ -359,13 +359,14 @@ class TurbulenceConfig(_Section):
         return int(round(self.segment_overlap_s / self.dt_s))
 
     def parameters(self):
-        from .turbulence import TurbulenceParameters
+        from .bridge.turbulence import TurbulenceParameters
 
         return TurbulenceParameters(**{k: getattr(self, k) for k in TurbulenceParameters.__dataclass_fields__})
 
 
 class AeroConfig(_Section):
-    """Deck aerodynamics (the IABSE TG3.1 benchmark coefficients by default, bridgesim.parameters; bridgesim.aero)."""
+    """Deck aerodynamics (bridgesim.bridge.aero): the IABSE TG3.1 benchmark coefficients by
+    default (bridgesim.parameters)."""
 
     air_density: Annotated[float, Field(gt=0.5, lt=2.0)] = P.AIR_DENSITY
     width_m: PositiveFloat = P.DECK_WIDTH_M
@@ -377,14 +378,14 @@ class AeroConfig(_Section):
     moment_reference_m: PositiveFloat | None = None
     #: increments of (C_D, C_L, C_M, dC_D, dC_L, dC_M) per unit occupancy of the windward
     #: (y < 0) and leeward side, and the vehicle height of a unit occupancy [m]
-    #: (mechanisms.traffic_deck_aerodynamics; bridgesim.traffic_aero)
+    #: (mechanisms.traffic_deck_aerodynamics; bridgesim.traffic.traffic_aero)
     traffic_increments_windward: tuple[float, float, float, float, float, float] = P.TRAFFIC_DECK_AERO["windward"]
     traffic_increments_leeward: tuple[float, float, float, float, float, float] = P.TRAFFIC_DECK_AERO["leeward"]
     traffic_reference_height_m: Annotated[float, Field(gt=0.0, le=10.0)] = P.TRAFFIC_DECK_AERO["reference_height_m"]
 
 
 class RoadConfig(_Section):
-    """Road surface (ISO 8608 classes; bridgesim.roughness)."""
+    """Road surface (ISO 8608 classes; bridgesim.vehicles.roughness)."""
 
     enabled: bool = True
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = P.ROAD_CLASS
@@ -404,7 +405,7 @@ class RoadConfig(_Section):
 
 VehicleClass = Literal[P.VEHICLE_CLASSES]  # the class names, in parameters.VEHICLE_CLASSES
 
-#: Keys of an override that the dynamic model reads (bridgesim.vehicles.build): top level,
+#: Keys of an override that the dynamic model reads (bridgesim.vehicles.models.build): top level,
 #: per body and per axle. ``length`` is also SUMO's vType length.
 MODEL_KEYS = ("length", "bodies", "axles", "kingpin", "front_share", "tractor_cg", "trailer_cg", "tridem_target_kg")
 BODY_KEYS = ("mass", "I_pitch", "I_roll", "cg")
@@ -505,7 +506,7 @@ def _check_override_keys(name: str, extra: dict) -> None:
 
 
 class VehiclesConfig(_Section):
-    """Vehicle models (graded parameter sets in bridgesim.parameters; bridgesim.vehicles).
+    """Vehicle models (graded parameter sets in bridgesim.parameters; bridgesim.vehicles.models).
 
     ``overrides`` replaces parts of a class's reference parameter set, e.g.
     ``[vehicles.overrides.car] length = 4.8``; the merged set is checked by building it.
@@ -526,8 +527,8 @@ class VehiclesConfig(_Section):
 
     @model_validator(mode="after")
     def _buildable(self):
-        from .vehicle_aero import VehicleAeroError, read_coefficients
-        from .vehicles import VehicleError, build
+        from .vehicles.models import VehicleError, build
+        from .vehicles.vehicle_aero import VehicleAeroError, read_coefficients
 
         if self.aero_coefficients_file:
             try:
@@ -602,7 +603,7 @@ class BridgeConfig(_Section):
     #: road surface above the deck's reference point [m]: the lever of the vehicles' side forces
     road_above_shear_centre_m: Annotated[float, Field(ge=-10.0, le=10.0)] = P.ROAD_ABOVE_SHEAR_CENTRE_M
     #: the default bridge's structural model (not a modal file's): "cable_dofs" (the cables'
-    #: own motion and the deck's longitudinal motion, bridgesim.suspension) or
+    #: own motion and the deck's longitudinal motion, bridgesim.bridge.suspension) or
     #: "deflection_theory" (the earlier model: cables tied to the deck, the deck held at
     #: the pylons)
     structure: Literal["cable_dofs", "deflection_theory"] = P.BRIDGE_STRUCTURE
@@ -613,7 +614,7 @@ class BridgeConfig(_Section):
 
 
 class SolverConfig(_Section):
-    """Coupled integration (bridgesim.coupling)."""
+    """Coupled integration (bridgesim.solver.coupling)."""
 
     dt_s: Annotated[float, Field(gt=0.0, le=0.1)] = P.DT_STRUCTURE_S
     tolerance: Annotated[float, Field(gt=0.0, le=1e-3)] = P.COUPLING_TOLERANCE
@@ -622,17 +623,17 @@ class SolverConfig(_Section):
     run_up_s: Annotated[float, Field(ge=0.0, le=3600.0)] = P.RUN_UP_S
     #: how the bridge starts: "static" (at rest in its static equilibrium under the mean
     #: wind and the first vehicles), or "stationary" (plus a modal state drawn from the
-    #: stationary buffeting response at the realisation's mean wind; bridgesim.buffeting)
+    #: stationary buffeting response at the realisation's mean wind; bridgesim.bridge.buffeting)
     start: Literal["static", "stationary"] = P.BRIDGE_START
     #: initial size of the vehicle pool; it doubles when full (the deck window holds ~100-200)
     vehicle_capacity: Annotated[int, Field(ge=1, le=100_000)] = 256
     #: SUMO in a thread of its own, one step ahead of the solver (same results): "auto" uses
-    #: it when there are two cores per concurrent run (bridgesim.study.traffic_thread_wanted)
+    #: it when there are two cores per concurrent run (bridgesim.studies.study.traffic_thread_wanted)
     traffic_thread: Literal["auto", "on", "off"] = "auto"
 
 
 class OutputConfig(_Section):
-    """What is written and how often (bridgesim.results)."""
+    """What is written and how often (bridgesim.results.tables)."""
 
     dt_s: Annotated[float, Field(gt=0.0, le=10.0)] = P.OUTPUT_DT_S
     vehicle_dt_s: Annotated[float, Field(gt=0.0, le=60.0)] = P.VEHICLE_OUTPUT_DT_S
@@ -643,14 +644,14 @@ class OutputConfig(_Section):
 
 class ClassBan(_Section):
     """A vehicle class kept off the bridge while the anemometer's mean wind is at or above
-    ``above_ms`` (bridgesim.operation)."""
+    ``above_ms`` (bridgesim.traffic.operation)."""
 
     vclass: VehicleClass
     above_ms: Annotated[float, Field(gt=0.0, le=100.0)]
 
 
 class OperationConfig(_Section):
-    """The bridge operator's response to the wind during a run (bridgesim.operation).
+    """The bridge operator's response to the wind during a run (bridgesim.traffic.operation).
 
     Off (the default): the speed limit is fixed for the run from the realisation's mean
     wind. On: an anemometer at ``anemometer_x_m`` reads the simulated wind; its moving mean
@@ -740,7 +741,7 @@ class Scenario(_Section):
             ratio = value / self.traffic.dt_s
             if abs(ratio - round(ratio)) > 1e-6:
                 raise ValueError(f"{name} ({value} s) must be a whole number of traffic steps ({self.traffic.dt_s} s)")
-        from .turbulence import window_margin
+        from .bridge.turbulence import window_margin
 
         tb = self.turbulence
         margin = window_margin(self.traffic.dt_s, tb.dt_s)
@@ -887,7 +888,7 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
 #: replaces: given together, the first would win and the others be ignored without a
 #: word. Checked in the file (:func:`load_scenario`), not in :class:`Scenario`, whose dumps
 #: hold every key (a variant of a scenario may set ``hourly_flow_veh_h`` over a file's
-#: ``daily_volume``, bridgesim.worst_case.state_variant). ``wind.mean_speed_ms`` and
+#: ``daily_volume``, bridgesim.studies.worst_case.state_variant). ``wind.mean_speed_ms`` and
 #: ``wind.speed_range_ms`` are refused together by :class:`WindConfig` itself.
 REPLACING_KEYS = (
     ("traffic", "hourly_flow_veh_h", ("daily_volume", "profile", "hour", "eastbound_share")),

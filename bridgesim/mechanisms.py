@@ -2,7 +2,7 @@
 
 Each row of :data:`MECHANISMS` is one mechanism: its scenario key under ``[mechanisms]``,
 its default, the solver setting it drives (the kernel's flag), where it stands in the
-attribution of WT - (W+T) (bridgesim.attribution) and which of the W and T runs it
+attribution of WT - (W+T) (bridgesim.studies.attribution) and which of the W and T runs it
 changes, and what it is. From the table come
 
 - the scenario's ``[mechanisms]`` section (:func:`config_fields`, read by
@@ -100,7 +100,8 @@ MECHANISMS = (
         3,
         ("T",),
         "aerodynamic loads on the vehicles from the relative wind, into the deck through the tyres "
-        "(bridgesim.vehicle_aero); off by default while its coefficients are assumed (parameters.VEHICLE_AERO)",
+        "(bridgesim.vehicles.vehicle_aero); off by default while its coefficients are assumed "
+        "(parameters.VEHICLE_AERO)",
     ),
     Mechanism(
         "vehicle_bridge_interaction",
@@ -133,7 +134,8 @@ MECHANISMS = (
         4,
         (),
         "the deck's static coefficients change with the vehicles on it, by side and class "
-        "(bridgesim.traffic_aero); off by default while its increments are assumed (parameters.TRAFFIC_DECK_AERO)",
+        "(bridgesim.traffic.traffic_aero); off by default while its increments are assumed "
+        "(parameters.TRAFFIC_DECK_AERO)",
     ),
 )
 

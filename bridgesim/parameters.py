@@ -32,7 +32,7 @@ DECK_LENGTH_M = sum(SPANS_M)
 #: Midspan position from the west anchorage [m].
 MIDSPAN_X_M = SPANS_M[0] + SPANS_M[1] / 2.0
 #: The deck points engineers read, from the west anchorage [m]; every output station grid
-#: and envelope grid holds them exactly (bridgesim.results.deck_grid). Derived from SPANS_M.
+#: and envelope grid holds them exactly (bridgesim.results.tables.deck_grid). Derived from SPANS_M.
 KEY_POINTS_X_M = {
     "west_anchorage": 0.0,
     "west_side_span_mid": SPANS_M[0] / 2.0,
@@ -46,7 +46,7 @@ KEY_POINTS_X_M = {
 }
 
 # ---------------------------------------------------------------------------
-# Road network around the deck (bridgesim/sumo_net/*.xml must agree; tests check it)
+# Road network around the deck (bridgesim/traffic/sumo_net/*.xml must agree; tests check it)
 # ---------------------------------------------------------------------------
 #: Length of the SUMO "bridge" edge beyond each anchorage [m]. [A] chosen so that a
 #: vehicle's full length (<= 16.5 m) plus any entry margin up to
@@ -65,7 +65,7 @@ MAX_ENTRY_MARGIN_M = 150.0
 #: Approach road length from the departure point to the window node [m]. [A] >= 1.5 km
 #: so that inserted traffic reaches car-following equilibrium before the deck.
 APPROACH_LENGTH_M = 1600.0
-#: Exit road length after the window node [m]. [A] see bridgesim/sumo_net/greatbelt.nod.xml.
+#: Exit road length after the window node [m]. [A] see bridgesim/traffic/sumo_net/greatbelt.nod.xml.
 EXIT_LENGTH_M = 300.0
 #: Lane width [m]. [A] 3.75 m, the usual motorway lane width.
 LANE_WIDTH_M = 3.75
@@ -143,7 +143,7 @@ HOURLY_PROFILES = {
 #: per direction (61,528 veh on 7 August 2022 [P] Sund & Baelt, over 24 h and two
 #: directions): no directional split of a peak hour was found.
 PEAK_HOUR_FLOW_VEH_H = (61_528.0 / 48.0, 2_920.0)
-#: The traffic states of the worst-combination search (bridgesim.worst_case), each as the
+#: The traffic states of the worst-combination search (bridgesim.studies.worst_case), each as the
 #: scenario keys it sets in the ``traffic`` section (a state of one's own, any keys of that
 #: section, goes through the Python API, ``worst_case.state_variant``; an incident or a
 #: lane closure given without ``start_s`` and ``duration_s`` lasts the whole run: the
@@ -193,7 +193,7 @@ WIND_SPEED_RULES = ((0.0, 15.0, 110.0), (15.0, 20.0, 90.0), (20.0, 25.0, 70.0))
 #: Mean wind speed above which the bridge is closed to traffic [m/s]. [P] operator.
 CLOSURE_WIND_SPEED_MS = 25.0
 #: Wind-responsive operation during a run (scenario key ``operation.wind_responsive``;
-#: bridgesim.operation). Off by default: a run's limit stays that of the realisation's mean
+#: bridgesim.traffic.operation). Off by default: a run's limit stays that of the realisation's mean
 #: wind, as before. [A] off, the earlier behaviour.
 WIND_RESPONSIVE_OPERATION = False
 #: Where the anemometer reads the simulated wind, from the west anchorage [m]. [A] midspan
@@ -220,7 +220,7 @@ OPERATION_HOLD_S = 300.0
 #: workaround).
 WIEDEMANN = {"security": 0.5, "estimation": 0.5, "minGap": 0.0}
 #: The net gap between standing vehicles those parameters give [m]: the jam density's
-#: spacing is a vehicle's length plus this (bridgesim.traffic_states.jam_density). SUMO's
+#: spacing is a vehicle's length plus this (bridgesim.traffic.traffic_states.jam_density). SUMO's
 #: Wiedemann sets its standstill distance ax (front to front) to length + 1 + 2 security
 #: (MSCFModel_Wiedemann), 2.0 m net at security 0.5, as W74's default ax = 2.0 m ([P] PTV
 #: Vissim 2022 online help, Wiedemann 74 parameters). Measured in SUMO's queues: vehicles
@@ -229,7 +229,7 @@ WIEDEMANN_STANDSTILL_GAP_M = 2.0
 #: Net gaps measured between vehicles standing in motorway queues, least and largest [m].
 #: [P] Espejel-Garcia et al. 2017 (SCIRP), 82 measurements from aerial images of an
 #: expressway in Chihuahua, Mexico: 0.8-4.7 m. Read against the simulated queues
-#: (bridgesim.traffic_states.standing_gaps), not used by the simulation.
+#: (bridgesim.traffic.traffic_states.standing_gaps), not used by the simulation.
 MEASURED_STANDSTILL_GAP_RANGE_M = (0.8, 4.7)
 #: Per-class SUMO type data: length [m] ([A], as in VEHICLE_MODELS below), speed cap [km/h]
 #: (Danish motorway rules [A]: lorries 80, buses 100; light vehicles uncapped below the
@@ -302,7 +302,7 @@ TRAFFIC_WARMUP_S = 300.0
 ENTRY_MARGIN_M = 100.0
 
 # ---------------------------------------------------------------------------
-# Bridge structure (default modal model, bridgesim.greatbelt)
+# Bridge structure (default modal model, bridgesim.bridge.greatbelt)
 # ---------------------------------------------------------------------------
 #: Main-span cable sag [m]: sag/span = 1/9. [P] Larsen 1993.
 CABLE_SAG_M = SPANS_M[1] / 9.0
@@ -336,8 +336,8 @@ N_MODES = 30
 #: ~24.5 m hanger spacing (212 hangers); converged to < 1e-5 in the first 10 frequencies.
 ELEMENTS_PER_SPAN = (44, 132, 44)
 
-# Support conditions and the cables' own motion (bridgesim.suspension; docs/structure.md)
-#: The structural model of the default bridge: "cable_dofs" (bridgesim.suspension: the
+# Support conditions and the cables' own motion (bridgesim.bridge.suspension; docs/structure.md)
+#: The structural model of the default bridge: "cable_dofs" (bridgesim.bridge.suspension: the
 #: cables' vertical, lateral and longitudinal motion and the deck's longitudinal motion as
 #: degrees of freedom, extensible hangers, the support conditions below) or
 #: "deflection_theory" (the earlier model: cables tied to the deck by inextensible hangers,
@@ -389,7 +389,7 @@ PYLON_LONGITUDINAL_STIFFNESS_N_PER_M = 3 * 40e9 * 370.0 / 254.0**3
 MIN_DECK_SHARE_OF_A_MODE = 0.02
 
 # ---------------------------------------------------------------------------
-# Wind (bridgesim.turbulence)
+# Wind (bridgesim.bridge.turbulence)
 # ---------------------------------------------------------------------------
 #: Along-wind turbulence intensity I_u [-]. Study.
 TURBULENCE_INTENSITY_U = 0.10
@@ -418,7 +418,7 @@ DT_WIND_S = 0.1
 #: default, 135 points (20 m), overstated the torsional RMS by 9-23 % (against 2.5 m).
 N_WIND_POINTS = 537
 #: Segments of the turbulence record [s]; 0 (the default) generates the record whole.
-#: [A] A segmented record (bridgesim.turbulence.SegmentedWind) holds one segment at a time,
+#: [A] A segmented record (bridgesim.bridge.turbulence.SegmentedWind) holds one segment at a time,
 #: so a realisation's memory no longer grows with its duration; its lowest frequency is
 #: 1/(segment + fade) instead of 1/(run-up + duration), and it is a different realisation of
 #: the same spectra and coherence, so it is off unless asked for. 600 s, the averaging time of
@@ -431,7 +431,7 @@ TURBULENCE_SEGMENT_S = 0.0
 TURBULENCE_SEGMENT_OVERLAP_S = 120.0
 
 # ---------------------------------------------------------------------------
-# Deck aerodynamics (bridgesim.aero)
+# Deck aerodynamics (bridgesim.bridge.aero)
 # ---------------------------------------------------------------------------
 #: Air density [kg/m^3]. [B] (EN 1991-1-4 uses 1.25).
 AIR_DENSITY = 1.22
@@ -440,7 +440,7 @@ DECK_WIDTH_M = 31.0
 #: Depth the source's drag coefficient refers to [m]. [B] (the deck itself is 4.3 m deep [S]).
 DRAG_REFERENCE_DEPTH_M = 4.0
 #: Static coefficients of the Great Belt box at alpha = 0 and slopes per radian. [B] IABSE
-#: TG3.1 benchmark. Drag per depth D (converted to per B in bridgesim.aero).
+#: TG3.1 benchmark. Drag per depth D (converted to per B in bridgesim.bridge.aero).
 GREATBELT_COEFFICIENTS = {
     "C_D_per_depth": 0.5968,
     "dC_D_per_depth": 2.0925,
@@ -459,7 +459,7 @@ REFERENCE_POINT_OFFSETS = (0.0, 0.0, 0.0)
 STATIC_ANGLE_RAD = 0.0
 
 # ---------------------------------------------------------------------------
-# Vehicle dynamics (bridgesim.vehicles) [A] representative values (the study's own vehicle
+# Vehicle dynamics (bridgesim.vehicles.models) [A] representative values (the study's own vehicle
 # sources, Fafard et al. 1997, Xu & Guo 2003 and Tian et al. 2020, were not available):
 # body bounce 1-2 Hz, wheel hop 9-13 Hz, EU axle limits, suspension damping 20-30 %.
 # Per wheel station (left/right); twin tyres are one station with doubled stiffness.
@@ -595,7 +595,7 @@ _EMPTY_TRACTOR_CG_M = (
 )
 _EMPTY_TRAILER_SPRUNG_KG = EMPTY_SEMITRAILER_TARE_KG - 6 * TRAILER_UNSPRUNG_PER_STATION_KG
 #: Vehicle parameter sets by class. Bodies: sprung mass [kg], pitch and roll inertia
-#: [kg m^2]; the centre of mass is placed from the axle-load targets (bridgesim.vehicles).
+#: [kg m^2]; the centre of mass is placed from the axle-load targets (bridgesim.vehicles.models).
 VEHICLE_MODELS = {
     "car": dict(length=4.5, bodies=[dict(mass=1300.0, I_pitch=1800.0, I_roll=450.0)], axles=_CAR_AXLES),
     "van": dict(length=6.0, bodies=[dict(mass=2600.0, I_pitch=5500.0, I_roll=1200.0)], axles=_VAN_AXLES),
@@ -671,7 +671,7 @@ DLC_BANDS = {"heavy": (0.025, 0.30), "light": (0.03, 0.33)}
 UNSPRUNG_MASS_REL_SD = 0.05
 
 # ---------------------------------------------------------------------------
-# Crosswind on the vehicles (bridgesim.vehicle_aero)
+# Crosswind on the vehicles (bridgesim.vehicles.vehicle_aero)
 # ---------------------------------------------------------------------------
 #: Aerodynamic forces on the vehicles from the relative wind (scenario key
 #: ``mechanisms.vehicle_aerodynamics``). [A] off by default: the coefficient curves below
@@ -693,7 +693,7 @@ VEHICLE_AERODYNAMICS = False
 #: goes under and over the body). Curves: C_S = C_S90 sin(psi),
 #: C_L = C_L0 + (C_L90 - C_L0) sin^2(psi), rolling moment about the road-level centreline
 #: C_R = C_S cp_height / height (the side force at its centre of pressure), pitching
-#: moment 0 (bridgesim.vehicle_aero.assumed_coefficients).
+#: moment 0 (bridgesim.vehicles.vehicle_aero.assumed_coefficients).
 _ARTICULATED_AERO = dict(
     side_area_m2=48.0,
     height_m=4.0,
@@ -751,7 +751,7 @@ VEHICLE_AERO_YAW_GRID_DEG = tuple(float(a) for a in range(0, 91, 5))
 #: values could not be read here.
 VEHICLE_AERO_LANE_FACTORS = {"windward": 1.0, "leeward": 1.0}
 # ---------------------------------------------------------------------------
-# Traffic in the deck's wind (bridgesim.traffic_aero)
+# Traffic in the deck's wind (bridgesim.traffic.traffic_aero)
 # ---------------------------------------------------------------------------
 #: The deck's static coefficients change with the vehicles on it (scenario key
 #: ``mechanisms.traffic_deck_aerodynamics``). [A] off by default: no measured increments
@@ -762,7 +762,7 @@ VEHICLE_AERO_LANE_FACTORS = {"windward": 1.0, "leeward": 1.0}
 TRAFFIC_DECK_AERODYNAMICS = False
 #: Coefficient increments of the deck (per B, moment per B^2) for one unit of occupancy on
 #: each side: that side's tributary length lined end to end with vehicles of the reference
-#: height (bridgesim.traffic_aero.occupancy); "slopes" the increments of dC/dalpha [1/rad].
+#: height (bridgesim.traffic.traffic_aero.occupancy); "slopes" the increments of dC/dalpha [1/rad].
 #: They are the deck's own loads (the deck on its balance, the vehicles on theirs, as the
 #: wind-tunnel studies measure them): the vehicles' own side force reaches the deck through
 #: the tyres (mechanisms.vehicle_aerodynamics), so it is not counted again here.
@@ -805,7 +805,7 @@ DRIVER_SEAT_M = {
 GUST_PEAK_FACTOR = 3.0
 
 # ---------------------------------------------------------------------------
-# Road surface (bridgesim.roughness), ISO 8608
+# Road surface (bridgesim.vehicles.roughness), ISO 8608
 # ---------------------------------------------------------------------------
 #: Reference spatial frequency n0 [cycles/m] and waviness w [-]. ISO 8608.
 ROAD_N0 = 0.1
@@ -822,7 +822,7 @@ ROAD_BAND = (0.011, 2.83)
 ROAD_DX_M = 0.05
 
 # ---------------------------------------------------------------------------
-# Coupled solver and outputs (bridgesim.coupling, bridgesim.results)
+# Coupled solver and outputs (bridgesim.solver.coupling, bridgesim.results.tables)
 # ---------------------------------------------------------------------------
 #: Structural time step [s]. [A] 0.01 s: ten substeps per traffic step and about eight
 #: steps per period of the fastest wheel hop (12.4 Hz).
@@ -840,7 +840,7 @@ RUN_UP_S = 60.0
 
 #: How the bridge starts each realisation [A, reasoned]: "stationary" draws the modal state
 #: (q, q') from the stationary covariance of the linearised buffeting response at the
-#: realisation's mean wind (bridgesim.buffeting), so the record does not begin with a
+#: realisation's mean wind (bridgesim.bridge.buffeting), so the record does not begin with a
 #: response that is still building up: the first lateral mode decays with a time constant
 #: of about 325 s (0.5 % structural damping plus aerodynamic), against the 60 s run-up.
 #: "static" (at rest in static equilibrium) is the start before it.

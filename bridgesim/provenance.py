@@ -1,7 +1,7 @@
 """Where a result came from: the version of the code that ran it and its git revision.
 
 Both go into every ``runs`` row (``version``, ``git_revision``); the version is also a part
-of each run's fingerprint (bridgesim.results.fingerprint_parts).
+of each run's fingerprint (bridgesim.results.tables.fingerprint_parts).
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ TEST_TIER_BUDGET_S = 30.0
 #: which compiles the coupled step and the start's kernels for the default model's layouts
 _WARM_KERNELS = """
 from bridgesim.config import load_scenario
-from bridgesim.realisation import run_realisation
+from bridgesim.studies.realisation import run_realisation
 run_realisation(load_scenario({tiny!r}), "WT", 0)
 """
 
@@ -60,7 +60,7 @@ def pytest_sessionstart(session):
     """
     if not _xdist_controller(session.config) or session.config.option.collectonly:
         return
-    from bridgesim.progress import kernels_cold
+    from bridgesim.studies.progress import kernels_cold
 
     if not kernels_cold():
         return
@@ -134,7 +134,7 @@ def smoke_study(tmp_path_factory):
 
     def build(out):
         from bridgesim.config import load_scenario
-        from bridgesim.study import run_study
+        from bridgesim.studies.study import run_study
 
         return out, run_study([load_scenario(SMOKE)], ["W", "T", "WT"], [0], out, progress=False)
 
@@ -143,12 +143,12 @@ def smoke_study(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def smoke_search(tmp_path_factory):
-    """The worst-combination search (bridgesim.worst_case) of a 10 s smoke study, every
+    """The worst-combination search (bridgesim.studies.worst_case) of a 10 s smoke study, every
     traffic state, realisation 0, run once per test session. Returns the folder."""
 
     def build(out):
         from bridgesim.config import load_scenario
-        from bridgesim.worst_case import run_search
+        from bridgesim.studies.worst_case import run_search
 
         run_search([load_scenario(SMOKE, overrides={"duration_s": 10.0})], out, realisations=[0], progress=False)
         return out
@@ -158,12 +158,12 @@ def smoke_search(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def smoke_attribution(tmp_path_factory):
-    """Every attribution step of a 10 s smoke study (bridgesim.attribution), run once per
+    """Every attribution step of a 10 s smoke study (bridgesim.studies.attribution), run once per
     test session for the tests and the notebook that read it. Returns the folder."""
 
     def build(out):
-        from bridgesim.attribution import run_attribution
         from bridgesim.config import load_scenario
+        from bridgesim.studies.attribution import run_attribution
 
         run_attribution([load_scenario(SMOKE, overrides={"duration_s": 10.0})], out, [0], progress=False)
         return out
@@ -184,7 +184,7 @@ def beam_model(L, EI, mu, n_modes, n_stations=401, zeta=0.0, inertia=1.0, f_hz=N
     """
     import numpy as np
 
-    from bridgesim.modal import ModalModel
+    from bridgesim.bridge.modal import ModalModel
 
     x = np.linspace(0, L, n_stations)
     j = np.arange(1, n_modes + 1)

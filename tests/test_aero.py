@@ -7,9 +7,9 @@ import numba
 import numpy as np
 import pytest
 
-from bridgesim import aero as A
 from bridgesim import parameters as P
-from bridgesim import turbulence as T
+from bridgesim.bridge import aero as A
+from bridgesim.bridge import turbulence as T
 
 U = 20.0
 

@@ -1,9 +1,12 @@
-"""The package's structure: no import cycle, and the interfaces its parts declare.
+"""The package's structure: layers as folders, no upward import, no import cycle, and the
+interfaces its parts declare.
 
 The import graph is built from the source (every ``import`` and ``from ... import`` of a
 bridgesim module, those inside functions included: a deferred import hides a cycle from
 the interpreter, not from the reader), and sorted topologically (graphlib), which fails on
-a cycle and names it.
+a cycle and names it. Each module belongs to a layer (:data:`LAYERS`, lowest first: a
+subpackage, or a top-level module by name) and imports only from its own layer and the
+layers below; docs/architecture.md, "Layers", is the same list in prose.
 """
 
 from __future__ import annotations
@@ -15,6 +18,20 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "bridgesim"
+
+#: the layers, lowest first: each a name and the subpackages or top-level modules in it
+LAYERS = (
+    ("foundation", {"parameters", "mechanisms", "cache", "numba_cache", "seeds", "_version", "provenance"}),
+    ("bridge", {"bridge"}),
+    ("vehicles", {"vehicles"}),
+    ("scenario", {"config"}),
+    ("traffic", {"traffic"}),
+    ("solver", {"solver"}),
+    ("results", {"results"}),
+    ("analysis", {"analysis"}),
+    ("studies", {"studies"}),
+    ("interface", {"cli"}),
+)
 
 
 def _imported(module: str, tree: ast.AST, modules: set) -> set:
@@ -49,9 +66,53 @@ def import_graph() -> dict:
     return {m: _imported(m, ast.parse(p.read_text()), modules) for m, p in paths.items()}
 
 
+def layer_of(module: str, layers=LAYERS) -> int:
+    """The rank of a module's layer in ``layers`` (0 the lowest)."""
+    top = module.split(".")[0]
+    for rank, (_, members) in enumerate(layers):
+        if top in members:
+            return rank
+    raise LookupError(f"bridgesim.{module} is in no layer: add it to LAYERS and to docs/architecture.md")
+
+
+def upward_imports(graph: dict, layers=LAYERS) -> list[str]:
+    """Every import of a module from a layer above its own, as 'a (layer) imports b (layer)'."""
+    found = []
+    for module, imported in sorted(graph.items()):
+        for other in sorted(imported):
+            if layer_of(other, layers) > layer_of(module, layers):
+                found.append(
+                    f"{module} ({layers[layer_of(module, layers)][0]}) imports "
+                    f"{other} ({layers[layer_of(other, layers)][0]})"
+                )
+    return found
+
+
+def test_every_module_sits_in_a_layer_folder():
+    graph = import_graph()
+    for module in graph:
+        layer_of(module)  # names the module that is in no layer
+    folders = {p.parent.name for p in PACKAGE.glob("*/*.py")}
+    assert all((PACKAGE / name / "__init__.py").is_file() for name in folders)  # no namespace packages
+    assert folders == {"bridge", "vehicles", "traffic", "solver", "results", "analysis", "studies"}
+    top_level = sorted(m for m in graph if "." not in m and m not in folders)
+    assert len(top_level) <= 10, f"modules beside the layer folders: {top_level}"
+
+
+def test_no_module_imports_from_a_layer_above_its_own():
+    assert upward_imports(import_graph()) == []
+
+
+def test_the_layer_check_finds_an_upward_import():
+    graph = {"bridge.aero": {"solver.kernel"}, "solver.kernel": {"bridge.aero"}, "cli": {"studies.study"}}
+    assert upward_imports(graph) == ["bridge.aero (bridge) imports solver.kernel (solver)"]
+    with pytest.raises(LookupError, match="bridgesim.plotting is in no layer"):
+        layer_of("plotting")
+
+
 def test_the_import_graph_has_no_cycle():
     graph = import_graph()
-    assert len(graph) > 30 and graph["study"] >= {"realisation", "results"}  # the graph is read
+    assert len(graph) > 30 and graph["studies.study"] >= {"studies.realisation", "results.tables"}  # the graph is read
     try:
         order = list(graphlib.TopologicalSorter(graph).static_order())
     except graphlib.CycleError as err:
@@ -69,7 +130,7 @@ def test_the_cycle_test_finds_a_cycle():
 
 
 def test_both_structural_models_satisfy_the_declared_interface():
-    from bridgesim import greatbelt, structure, suspension
+    from bridgesim.bridge import greatbelt, structure, suspension
 
     assert set(structure.MODELS.values()) == {greatbelt, suspension}
     for name, model in structure.MODELS.items():

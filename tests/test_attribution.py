@@ -1,4 +1,4 @@
-"""The WT against W+T attribution (bridgesim.attribution): its steps, its arithmetic, and an
+"""The WT against W+T attribution (bridgesim.studies.attribution): its steps, its arithmetic, and an
 end-to-end run on a short smoke study."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bridgesim import attribution as A
 from bridgesim.config import Scenario
+from bridgesim.studies import attribution as A
 
 SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
 P_MID = 1347.0  # midspan [m]
@@ -135,11 +135,11 @@ def test_attribution_of_a_short_smoke_study(smoke_attribution):
 def _free_vertical_period(model, vehicle_model, xs, lane_y, j, t_end=240.0):
     """Free vibration of mode j with parked vehicles (no wind, flat road): the period of
     q_j from its upward zero crossings (linear interpolation) after the first two cycles."""
-    from bridgesim import coupling as Cp
     from bridgesim import parameters as P
-    from bridgesim import static_start
-    from bridgesim.roughness import RoadSurface
-    from bridgesim.vehicles import build
+    from bridgesim.solver import coupling as Cp
+    from bridgesim.solver import static_start
+    from bridgesim.vehicles.models import build
+    from bridgesim.vehicles.roughness import RoadSurface
 
     fleet = [build(name) for name in P.VEHICLE_CLASSES]
     n = len(xs)
@@ -171,7 +171,7 @@ def test_vehicle_mass_lowers_the_first_vertical_frequency_by_the_added_mass_rati
     (within 1 %: the other modes the masses couple in and the suspensions' own dynamics);
     as moving forces (the mechanism off) the frequency is the bare one (within 0.2 %: the
     period read from 20-odd zero crossings)."""
-    from bridgesim.structure import build
+    from bridgesim.bridge.structure import build
 
     model = build(n_modes=12)
     j = next(i for i, (k, s) in enumerate(zip(model.kind, model.symmetry)) if k == "vertical" and s == "symmetric")

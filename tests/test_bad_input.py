@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bridgesim import modal
 from bridgesim import parameters as P
+from bridgesim.bridge import modal
 from bridgesim.cli import main
 
 from conftest import ROOT, SMOKE, beam_model
@@ -331,17 +331,11 @@ def _no_work(*args, **kwargs):
 @pytest.fixture
 def refuse_work(monkeypatch):
     """Make every expensive entry point fail the test: runs, SUMO, envelopes, a new model."""
-    from bridgesim import (
-        attribution,
-        crossings,
-        distributed,
-        envelopes,
-        structure,
-        study,
-        traffic,
-        vehicle_aero,
-        wheel_loads,
-    )
+    from bridgesim.analysis import crossings, envelopes
+    from bridgesim.bridge import structure
+    from bridgesim.studies import attribution, distributed, study
+    from bridgesim.traffic import sumo as traffic
+    from bridgesim.vehicles import vehicle_aero, wheel_loads
 
     monkeypatch.setattr(study, "run_realisation", _no_work)
     monkeypatch.setattr(distributed, "connect", _no_work)

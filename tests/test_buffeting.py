@@ -16,14 +16,14 @@ import pytest
 from scipy.integrate import trapezoid
 
 from bridgesim import parameters as P
-from bridgesim.aero import DeckAerodynamics
-from bridgesim.buffeting import (
+from bridgesim.bridge.aero import DeckAerodynamics
+from bridgesim.bridge.buffeting import (
     _coherent_projection,
     aerodynamic_matrices,
     buffeting_response,
     frequency_grid,
 )
-from bridgesim.turbulence import TurbulenceParameters
+from bridgesim.bridge.turbulence import TurbulenceParameters
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -87,7 +87,7 @@ def test_single_mode_response_matches_the_closed_form(beam):
     uniform grid (0.5 %: two quadratures of one peak)."""
     from dataclasses import replace
 
-    from bridgesim.aero import AeroCoefficients
+    from bridgesim.bridge.aero import AeroCoefficients
 
     model = replace(beam(1000.0, 1e11, 2e4, 1, n_stations=201), zeta=np.array([0.02]))
     # lift slope 4 /rad only (C_D = C_L = C_M = 0): heave buffeting and heave damping
@@ -115,7 +115,7 @@ def test_frequency_grid_is_converged():
     """The default grid against one four times denser: RMS of h, p, alpha at midspan
     within 0.1 % (the grid's quadrature error, stated in buffeting.frequency_grid)."""
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import aerodynamics, bridge_model
+    from bridgesim.studies.realisation import aerodynamics, bridge_model
 
     sc = load_scenario(ROOT / "scenarios" / "case3.toml")
     model, aero, turb = bridge_model(sc), aerodynamics(sc), sc.turbulence.parameters()
@@ -132,7 +132,7 @@ def time_domain_runs():
     a 600 s run-up (long against the slowest mode's decay, about 325 s, so the start does
     not bias them): the deck's midspan histories and the matching frequency-domain result
     (from 1/(2 T_record): the time domain holds nothing below its record's first harmonic)."""
-    from bridgesim.realisation import aerodynamics, bridge_model, run_realisation
+    from bridgesim.studies.realisation import aerodynamics, bridge_model, run_realisation
 
     out = {}
     for U in (15.0, 20.0, 25.0):
@@ -191,9 +191,9 @@ def test_stationary_draws_have_the_response_covariance():
     """20,000 draws of stationary_state: their sample covariance of (q, q') equals the
     frequency-domain covariance within 4 sampling standard errors (sqrt(2 / n) of each
     variance, 0.01 relative, and the same absolute scale off the diagonal)."""
-    from bridgesim.buffeting import stationary_state
+    from bridgesim.bridge.buffeting import stationary_state
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import aerodynamics, bridge_model
+    from bridgesim.studies.realisation import aerodynamics, bridge_model
 
     sc = load_scenario(ROOT / "scenarios" / "case3.toml")
     model = bridge_model(sc)
@@ -223,7 +223,7 @@ def test_covariances_solve_the_lyapunov_equation():
     form, scipy's Lyapunov solver), to 2e-3 (the quadrature of the two peaks)."""
     from scipy.linalg import solve_continuous_lyapunov
 
-    from bridgesim.buffeting import _result
+    from bridgesim.bridge.buffeting import _result
 
     K = np.array([[1.0, 0.3], [0.3, 2.5]])
     C = np.array([[0.08, 0.05], [-0.02, 0.12]])
@@ -246,9 +246,9 @@ def test_covariances_solve_the_lyapunov_equation():
 def test_unstable_wind_has_no_stationary_response():
     """Above the linearised deck's aeroelastic limit (about 31 m/s on the default bridge,
     a torsion-led mode) the solver refuses, naming the speed and the growth rate."""
-    from bridgesim.buffeting import BuffetingError
+    from bridgesim.bridge.buffeting import BuffetingError
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import aerodynamics, bridge_model
+    from bridgesim.studies.realisation import aerodynamics, bridge_model
 
     sc = load_scenario(ROOT / "scenarios" / "case3.toml")
     with pytest.raises(BuffetingError, match="mean wind 40 m/s: the linearised deck is unstable"):
@@ -258,7 +258,7 @@ def test_unstable_wind_has_no_stationary_response():
 def test_the_run_starts_from_the_drawn_state_and_w_and_wt_draw_the_same():
     """The plumbing: with no run-up, a W run's first recorded state is its static state
     plus the drawn dq (to round-off); W and WT of a realisation draw the same state, T none."""
-    from bridgesim.realisation import prepare_inputs, run_realisation
+    from bridgesim.studies.realisation import prepare_inputs, run_realisation
 
     sc = w_scenario(20.0, 1.0, 0.0, "stationary").model_copy(update={"scenarios": ("W", "T", "WT")})
     w_in, wt_in, t_in = (prepare_inputs(sc, name, 3) for name in ("W", "WT", "T"))
@@ -281,7 +281,7 @@ def test_the_stationary_start_gives_stationary_records_from_the_start():
     expected shortfall in p (about 10 % in the first lateral mode's part, which decays over
     ~325 s) is within the scatter of so few 600 s records, so this test shows that the
     stationary start is right, not that the static one is wrong (docs/buffeting.md)."""
-    from bridgesim.realisation import aerodynamics, bridge_model, run_realisation
+    from bridgesim.studies.realisation import aerodynamics, bridge_model, run_realisation
 
     def scenario(start, run_up):
         return w_scenario(20.0, 600.0, run_up, start)
@@ -322,7 +322,14 @@ def test_time_domain_free_decay_is_the_frequency_domain_system():
 
     from scipy.linalg import expm
 
-    from bridgesim.realisation import ModalHistory, NoTraffic, aerodynamics, build_run, integrate, prepare_inputs
+    from bridgesim.studies.realisation import (
+        ModalHistory,
+        NoTraffic,
+        aerodynamics,
+        build_run,
+        integrate,
+        prepare_inputs,
+    )
 
     U = 20.0
     sc = w_scenario(U, 60.0, 0.0, "static", intensity_u=0.0)

@@ -51,11 +51,11 @@ def test_user_cache_dir_honours_xdg(monkeypatch, tmp_path):
 def test_a_changed_source_changes_the_numba_folder(tmp_path):
     package = Path(bridgesim.__file__).parent
     copy = tmp_path / "pkg"
-    copy.mkdir()
-    for path in package.glob("*.py"):
-        shutil.copy(path, copy / path.name)
+    for path in package.rglob("*.py"):  # the subpackages' sources count too
+        (copy / path.relative_to(package)).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, copy / path.relative_to(package))
     assert bridgesim._numba_cache_dir(copy) == bridgesim._numba_cache_dir(package)
-    helper = copy / "roughness.py"
+    helper = copy / "vehicles" / "roughness.py"  # a helper the kernel calls, one folder down
     helper.write_text(helper.read_text() + "\n# a changed helper\n")
     changed = bridgesim._numba_cache_dir(copy)
     assert changed != bridgesim._numba_cache_dir(package)

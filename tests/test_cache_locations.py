@@ -155,7 +155,8 @@ def test_an_existing_read_only_cache_is_accepted_as_read_only(tmp_path):
 # ---------------------------------------------------------------------------------------
 _WARM = """
 import numpy as np
-from bridgesim import roughness, structure
+from bridgesim.vehicles import roughness
+from bridgesim.bridge import structure
 roughness.road_point(1.0, 0.5, 0.0, 1.0, np.array([0.0, 1.0]), np.ones((2, 4)), np.zeros((2, 4)))
 structure.build_cached()
 """
@@ -163,7 +164,10 @@ structure.build_cached()
 _READ_ONLY = """
 import io, json, os, sys
 import numpy as np
-from bridgesim import cache, progress, roughness, structure, vehicle_aero
+from bridgesim import cache
+from bridgesim.studies import progress
+from bridgesim.vehicles import roughness, vehicle_aero
+from bridgesim.bridge import structure
 road = roughness.road_point
 road(1.0, 0.5, 0.0, 1.0, np.array([0.0, 1.0]), np.ones((2, 4)), np.zeros((2, 4)))
 vehicle_aero.relative_wind(20.0, 1.0, 0.0, 1, 25.0)  # not in the cache: compiled in memory

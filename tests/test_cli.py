@@ -41,7 +41,7 @@ def test_modes_count_out_of_range_is_refused(capsys):
 
 
 def test_mode_shapes_figure_from_the_library(tmp_path):
-    from bridgesim import modal, structure
+    from bridgesim.bridge import modal, structure
 
     model = structure.build_cached(n_modes=4)
     assert modal.plot_mode_shapes(model, tmp_path / "m.png", n_modes=3).read_bytes()[:4] == b"\x89PNG"
@@ -51,7 +51,7 @@ def test_traffic_prints_the_library_summary(monkeypatch, capsys):
     """cmd_traffic prints what traffic.simulate_traffic returns, nothing computed itself."""
     import numpy as np
 
-    from bridgesim import traffic
+    from bridgesim.traffic import sumo as traffic
 
     calls = []
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from scipy.signal import sosfreqz
 
-from bridgesim import comfort as CF
-from bridgesim import coupling as Cp
-from bridgesim import kernel as K
-from bridgesim import static_start
-from bridgesim.roughness import generate as generate_road
-from bridgesim.vehicles import build
+from bridgesim.solver import coupling as Cp
+from bridgesim.solver import kernel as K
+from bridgesim.solver import static_start
+from bridgesim.vehicles import comfort as CF
+from bridgesim.vehicles.models import build
+from bridgesim.vehicles.roughness import generate as generate_road
 
 from conftest import beam_model
 

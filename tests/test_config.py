@@ -65,7 +65,7 @@ def test_bad_scenarios_are_rejected_with_the_key_named(tmp_path, text, needle):
 def test_wind_above_closure_is_refused_as_bridge_closed(tmp_path):
     """A file with wind above closure reads (it is a legitimate W scenario); traffic in it is
     refused when a run with traffic is planned, naming the closure speed."""
-    from bridgesim.realisation import plan
+    from bridgesim.studies.realisation import plan
 
     for s in (
         load_scenario(_write(tmp_path, "[wind]\nmean_speed_ms = 26.0\n")),
@@ -150,9 +150,9 @@ def test_vehicle_overrides_reach_sumo_as_well_as_the_dynamic_model():
 
     from bridgesim import parameters as P
     from bridgesim.config import TrafficConfig
-    from bridgesim.realisation import vehicle_models
     from bridgesim.seeds import seed_streams
-    from bridgesim.traffic import CLASS_LENGTH_M, session_for, vtypes_xml
+    from bridgesim.studies.realisation import vehicle_models
+    from bridgesim.traffic.sumo import CLASS_LENGTH_M, session_for, vtypes_xml
 
     assert vtypes_xml(TrafficConfig(), Scenario().vehicles.sumo_types()) == vtypes_xml(TrafficConfig())
     np.testing.assert_array_equal(Scenario().vehicles.class_lengths(), CLASS_LENGTH_M)

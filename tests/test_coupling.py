@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bridgesim import coupling as Cp
-from bridgesim import kernel as K
 from bridgesim import parameters as P
-from bridgesim import static_start
-from bridgesim.aero import DeckAerodynamics
-from bridgesim.roughness import RoadSurface
-from bridgesim.turbulence import generate as generate_wind
-from bridgesim.vehicles import VehicleModel, build, newmark, newmark_operators
+from bridgesim.bridge.aero import DeckAerodynamics
+from bridgesim.bridge.turbulence import generate as generate_wind
+from bridgesim.solver import coupling as Cp
+from bridgesim.solver import kernel as K
+from bridgesim.solver import static_start
+from bridgesim.vehicles.models import VehicleModel, build, newmark, newmark_operators
+from bridgesim.vehicles.roughness import RoadSurface
 
 from conftest import beam_model
 
@@ -171,7 +171,7 @@ def test_sprung_mass_crossing_matches_an_independent_solver_and_the_reference():
 # --- invariants -------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def greatbelt():
-    from bridgesim.structure import build as build_bridge
+    from bridgesim.bridge.structure import build as build_bridge
 
     return build_bridge(n_modes=12)
 
@@ -271,7 +271,7 @@ def test_linearity_invariant_with_linearised_aerodynamics(greatbelt):
     the wind loads with the same vehicles on the deck, without gravity and roughness.
     Bilateral contact: the invariant is one of the linear system (a tyre that lets go is
     not linear, and W' without gravity has no preload to lose)."""
-    from bridgesim.roughness import generate as generate_road
+    from bridgesim.vehicles.roughness import generate as generate_road
 
     fleet = _fleet()
     x = np.linspace(0, P.DECK_LENGTH_M, 60)
@@ -387,7 +387,7 @@ def test_station_field_path_reads_and_loads_the_deck_like_the_mode_shapes():
     mode's shape at the wheel. Both must give the same deck height and slope under the
     wheel, and a unit tyre force must load the modes by exactly -Phi (the transpose), for
     any trial state: checked at random points of the default bridge with torsion."""
-    from bridgesim.realisation import _default_bridge
+    from bridgesim.studies.realisation import _default_bridge
 
     model = _default_bridge(30)
     rng = np.random.default_rng(5)

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from bridgesim.config import load_scenario
-from bridgesim.study import run_study
+from bridgesim.studies.study import run_study
 
 import reference_results as R
 
@@ -78,7 +78,7 @@ def _kill_this_worker_after_its_first_staged_table(marker: str) -> None:
     ``marker`` (an exclusive create, so one worker in the whole cluster) and SIGKILLs
     itself, leaving a half-written staged run behind. Workers the nanny restarts are not
     patched. Deterministic, unlike watching the folder for a worker caught writing."""
-    import bridgesim.results as results
+    import bridgesim.results.tables as results
 
     close = results.TableWriter.close
 
@@ -194,8 +194,8 @@ def test_publish_places_runs_last_refuses_incomplete_runs_and_skips_a_twin(smoke
     nothing (it does not make the run incomplete while it rewrites it)."""
     import fsspec
 
-    from bridgesim.results import TABLES
-    from bridgesim.storage import location, publish
+    from bridgesim.results.storage import location, publish
+    from bridgesim.results.tables import TABLES
 
     reference, _ = smoke_study
     staged = tmp_path / "staged"
@@ -222,7 +222,7 @@ def test_publish_places_runs_last_refuses_incomplete_runs_and_skips_a_twin(smoke
 def test_a_run_whose_workers_keep_dying_is_named():
     import json
 
-    from bridgesim.study import _lost_error
+    from bridgesim.studies.study import _lost_error
 
     class KilledWorker(Exception):  # the name Dask's exception has
         pass
@@ -240,7 +240,7 @@ def test_an_object_store_url_is_written_runs_last_and_resumed(smoke_study, tmp_p
     import fsspec
     from distributed import Client
 
-    from bridgesim.results import complete_runs, recorded_run, run_complete
+    from bridgesim.results.tables import complete_runs, recorded_run, run_complete
 
     reference, _ = smoke_study
     url = "memory://bridgesim-test/study"

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bridgesim import envelopes as E
-from bridgesim.results import PART_NAME, TableWriter, partition_dir, read_table, save_model
+from bridgesim.analysis import envelopes as E
+from bridgesim.results.tables import PART_NAME, TableWriter, partition_dir, read_table, save_model
 
 from conftest import beam_model
 
@@ -129,7 +129,7 @@ def test_paired_comparison_of_two_folders_by_realisation(tmp_path):
     import pyarrow.parquet as pq
 
     from bridgesim import parameters as P
-    from bridgesim.envelopes import paired_comparison
+    from bridgesim.analysis.envelopes import paired_comparison
 
     rng = np.random.default_rng(5)
     base_h = -0.4 + 0.05 * rng.standard_normal(6)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bridgesim.extremes import (
+from bridgesim.analysis.extremes import (
     extreme_statistics,
     fractile_band,
     gumbel_fit,
@@ -118,7 +118,7 @@ def _w_smoke():
 @pytest.fixture(scope="module")
 def until_capped(tmp_path_factory):
     """A W study asked for a 0.1 % band: it stops at the cap of 6 (waves of 3)."""
-    from bridgesim.study import PrecisionTarget, run_study_until
+    from bridgesim.studies.study import PrecisionTarget, run_study_until
 
     out = tmp_path_factory.mktemp("until")
     waves = []
@@ -152,7 +152,7 @@ def test_the_study_stops_at_the_cap_and_its_statistics_are_the_folders(until_cap
 
 
 def test_a_loose_target_stops_after_the_first_wave_and_runs_no_more(until_capped, tmp_path):
-    from bridgesim.study import PrecisionTarget, run_study_until
+    from bridgesim.studies.study import PrecisionTarget, run_study_until
 
     out, _, _ = until_capped
     table = run_study_until(
@@ -168,7 +168,7 @@ def test_the_waves_stop_where_the_band_is_narrow_enough_on_any_scheduler(tmp_pat
     reached before the cap of 12 (waves of 3; at 6 with the present defaults). Serial and
     on a Dask cluster of two workers, the same waves, the same count, the same fractile:
     the decisions depend on the results only."""
-    from bridgesim.study import PrecisionTarget, run_study_until
+    from bridgesim.studies.study import PrecisionTarget, run_study_until
 
     target = PrecisionTarget("h_max", "45%", scenario="W")
     tables, waves = [], []

@@ -1,5 +1,5 @@
 """The deflection-theory Great Belt model (``structure = "deflection_theory"``, the default
-before the cable model of bridgesim.suspension) against targets, closed forms and itself
+before the cable model of bridgesim.bridge.suspension) against targets, closed forms and itself
 refined; the disk cache, thread-count and sign rules on the default model."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bridgesim import greatbelt as G
-from bridgesim import modal
 from bridgesim import parameters as P
-from bridgesim import structure as S
+from bridgesim.bridge import greatbelt as G
+from bridgesim.bridge import modal
+from bridgesim.bridge import structure as S
 
 
 @pytest.fixture(scope="module")
@@ -222,7 +222,7 @@ def test_the_model_does_not_depend_on_the_blas_thread_count():
     with one thread whatever the caller allowed, so it is the same bit for bit."""
     from threadpoolctl import threadpool_limits
 
-    from bridgesim.structure import build
+    from bridgesim.bridge.structure import build
 
     with threadpool_limits(limits=2, user_api="blas"):
         two = build(n_modes=8)
@@ -238,8 +238,8 @@ def test_mode_signs_are_fixed_by_the_shapes_not_by_rounding():
     (the smallest is 0.005 of the product of the norms, against eigenvector rounding of
     ~1e-9 between LAPACK builds: margin 1e-3), so no rounding can flip a sign. A flipped
     shape gets the opposite sign (the rule is a property of the shape)."""
-    from bridgesim.fe import mode_signs
-    from bridgesim.structure import build
+    from bridgesim.bridge.fe import mode_signs
+    from bridgesim.bridge.structure import build
 
     m = build()
     shapes = m.h + m.p + m.alpha

@@ -10,7 +10,7 @@ import pytest
 
 from bridgesim.config import ScenarioError, load_scenario
 from bridgesim.seeds import seed_streams
-from bridgesim.traffic import session_for
+from bridgesim.traffic.sumo import session_for
 
 SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
 INCIDENT = {"direction": "eastbound", "lane": 0, "x_m": 1347.0, "start_s": 10.0, "duration_s": 20.0}
@@ -74,8 +74,8 @@ def test_a_realisation_records_the_incident_and_carries_the_stopped_truck(tmp_pa
     """A T run with the incident: the traffic_events table holds the events (in the recorded
     window's time), and the stopped truck crossed the deck as a vehicle of the coupled
     model (it is in vehicle_summary)."""
-    from bridgesim.realisation import run_realisation
-    from bridgesim.results import read_table
+    from bridgesim.results.tables import read_table
+    from bridgesim.studies.realisation import run_realisation
 
     sc = _scenario([INCIDENT])
     run_realisation(sc, "T", 0, out_dir=tmp_path)
@@ -111,7 +111,7 @@ def test_the_queue_behind_a_blocked_lane_grows_at_the_kinematic_wave_speed_and_d
     reopens the queue dissolves from its head, which recedes upstream, and by t = 600 s the
     deck holds a tenth of the slow vehicles it held at the peak."""
     from bridgesim import parameters as P
-    from bridgesim.traffic_states import jam_density, macroscopic_state, queue_tail, shock_speed, standing_gaps
+    from bridgesim.traffic.traffic_states import jam_density, macroscopic_state, queue_tail, shock_speed, standing_gaps
 
     incident = {**INCIDENT, "start_s": 30.0, "duration_s": 300.0}
     sc = load_scenario(

@@ -10,18 +10,18 @@ import zipfile
 from pathlib import Path
 
 import bridgesim
-from bridgesim import traffic
+from bridgesim.traffic import sumo as traffic
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = Path(bridgesim.__file__).resolve().parent
 
 
 def test_network_sources_are_package_data():
-    assert traffic.SUMO_NET_DIR.parent == PACKAGE
+    assert traffic.SUMO_NET_DIR.parent == PACKAGE / "traffic"
     for name in (*traffic.NETWORK_SOURCES, "greatbelt.vtypes.xml"):
         assert (traffic.SUMO_NET_DIR / name).is_file(), name
     setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    assert "sumo_net/*.xml" in setuptools["package-data"]["bridgesim"]
+    assert "traffic/sumo_net/*.xml" in setuptools["package-data"]["bridgesim"]
 
 
 def test_network_is_built_in_the_user_cache(tmp_path, monkeypatch):
@@ -43,6 +43,6 @@ def test_wheel_carries_the_sources_and_no_build(tmp_path):
     (wheel,) = tmp_path.glob("bridgesim-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     for name in traffic.NETWORK_SOURCES:
-        assert f"bridgesim/sumo_net/{name}" in names
+        assert f"bridgesim/traffic/sumo_net/{name}" in names
     assert not [n for n in names if "sumo_net/build" in n]
-    assert "bridgesim/progress.py" in names
+    assert "bridgesim/studies/progress.py" in names

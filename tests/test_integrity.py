@@ -1,4 +1,4 @@
-"""Issue 32: results that check themselves (bridgesim.integrity).
+"""Issue 32: results that check themselves (bridgesim.results.integrity).
 
 A complete tiny study (tests/data/tiny.toml: W, T and WT of realisation 0 and W of
 realisation 1, 2 s each) is built once; each test damages a copy of it the ways a month on
@@ -18,9 +18,9 @@ import pytest
 
 from bridgesim.cli import main
 from bridgesim.config import load_scenario
-from bridgesim.integrity import DamagedResultsError, check_folder, check_run
-from bridgesim.results import TABLES, read_table, recorded_run
-from bridgesim.study import run_study
+from bridgesim.results.integrity import DamagedResultsError, check_folder, check_run
+from bridgesim.results.tables import TABLES, read_table, recorded_run
+from bridgesim.studies.study import run_study
 
 from conftest import TINY, _once_per_session
 
@@ -262,7 +262,7 @@ def test_check_works_on_an_fsspec_url(tiny_study):
 
 def _step_folder(command: str) -> str:
     """The folder of one step of an attribution or of one state of a search."""
-    from bridgesim.attribution import steps
+    from bridgesim.studies.attribution import steps
 
     return steps()[-1].folder if command == "attribute" else "free"
 
@@ -298,7 +298,7 @@ def test_repair_refuses_by_name_a_recorded_scenario_this_bridgesim_does_not_read
 
 
 def test_a_file_that_cannot_be_read_is_damage_not_a_traceback(copy, monkeypatch):
-    from bridgesim import storage
+    from bridgesim.results import storage
 
     real_open = storage.Location.open
 
@@ -318,7 +318,7 @@ def test_a_file_that_cannot_be_read_is_damage_not_a_traceback(copy, monkeypatch)
 def test_a_damaged_run_of_other_inputs_is_refused_as_such_not_rerun(copy):
     """Damage does not make a run of other inputs this study's to redo: the folder still
     holds one set of inputs per case, so the command is refused naming what differs."""
-    from bridgesim.results import ResultsFolderError
+    from bridgesim.results.tables import ResultsFolderError
 
     truncate(part(copy, "modal", "WT", 0))
     before = sha256(part(copy, "modal", "WT", 0))

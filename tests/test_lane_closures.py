@@ -12,7 +12,7 @@ import pytest
 from bridgesim import parameters as P
 from bridgesim.config import load_scenario
 from bridgesim.seeds import seed_streams
-from bridgesim.traffic import DEFAULT_LAYOUT, RoadLayout, build_network, session_for
+from bridgesim.traffic.sumo import DEFAULT_LAYOUT, RoadLayout, build_network, session_for
 
 SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
 CLOSURE = {"direction": "eastbound", "lane": 0, "x_start_m": 1247.0, "x_end_m": 1347.0}
@@ -55,7 +55,7 @@ def test_the_layout_splits_both_carriageways_and_finds_every_position():
 def test_a_flow_per_direction_is_traffic_even_without_a_daily_volume():
     """hourly_flow_veh_h replaces daily_volume x profile: a scenario with a daily volume of 0
     and the peak flows has traffic (its T and WT runs run SUMO) at those flows."""
-    from bridgesim.realisation import plan
+    from bridgesim.studies.realisation import plan
 
     sc = load_scenario(SMOKE, {"traffic": {"daily_volume": 0.0, "hourly_flow_veh_h": list(P.PEAK_HOUR_FLOW_VEH_H)}})
     assert plan(sc, "WT", 0).has_traffic and not plan(sc, "W", 0).has_traffic
@@ -72,7 +72,7 @@ def test_a_closed_lane_empties_queues_the_traffic_and_reopens():
     tests/test_incidents.py), its density lies between three times the upstream density and
     the jam density, and after the reopening the slow lane carries traffic through the stretch
     again and the queue dissolves. The events say when; the same seed gives the same frames."""
-    from bridgesim.traffic_states import jam_density, macroscopic_state, queue_tail, shock_speed
+    from bridgesim.traffic.traffic_states import jam_density, macroscopic_state, queue_tail, shock_speed
 
     closure = {**CLOSURE, "start_s": 30.0, "duration_s": 300.0}
     sc = load_scenario(

@@ -42,7 +42,7 @@ def test_the_solver_flags_mean_what_each_mechanism_meant(has_traffic):
 
 
 def test_the_attribution_reads_its_order_and_reruns_from_the_table():
-    from bridgesim import attribution as A
+    from bridgesim.studies import attribution as A
 
     assert A.MECHANISMS == (
         "vehicle_bridge_interaction",

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from bridgesim import memory
-from bridgesim import realisation as R
 from bridgesim.cli import main
 from bridgesim.config import ScenarioError, load_scenario
+from bridgesim.studies import memory
+from bridgesim.studies import realisation as R
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "data" / "tiny.toml"
@@ -70,8 +70,9 @@ def test_available_memory_is_known_here():
 _MEASURE = """
 import json, sys, tracemalloc
 from bridgesim.config import load_scenario
-from bridgesim import memory, realisation as R
-import bridgesim.buffeting, bridgesim.coupling, bridgesim.roughness, scipy.ndimage, scipy.signal  # imports untraced
+from bridgesim.studies import memory, realisation as R
+import bridgesim.bridge.buffeting, bridgesim.solver.coupling, bridgesim.vehicles.roughness  # imports untraced
+import scipy.ndimage, scipy.signal  # imports untraced
 sc = load_scenario(sys.argv[1], json.loads(sys.argv[2]))
 pl = R.plan(sc, sys.argv[3], 0)
 est = memory.estimate(pl)

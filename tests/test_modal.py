@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bridgesim import modal
-from bridgesim.modal import ModalModel, ModalModelError
+from bridgesim.bridge import modal
+from bridgesim.bridge.modal import ModalModel, ModalModelError
 
 L, M, I = 100.0, 5_000.0, 4.0e5
 
@@ -96,7 +96,7 @@ def test_deck_vertical_is_h_minus_y_alpha():
 
 @pytest.mark.parametrize("suffix", [".parquet", ".csv"])
 def test_round_trip_is_exact(tmp_path, suffix):
-    from bridgesim import structure
+    from bridgesim.bridge import structure
 
     m = structure.build(n_modes=12)
     path = modal.save(m, tmp_path / f"modes{suffix}")

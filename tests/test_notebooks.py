@@ -74,7 +74,7 @@ def test_envelopes_command_table_json_and_figures(smoke_results, capsys, tmp_pat
 
 
 def test_midspan_figure_names_its_case_and_realisation(smoke_results):
-    from bridgesim import envelopes as E
+    from bridgesim.analysis import envelopes as E
 
     fig = E.plot_midspan(smoke_results, 3, 0)
     assert fig.get_suptitle() == "case 3, realisation 0: h at midspan (station x = 1347 m)"

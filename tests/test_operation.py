@@ -1,4 +1,4 @@
-"""Wind-responsive operation (bridgesim.operation): the anemometer's readings, the decisions
+"""Wind-responsive operation (bridgesim.traffic.operation): the anemometer's readings, the decisions
 of the rule table, and SUMO carrying them out."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bridgesim import operation as O
 from bridgesim import parameters as P
 from bridgesim.config import ScenarioError, load_scenario
+from bridgesim.traffic import operation as O
 
 SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
 RULES = P.WIND_SPEED_RULES
@@ -111,7 +111,7 @@ def test_sumo_carries_out_the_decisions_within_one_step():
     the start, no loaded truck is on the bridge edge in the first 30 s (the warm-up kept them
     off too)."""
     from bridgesim.seeds import seed_streams
-    from bridgesim.traffic import BRIDGE_EDGES, session_for
+    from bridgesim.traffic.sumo import BRIDGE_EDGES, session_for
 
     sc = load_scenario(SMOKE, overrides={"duration_s": 300.0, "solver": {"run_up_s": 0.0}})
     truck = P.VEHICLE_CLASSES.index("truck_loaded")
@@ -171,7 +171,7 @@ def test_a_run_with_the_operation_logs_the_same_decisions_in_t_and_wt(tmp_path):
     a 60 s mean): the rule table changes the limit during the run; the T and WT runs of
     the realisation log the same decisions (the same record, the same traffic), and with
     the operation off there is no decision at all."""
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     sc = load_scenario(
         SMOKE,
@@ -182,7 +182,7 @@ def test_a_run_with_the_operation_logs_the_same_decisions_in_t_and_wt(tmp_path):
         },
     )
     run_study([sc], ["T", "WT"], [0], tmp_path, progress=False)
-    from bridgesim.results import read_table
+    from bridgesim.results.tables import read_table
 
     events = read_table(tmp_path, "traffic_events")
     columns = ["t", "event", "detail", "mean_ms", "gust_ms"]

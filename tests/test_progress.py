@@ -11,8 +11,8 @@ import sys
 import pytest
 
 import bridgesim
-from bridgesim import progress
 from bridgesim.cli import main
+from bridgesim.studies import progress
 
 
 def test_version_flag(capsys):
@@ -24,7 +24,7 @@ def test_version_flag(capsys):
 
 def test_kernels_cold_in_an_empty_numba_cache(tmp_path):
     """A new machine (an empty numba cache) is told apart without compiling anything."""
-    code = "from bridgesim import progress; print(progress.kernels_cold())"
+    code = "from bridgesim.studies import progress; print(progress.kernels_cold())"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert done.stdout.strip() == "True", done.stderr
@@ -92,7 +92,7 @@ def test_study_bars_give_each_running_realisation_a_slot(capsys):
 def test_study_on_two_workers_reports_each_run(tmp_path, capfd):
     """Two short wind-only runs on two workers: each realisation's end is reported once."""
     from bridgesim.config import scenario_from_dict
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     sc = scenario_from_dict(
         {"duration_s": 2.0, "scenarios": ["W"], "realisations": 2, "solver": {"run_up_s": 0.0}}, source="test"

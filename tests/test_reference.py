@@ -34,10 +34,10 @@ REFERENCE_DEFLECTION_THEORY = Path(__file__).resolve().parent / "data" / "refere
 def test_the_deflection_theory_bridge_reproduces_the_numbers_before_the_cable_model(tmp_path):
     """With ``bridge.structure = "deflection_theory"`` the smoke study (W, T, WT) is
     bit-identical to the revision in tests/data/reference_smoke_deflection_theory.json (the
-    smoke reference of the revisions before the cable model, bridgesim.suspension): the new
+    smoke reference of the revisions before the cable model, bridgesim.bridge.suspension): the new
     structure is a switch."""
     from bridgesim.config import load_scenario
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     sc = load_scenario(
         Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml",
@@ -65,7 +65,7 @@ def test_bilateral_contact_and_the_previous_empty_truck_reproduce_earlier_number
     bridge the deflection-theory model of those revisions)."""
     from bridgesim import parameters as P
     from bridgesim.config import load_scenario
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     sc = load_scenario(
         Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml",
@@ -97,7 +97,7 @@ def test_the_static_start_reproduces_the_numbers_before_the_stationary_start(tmp
     fixed by the shapes (its "history"): the new start is a switch, the grid a setting
     (and the bridge the deflection-theory model of those revisions)."""
     from bridgesim.config import load_scenario
-    from bridgesim.study import run_study
+    from bridgesim.studies.study import run_study
 
     sc = load_scenario(
         Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pyarrow.parquet as pq
 
-from bridgesim import results as R
+from bridgesim.results import tables as R
 
 
 def test_a_wide_table_writes_row_groups_within_the_byte_budget(tmp_path):

@@ -19,8 +19,8 @@ import pytest
 
 from bridgesim.cli import main
 from bridgesim.config import load_scenario
-from bridgesim.results import TABLES, ResultsFolderError, TableWriter, read_table, run_complete
-from bridgesim.study import LOCK_NAME, FolderLock, run_study
+from bridgesim.results.tables import TABLES, ResultsFolderError, TableWriter, read_table, run_complete
+from bridgesim.studies.study import LOCK_NAME, FolderLock, run_study
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "scenarios" / "smoke.toml"
@@ -71,7 +71,7 @@ def test_resume_skips_complete_runs_and_refuses_other_inputs(tmp_path, monkeypat
     message = str(info.value)
     assert "case 3 W realisation 0" in message and "duration_s = 2.0 there, 3.0 here" in message
     assert "new --out folder" in message and "--no-resume" in message
-    import bridgesim.study as study
+    import bridgesim.studies.study as study
 
     monkeypatch.setattr(study, "code_version", lambda: "9.9.9")
     with pytest.raises(ResultsFolderError, match=r"the code version \(.* there, 9.9.9 src-[0-9a-f]{12} here\)"):
@@ -104,7 +104,7 @@ def test_one_case_in_one_folder_comes_from_one_set_of_inputs(tmp_path):
 def test_a_failed_redo_leaves_none_of_the_old_run(tmp_path, monkeypatch):
     """--no-resume over a complete run that then fails before its tables open: the old
     run's partitions go too (they would otherwise be read as data without a runs row)."""
-    import bridgesim.realisation as realisation
+    import bridgesim.studies.realisation as realisation
 
     out = tmp_path / "out"
     run_study([light()], ["W"], [0], out, progress=False)
@@ -329,7 +329,7 @@ def test_workers_exit_when_the_main_process_is_killed(tmp_path):
 def test_a_stop_signal_is_not_raised_inside_a_finaliser():
     """A signal landing in a ``__del__`` (llvmlite's, say) would raise there and be lost
     ("Exception ignored ... Traceback"): the handlers see it and deliver it again later."""
-    from bridgesim import study
+    from bridgesim.studies import study
 
     seen = []
 

@@ -7,7 +7,7 @@ import pytest
 from scipy import signal
 
 from bridgesim import parameters as P
-from bridgesim import roughness as R
+from bridgesim.vehicles import roughness as R
 
 X0, X1 = 0.0, 6000.0
 NPERSEG = 8192  # 409.6 m segments: frequency resolution 0.0024 cycles/m

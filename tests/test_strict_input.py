@@ -40,7 +40,8 @@ def _refused(argv, capsys) -> str:
 @pytest.fixture
 def no_work(monkeypatch):
     """Make the runs and SUMO raise _Reached: a refusal must come before them."""
-    from bridgesim import study, traffic
+    from bridgesim.studies import study
+    from bridgesim.traffic import sumo as traffic
 
     def reached(*args, **kwargs):
         raise _Reached(args[0] if args else None)
@@ -205,7 +206,7 @@ def test_an_empty_part_of_realisations_is_refused(text, message, no_work, capsys
 
 
 def test_realisation_syntax_still_allowed():
-    from bridgesim.study import parse_realisations
+    from bridgesim.studies.study import parse_realisations
 
     assert parse_realisations("0-5", 0) == [0, 1, 2, 3, 4, 5]
     assert parse_realisations("0,2,4", 0) == [0, 2, 4]
@@ -276,8 +277,8 @@ def test_an_override_does_not_hide_the_files_invalid_value(tmp_path, no_work, ca
 # 6. damping: the model's own unless the scenario sets it
 # ---------------------------------------------------------------------------------------
 def test_a_modal_files_damping_applies_unless_the_scenario_sets_one(tmp_path):
-    from bridgesim import modal
-    from bridgesim.realisation import bridge_model
+    from bridgesim.bridge import modal
+    from bridgesim.studies.realisation import bridge_model
 
     zeta = np.array([0.02, 0.03, 0.04])
     model = beam_model(P.DECK_LENGTH_M, 1e12, 2e4, 3, n_stations=61, zeta=zeta, inertia=2e6).renormalised()
@@ -293,7 +294,7 @@ def test_a_modal_files_damping_applies_unless_the_scenario_sets_one(tmp_path):
 
 def test_the_built_in_model_keeps_the_structural_damping():
     """The default results stay bit-identical: the built-in model carries STRUCTURAL_DAMPING."""
-    from bridgesim.realisation import bridge_model
+    from bridgesim.studies.realisation import bridge_model
 
     assert Scenario().bridge.damping_ratio is None
     model = bridge_model(Scenario())
@@ -307,11 +308,11 @@ def test_a_run_on_a_modal_file_uses_and_records_the_damping_it_was_given(tmp_pat
     whose damping it was (``damping_source``)."""
     from dataclasses import replace
 
-    from bridgesim import modal
+    from bridgesim.bridge import modal
     from bridgesim.config import load_scenario
-    from bridgesim.realisation import bridge_model
-    from bridgesim.results import read_table
-    from bridgesim.study import run_study
+    from bridgesim.results.tables import read_table
+    from bridgesim.studies.realisation import bridge_model
+    from bridgesim.studies.study import run_study
 
     from conftest import TINY
 

@@ -10,8 +10,8 @@ import pytest
 
 from bridgesim import parameters as P
 from bridgesim.config import BridgeClosedError, ScenarioError, load_scenario
-from bridgesim.results import read_table, run_complete
-from bridgesim.study import plan, run_realisation, run_study
+from bridgesim.results.tables import read_table, run_complete
+from bridgesim.studies.study import plan, run_realisation, run_study
 
 SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
 
@@ -59,7 +59,7 @@ def test_smoke_study_writes_every_table(smoke_out):
 def test_station_rows_are_the_modal_state_seen_at_the_stations(smoke_out):
     """The stations table (buffered in blocks) is the modal table's state projected with
     the run's own modal model, row for row: no step lost, misplaced or shifted."""
-    from bridgesim import modal
+    from bridgesim.bridge import modal
 
     out, _ = smoke_out
     runs = read_table(out, "runs", scenario="WT")
@@ -123,7 +123,7 @@ def test_bad_runs_are_refused_before_any_work(tmp_path):
 def _fail_advance_at(monkeypatch, call: int):
     """Make CoupledRun.advance raise DivergenceError at its ``call``-th call; returns the
     original method."""
-    from bridgesim import coupling
+    from bridgesim.solver import coupling
 
     calls = {"n": 0}
     original = coupling.CoupledRun.advance
@@ -139,7 +139,7 @@ def _fail_advance_at(monkeypatch, call: int):
 
 
 def test_interrupted_run_leaves_no_complete_partition(tmp_path, monkeypatch):
-    from bridgesim import coupling
+    from bridgesim.solver import coupling
 
     _fail_advance_at(monkeypatch, 30)
     sc = load_scenario(SMOKE, overrides={"duration_s": 5.0, "solver": {"run_up_s": 0.0}})
@@ -152,7 +152,7 @@ def test_interrupted_run_leaves_no_complete_partition(tmp_path, monkeypatch):
 def test_failure_while_sumo_steps_ahead_closes_the_session(tmp_path, monkeypatch):
     """The solver fails while the traffic thread is mid-step: the run leaves nothing
     complete-looking and libsumo is closed (the next run can open its own)."""
-    from bridgesim import coupling
+    from bridgesim.solver import coupling
 
     original = _fail_advance_at(monkeypatch, 15)
     sc = load_scenario(SMOKE, overrides={"duration_s": 3.0, "solver": {"run_up_s": 0.0, "traffic_thread": "on"}})
@@ -164,7 +164,7 @@ def test_failure_while_sumo_steps_ahead_closes_the_session(tmp_path, monkeypatch
 
 
 def test_traffic_thread_setting(monkeypatch):
-    from bridgesim import realisation, traffic_sources
+    from bridgesim.studies import realisation, traffic_sources
 
     monkeypatch.setattr(traffic_sources.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
     assert realisation.traffic_thread_wanted("auto", 1) and not realisation.traffic_thread_wanted("auto", 2)
@@ -182,10 +182,10 @@ def test_study_resumes_by_skipping_complete_runs(tmp_path):
 
 def test_every_column_carries_its_unit_in_the_parquet_metadata(smoke_out):
     """The unit of every column of every table is in the file's field metadata, and equals
-    the schema's (bridgesim.results.TABLES)."""
+    the schema's (bridgesim.results.tables.TABLES)."""
     import pyarrow.parquet as pq
 
-    from bridgesim.results import TABLES, columns
+    from bridgesim.results.tables import TABLES, columns
 
     out, _ = smoke_out
     for table in TABLES:
@@ -205,7 +205,7 @@ def test_pipeline_steps_with_a_user_recorder_match_run_realisation():
     """The named steps composed by hand (inputs, run, integrate with a recorder of the
     user's) give exactly what run_realisation gives in memory; the inputs need no SUMO and
     no disk; a recorder sees every traffic step."""
-    from bridgesim.realisation import NoTraffic, Recorder, build_run, integrate, prepare_inputs, run_realisation
+    from bridgesim.studies.realisation import NoTraffic, Recorder, build_run, integrate, prepare_inputs, run_realisation
 
     sc = load_scenario(SMOKE, overrides={"duration_s": 3.0, "solver": {"run_up_s": 1.0}})
     inputs = prepare_inputs(sc, "W", 0)

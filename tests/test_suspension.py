@@ -1,4 +1,4 @@
-"""The cable model (bridgesim.suspension) against its calibration targets, its
+"""The cable model (bridgesim.bridge.suspension) against its calibration targets, its
 deflection-theory limit, an independent string solver, itself refined, and the modal-file
 contract."""
 
@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh_tridiagonal
 
-from bridgesim import greatbelt as G
-from bridgesim import modal
 from bridgesim import parameters as P
-from bridgesim import structure as ST
-from bridgesim import suspension as S
+from bridgesim.bridge import greatbelt as G
+from bridgesim.bridge import modal
+from bridgesim.bridge import structure as ST
+from bridgesim.bridge import suspension as S
 
 
 @pytest.fixture(scope="module")

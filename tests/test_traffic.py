@@ -17,7 +17,7 @@ import pytest
 from bridgesim import parameters as P
 from bridgesim.config import TrafficConfig, load_scenario
 from bridgesim.seeds import seed_streams
-from bridgesim.traffic import (
+from bridgesim.traffic.sumo import (
     BRIDGE_EDGES,
     CLASS_LENGTH_M,
     SUMO_NET_DIR,
@@ -335,7 +335,7 @@ def test_libsumo_and_pyarrow_parquet_in_one_process_without_notice(tmp_path):
     code = f"""
 import libsumo, pyarrow as pa, pyarrow.parquet as pq, numpy as np
 from bridgesim.config import TrafficConfig
-from bridgesim.traffic import TrafficSession
+from bridgesim.traffic.sumo import TrafficSession
 with TrafficSession(TrafficConfig(warmup_s=150.0), 90.0, 5.0, 1, np.random.default_rng(1)) as s:
     xs = np.concatenate([f.x for f in s.run()])
     pq.write_table(pa.table({{"x": xs}}), r"{tmp_path / "x.parquet"}")
@@ -375,7 +375,7 @@ def test_traffic_command_sees_the_vehicles_of_the_t_and_wt_runs(smoke_study):
     the recorded window exactly the vehicles of the T and WT runs' vehicle_summary tables;
     each is a vehicle of the session's demand, of its class, departed early enough to reach
     the deck when the run saw it enter (at most 1.2 x the speed limit over the approach)."""
-    from bridgesim.results import read_table
+    from bridgesim.results.tables import read_table
 
     out, _ = smoke_study
     sc = load_scenario(SMOKE)

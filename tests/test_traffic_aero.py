@@ -1,4 +1,4 @@
-"""Traffic in the deck's wind (bridgesim.traffic_aero): occupancy, increments, and the
+"""Traffic in the deck's wind (bridgesim.traffic.traffic_aero): occupancy, increments, and the
 coupled solver's deck under a uniform occupancy against a static solve with the changed
 coefficients."""
 
@@ -7,13 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bridgesim import coupling as Cp
 from bridgesim import parameters as P
-from bridgesim import static_start
-from bridgesim.aero import DeckAerodynamics, trapezoid_weights
-from bridgesim.roughness import RoadSurface
-from bridgesim.traffic_aero import TrafficDeckAero, occupancy, tributary_bounds
-from bridgesim.turbulence import WindField
+from bridgesim.bridge.aero import DeckAerodynamics, trapezoid_weights
+from bridgesim.bridge.turbulence import WindField
+from bridgesim.solver import coupling as Cp
+from bridgesim.solver import static_start
+from bridgesim.traffic.traffic_aero import TrafficDeckAero, occupancy, tributary_bounds
+from bridgesim.vehicles.roughness import RoadSurface
 
 LENGTH = np.array([4.5, 6.0, 12.0, 16.5, 16.5])
 HEIGHT = np.array([1.3, 2.0, 2.75, 2.9, 2.9])
@@ -101,7 +101,7 @@ def test_forces_are_the_bare_deck_plus_occupancy_times_the_increment_decks():
 
 @pytest.fixture(scope="module")
 def greatbelt():
-    from bridgesim.structure import build
+    from bridgesim.bridge.structure import build
 
     return build(n_modes=12)
 

@@ -1,4 +1,4 @@
-"""bridgesim.traffic_states against a kinematic wave built by hand (no SUMO).
+"""bridgesim.traffic.traffic_states against a kinematic wave built by hand (no SUMO).
 
 Frames of one carriageway hold two uniform states on lattices: free flow upstream (density
 k1, speed v1) and a standing queue downstream (density k2, speed 0), their boundary moving
@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bridgesim.frames import TrafficFrame
-from bridgesim.traffic_states import jam_density, macroscopic_state, queue_tail, shock_speed, standing_gaps
+from bridgesim.traffic.frames import TrafficFrame
+from bridgesim.traffic.traffic_states import jam_density, macroscopic_state, queue_tail, shock_speed, standing_gaps
 
 K1, V1 = 0.03, 20.0  # free flow: veh/m, m/s (q1 = 0.6 veh/s)
 K2 = 0.15  # the standing queue: veh/m (q2 = 0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bridgesim import turbulence as T
+from bridgesim.bridge import turbulence as T
 
 U = 20.0
 PARAMS = T.TurbulenceParameters()
@@ -310,9 +310,9 @@ def test_a_run_reads_the_windows_as_it_would_the_joined_record(monkeypatch, name
     import pickle
     from pathlib import Path
 
-    from bridgesim import inputs
-    from bridgesim import realisation as R
     from bridgesim.config import load_scenario
+    from bridgesim.studies import inputs
+    from bridgesim.studies import realisation as R
 
     smoke = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
     override = {"turbulence": {"segment_s": 16.0, "segment_overlap_s": 4.0}}

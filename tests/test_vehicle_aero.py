@@ -13,16 +13,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bridgesim import coupling as Cp
-from bridgesim import kernel as K
 from bridgesim import parameters as P
-from bridgesim import static_start
-from bridgesim import vehicle_aero as VA
-from bridgesim.aero import DeckAerodynamics
-from bridgesim.modal import ModalModel
-from bridgesim.roughness import RoadSurface
-from bridgesim.turbulence import WindField
-from bridgesim.vehicles import build
+from bridgesim.bridge.aero import DeckAerodynamics
+from bridgesim.bridge.modal import ModalModel
+from bridgesim.bridge.turbulence import WindField
+from bridgesim.solver import coupling as Cp
+from bridgesim.solver import kernel as K
+from bridgesim.solver import static_start
+from bridgesim.vehicles import vehicle_aero as VA
+from bridgesim.vehicles.models import build
+from bridgesim.vehicles.roughness import RoadSurface
 
 from conftest import beam_model
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bridgesim import parameters as P
-from bridgesim import vehicles as V
+from bridgesim.vehicles import models as V
 
 
 @pytest.fixture(scope="module")

@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bridgesim import coupling as Cp
-from bridgesim import kernel as K
 from bridgesim import parameters as P
-from bridgesim import static_start
-from bridgesim import wheel_loads as WL
-from bridgesim.roughness import RoadSurface
-from bridgesim.roughness import generate as generate_road
-from bridgesim.vehicles import build
+from bridgesim.solver import coupling as Cp
+from bridgesim.solver import kernel as K
+from bridgesim.solver import static_start
+from bridgesim.vehicles import wheel_loads as WL
+from bridgesim.vehicles.models import build
+from bridgesim.vehicles.roughness import RoadSurface
+from bridgesim.vehicles.roughness import generate as generate_road
 
 from conftest import beam_model
 

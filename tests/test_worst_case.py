@@ -1,4 +1,4 @@
-"""The worst-combination search (bridgesim.worst_case): the traffic states as scenario
+"""The worst-combination search (bridgesim.studies.worst_case): the traffic states as scenario
 variants, the ranking, and a smoke search through SUMO and the coupled solver."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from bridgesim import parameters as P
-from bridgesim import worst_case as WC
 from bridgesim.config import ScenarioError, load_scenario
+from bridgesim.studies import worst_case as WC
 
 SMOKE = Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml"
 
@@ -111,8 +111,8 @@ def test_worst_command_on_a_tiny_study(tmp_path, capsys):
     Which state governs needs a longer record: test_a_smoke_search_runs_every_state_and_ranks_them
     (make verify)."""
     from bridgesim.cli import main
-    from bridgesim.realisation import run_realisation
-    from bridgesim.results import read_table
+    from bridgesim.results.tables import read_table
+    from bridgesim.studies.realisation import run_realisation
 
     from conftest import TINY
 
@@ -143,8 +143,8 @@ def test_a_smoke_search_runs_every_state_and_ranks_them(smoke_search, capsys):
     vehicles on the deck and the table ranks every state (1 the largest, ties sharing); `bridgesim worst --analyse-only`
     prints it."""
     from bridgesim.cli import main
-    from bridgesim.realisation import run_realisation
-    from bridgesim.results import read_table
+    from bridgesim.results.tables import read_table
+    from bridgesim.studies.realisation import run_realisation
 
     folders = sorted(p.name for p in smoke_search.iterdir() if p.is_dir())
     assert folders == sorted(WC.STATES)

@@ -8,7 +8,7 @@ import numpy as np
 
 from bridgesim import parameters as P
 from bridgesim.config import load_scenario
-from bridgesim.realisation import Recorder, build_run, integrate, prepare_inputs, sumo_traffic
+from bridgesim.studies.realisation import Recorder, build_run, integrate, prepare_inputs, sumo_traffic
 
 
 class MainSpanTraffic(Recorder):

@@ -9,8 +9,8 @@ Run from the repository root: ``python docs/examples/earlier_vehicles.py``.
 
 from bridgesim import parameters as P
 from bridgesim.config import load_scenario
-from bridgesim.vehicles import build
-from bridgesim.wheel_loads import dynamic_load_coefficient
+from bridgesim.vehicles.models import build
+from bridgesim.vehicles.wheel_loads import dynamic_load_coefficient
 
 now = load_scenario("scenarios/case1.toml")
 earlier = load_scenario(

@@ -1,0 +1,1 @@
+"""Analysis of a results folder: envelopes, extreme values and crossing statistics."""

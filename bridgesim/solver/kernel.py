@@ -1,0 +1,1624 @@
+"""The compiled step of the coupled solver: one traffic step of bridge, vehicles and wind.
+
+:func:`advance` is the one numba call per traffic step. It releases the GIL (SUMO may
+step in another thread meanwhile) and keeps Python out of the loop. Its arguments come in
+named bundles, parameters, inputs, state and scratch apart (:class:`typing.NamedTuple` of
+arrays, built once by :class:`bridgesim.solver.coupling.CoupledRun` and rebuilt only when the
+vehicle pool grows or the wind record's window slides on; table below), its scratch is
+preallocated, and its body is a sequence of inlined steps named after what they do.
+Once per traffic step, ``_road_sweep``: the road roughness under every wheel at each of
+the step's substeps (one sweep along each vehicle's path: the profiles are beyond
+a core's cache, and reads in a row overlap). Then per substep:
+
+1. ``_wind_at_points``: turbulence at the wind points at time t (linear in time);
+2. ``_expand``: deck fields from the modal state (wind points: h, p, alpha; stations:
+   h, h', alpha);
+3. ``_vehicle_kinematics`` and ``_vehicle_predictor``: each vehicle's position and speed
+   at the substep (cubic Hermite between traffic frames), its wheels' road and deck
+   geometry, and its Newmark state without this step's tyre forces; with vehicle
+   aerodynamics ``_vehicle_aero_loads`` adds the relative wind's loads to that state and
+   the side forces to the wind points;
+4. fixed-point passes: ``_deck_aero_forces`` (quasi-steady forces with the trial deck
+   motion, projected onto the modes: ``_bare_deck_forces``; with traffic in the deck's
+   wind ``_traffic_increment_forces`` adds the occupancy-weighted coefficient increments,
+   from the same relative flow per point when drag, lift and moment share a reference
+   point),
+   ``_tyre_forces_and_lumping`` (every wheel's road
+   input and tyre force, with unilateral contact ``_release_lifted_wheels`` for a vehicle
+   whose tyre would pull, lumped onto the station fields and projected),
+   ``_modal_update`` (the diagonal modal equations) with the a-posteriori error estimate;
+5. step acceptance: ``_accept_bridge``, ``_accept_vehicles`` (with the per-vehicle and
+   per-wheel records: ``_safety_records``, ``_seat_comfort``, ``_wheel_records``),
+   ``_envelopes``.
+
+Bundles by role (each quantity declared once, in the bundle of its role, in the spirit of
+OpenFAST's registry)::
+
+    parameters  read-only for a run (a vehicle slot's row: while its vehicle is in the
+                model): Numerics, Bridge, Wind, Vehicles, Road, VehicleAero, Comfort
+    inputs      set by the caller between calls, read-only here: WindInputs (the
+                turbulence record's window, the deck's occupancy), VehicleInputs (the
+                slots in the model, their traffic frames)
+    state       carried from step to step, updated in place: BridgeState, VehicleState
+                (DOFs, filters, contact, records), Envelopes (running extremes)
+    scratch     work arrays overwritten within a call: Scratch, WheelScratch (the caller
+                reads the last substep's Scratch.D, L, M and WheelScratch.fy, vrel, psi;
+                the search hints Scratch.lo_w and WheelScratch.wline are kept between
+                calls as first guesses and change no result)
+
+Legend (one structural step ``dt``; modal mass 1)::
+
+    q, qd, qdd      modal displacement, velocity, acceleration       [m sqrt(kg) / sqrt(kg)^2 = per modal mass]
+    omega, zeta     modal circular frequency [rad/s], damping ratio [-]
+    a0, a1          Newmark constants 4/dt^2 [1/s^2], 2/dt [1/s]
+    kb              effective modal stiffness omega^2 + a0 + 2 zeta omega a1 [1/s^2]
+    rhs_b           modal Newmark right-hand side without the step's loads
+    Q               generalised load of the trial state (aerodynamic + tyres) [N/sqrt(kg)]
+    u, ud, ua       vehicle DOFs, rates, accelerations (m, rad)
+    PT, RT, cg      packed (A^-1 M)^T, (A^-1 C)^T and A^-1 g of each vehicle (A = K + a0 M + a1 C)
+    AwT, Zw         wheel columns of A^-1 (as rows), wheel rows and columns of A^-1
+    r, r'           road height under a wheel (roughness + deck) [m] and its rate [m/s]
+    gw              tyre input k_t r + c_t r' [N]
+    fc              tyre contact force, compressive positive [N]
+    c               releasing force of a lifted wheel, added to its tyre input [N]
+    S               k_t + a1 c_t per wheel, the tyre's stiffness in the step [N/m]
+    H, G, A         station fields: deck height h [m], its x-slope h' [-], twist alpha [rad]
+    FH, FG, FA      tyre loads lumped onto those station fields [N, N m, N m]
+    D, L, M         drag, lift, moment per unit length at the wind points [N/m, N/m, N m/m]
+    phi             occupancy of a side's tributary length by vehicles (bridgesim.traffic.traffic_aero) [-]
+
+Equations (see docs/architecture.md, "Numerical scheme"): bridge
+``q'' + 2 zeta omega q' + omega^2 q = Q_aero(q, q', t) - sum_w Phi_w^T F_w``; vehicle
+``M u'' + C u' + K u = g + B_t (k_t r + c_t r')``; average-acceleration Newmark for
+both (Newmark 1959), coupled within a step by a partitioned fixed point.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, quasi_steady_forces
+from ..vehicles.roughness import road_bracket, road_point_bracketed
+from ..vehicles.vehicle_aero import coefficients_at, relative_wind
+
+#: padding of the vehicle pool: the largest vehicle's DOFs and wheels
+NDOF_MAX = 14
+NWHEEL_MAX = 10
+
+
+class AeroMode(enum.IntEnum):
+    """What the deck's aerodynamic forces contain."""
+
+    #: no aerodynamic forces (still air, or no wind model)
+    OFF = 0
+    #: quasi-steady forces of mean wind, turbulence and deck motion
+    FULL = 1
+    #: only the part due to deck motion in still turbulence (the still-deck forces
+    #: removed): the aeroelastic half of the linearity invariant (verification)
+    MOTION_ONLY = 2
+
+
+class DivergenceError(RuntimeError):
+    """The integration produced non-finite or runaway values, or a step did not converge."""
+
+
+class Status(enum.IntEnum):
+    """Outcome of :func:`advance`."""
+
+    OK = 0
+    NOT_CONVERGED = 1
+    DIVERGED = 2
+    #: the step asked for wind outside the record (the record is too short or starts late)
+    WIND_OUT_OF_RECORD = 3
+    #: the unilateral contact problem of a vehicle found no consistent set of lifted wheels
+    CONTACT_NOT_SOLVED = 4
+
+
+# ---------------------------------------------------------------------------------------
+# Per-vehicle records: one row each. A new record is a row here plus the kernel lines (in
+# _accept_vehicles) or Python lines (CoupledRun.advance) that compute it.
+# ---------------------------------------------------------------------------------------
+class VehicleRecord(NamedTuple):
+    """One per-vehicle record, reduced over the vehicle's time on the deck."""
+
+    name: str
+    #: value before the vehicle is first on the deck
+    initial: float
+    #: column in the ``vehicle_summary`` table ("": kept for a derived column, not written)
+    column: str
+    unit: str
+    description: str
+    #: the output is the record times the structural step (a count of steps -> seconds)
+    times_dt: bool = False
+
+
+VEHICLE_RECORDS = (
+    VehicleRecord("t_enter", np.nan, "t_enter", "s", "first time the vehicle's model was on the deck"),
+    VehicleRecord("t_exit", np.nan, "t_exit", "s", "last time the vehicle's model was on the deck"),
+    VehicleRecord("acc_peak_bounce", 0.0, "peak_acc_bounce", "m/s^2", "largest |bounce acceleration| of the body"),
+    VehicleRecord("acc_peak_pitch", 0.0, "peak_acc_pitch", "rad/s^2", "largest |pitch acceleration| of the body"),
+    VehicleRecord("acc_peak_roll", 0.0, "peak_acc_roll", "rad/s^2", "largest |roll acceleration| of the body"),
+    VehicleRecord(
+        "contact_ratio_min",
+        np.inf,
+        "min_contact_force_ratio",
+        "1",
+        "smallest tyre force over its static value, any wheel",
+    ),
+    VehicleRecord(
+        "lift_off_steps",
+        0.0,
+        "lift_off_s",
+        "s",
+        "time with at least one wheel off the road (unilateral contact) or its tyre in tension (bilateral)",
+        times_dt=True,
+    ),
+    VehicleRecord("steps_on_deck", 0.0, "time_on_deck_s", "s", "time with the model on the deck", times_dt=True),
+    VehicleRecord("speed_sum", 0.0, "", "m/s", "sum of the speed over the steps on the deck (for the mean speed)"),
+    VehicleRecord(
+        "t_contact_min", np.nan, "t_min_contact_force_ratio", "s", "when the smallest tyre force ratio occurred"
+    ),
+    VehicleRecord("x_contact_min", np.nan, "x_min_contact_force_ratio", "m", "front bumper x then"),
+    VehicleRecord(
+        "ltr_max", 0.0, "ltr_max", "1", "largest |load-transfer ratio| of any axle (1: its windward wheel off)"
+    ),
+    VehicleRecord("t_ltr_max", np.nan, "t_ltr_max", "s", "when it occurred"),
+    VehicleRecord("x_ltr_max", np.nan, "x_ltr_max", "m", "front bumper x then"),
+    VehicleRecord("ltr_vehicle_max", 0.0, "ltr_vehicle_max", "1", "largest |load-transfer ratio| of the whole vehicle"),
+    VehicleRecord(
+        "t_overturn", np.nan, "t_overturn", "s", "first time the whole vehicle's |LTR| reached 1 (overturning)"
+    ),
+    VehicleRecord("ssi_max", 0.0, "side_slip_index_max", "1", "largest side force over the available friction force"),
+    VehicleRecord("t_ssi_max", np.nan, "t_side_slip_index_max", "s", "when it occurred"),
+    VehicleRecord("x_ssi_max", np.nan, "x_side_slip_index_max", "m", "front bumper x then"),
+    VehicleRecord(
+        "v_rel_max", 0.0, "relative_wind_max", "m/s", "largest relative wind speed (vehicle aerodynamics on)"
+    ),
+    VehicleRecord("awz_sq_sum", 0.0, "", "m^2/s^4", "sum of the Wk-weighted vertical seat acceleration squared"),
+    VehicleRecord("awz_4_sum", 0.0, "", "m^4/s^8", "sum of its fourth power"),
+    VehicleRecord("awy_sq_sum", 0.0, "", "m^2/s^4", "sum of the Wd-weighted lateral seat acceleration squared"),
+    VehicleRecord("awy_4_sum", 0.0, "", "m^4/s^8", "sum of its fourth power"),
+)
+#: column index of each record in the pool's ``records`` array (compile-time constants)
+(
+    R_T_ENTER,
+    R_T_EXIT,
+    R_ACC_BOUNCE,
+    R_ACC_PITCH,
+    R_ACC_ROLL,
+    R_CONTACT_MIN,
+    R_LIFT_STEPS,
+    R_STEPS_ON_DECK,
+    R_SPEED_SUM,
+    R_T_CONTACT_MIN,
+    R_X_CONTACT_MIN,
+    R_LTR_MAX,
+    R_T_LTR_MAX,
+    R_X_LTR_MAX,
+    R_LTR_VEHICLE_MAX,
+    R_T_OVERTURN,
+    R_SSI_MAX,
+    R_T_SSI_MAX,
+    R_X_SSI_MAX,
+    R_V_REL_MAX,
+    R_AWZ_SQ,
+    R_AWZ_4,
+    R_AWY_SQ,
+    R_AWY_4,
+) = range(len(VEHICLE_RECORDS))
+
+
+class WheelRecord(NamedTuple):
+    """One per-wheel record, reduced over the steps its vehicle's model is on the deck."""
+
+    name: str
+    initial: float
+    unit: str
+    description: str
+
+
+WHEEL_RECORDS = (
+    WheelRecord("steps", 0.0, "1", "structural steps on the deck"),
+    WheelRecord("load_dev_sum", 0.0, "N", "sum of (tyre force - static force) over those steps"),
+    WheelRecord("load_dev_sq_sum", 0.0, "N^2", "sum of (tyre force - static force)^2 over those steps"),
+    WheelRecord("load_ratio_min", np.inf, "1", "smallest tyre force over its static value"),
+    WheelRecord("lift_offs", 0.0, "1", "lift-offs (unilateral) or entries into tension (bilateral) on the deck"),
+    WheelRecord("lift_off_steps", 0.0, "1", "steps off the road (unilateral) or in tension (bilateral)"),
+    WheelRecord("gap_max", 0.0, "m", "largest height of the wheel above its unstretched-tyre contact with the road"),
+)
+#: index of each record in the pool's ``wheel_records`` array (compile-time constants)
+(
+    W_STEPS,
+    W_DEV_SUM,
+    W_DEV_SQ_SUM,
+    W_RATIO_MIN,
+    W_LIFT_OFFS,
+    W_LIFT_STEPS,
+    W_GAP_MAX,
+) = range(len(WHEEL_RECORDS))
+#: the body DOFs whose peak accelerations are recorded (bounce, pitch, roll of the first body)
+ACC_DOFS = (0, 1, 2)
+
+
+# ---------------------------------------------------------------------------------------
+# Input bundles
+# ---------------------------------------------------------------------------------------
+class Projection(NamedTuple):
+    """Three deck fields at a set of points, each from its own compressed shape matrix.
+
+    Field k's shapes are stored as (points, len(modes_k)) and transposed; ``modes_k``
+    lists the modes with content in that field (the others are skipped). At the wind
+    points the fields are (h, p, alpha); at the stations (h, h', alpha).
+    """
+
+    a: np.ndarray
+    aT: np.ndarray
+    modes_a: np.ndarray
+    b: np.ndarray
+    bT: np.ndarray
+    modes_b: np.ndarray
+    c: np.ndarray
+    cT: np.ndarray
+    modes_c: np.ndarray
+
+
+class Numerics(NamedTuple):
+    """Step sizes and the fixed point's stopping rule."""
+
+    n_sub: int  # structural steps per traffic step
+    dt: float  # structural step [s]
+    dt_traffic: float  # traffic step [s]
+    tolerance: float  # relative error of the fixed point at which a step is accepted
+    max_iterations: int  # fixed-point passes before a step is declared not converged
+    q_limit: float  # |q| beyond which the response counts as diverged
+    unilateral: bool  # tyres cannot pull (a wheel leaves the road instead)
+    vehicle_aero: bool  # aerodynamic loads on the vehicles from the relative wind
+
+
+class Bridge(NamedTuple):
+    """The modal model (modal mass 1) and its shapes where the kernel reads the deck
+    (read-only for a run)."""
+
+    omega: np.ndarray  # [rad/s]
+    zeta: np.ndarray  # [-]
+    xs: np.ndarray  # station positions [m]
+    stations: Projection  # (h, h', alpha) at the stations
+    envelope: Projection  # (h, p, alpha) at the envelope grid (transposed parts used)
+
+
+class BridgeState(NamedTuple):
+    """The modal state (q in sqrt(kg) m), carried from step to step and updated in place."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+class Wind(NamedTuple):
+    """Parameters of the deck's aerodynamic forces at the wind points (read-only for a run)."""
+
+    mode: int  # AeroMode
+    linearised: bool
+    U: float  # mean wind speed [m/s]
+    dt: float  # record sample interval [s]
+    t0: float  # structural time of the record's first sample [s]
+    points: Projection  # (h, p, alpha) at the wind points
+    weights: np.ndarray  # trapezoid weights of the wind points [m]
+    rho: float  # air density [kg/m^3]
+    B: float  # deck width [m]
+    offsets: np.ndarray  # reference points of drag, lift, moment [fractions of B]
+    static_angle: float  # [rad]
+    grid: np.ndarray  # coefficient table angles [rad]
+    cd: np.ndarray
+    cl: np.ndarray
+    cm: np.ndarray
+    c0: np.ndarray  # (C_D, C_L, C_M) at the static angle (linearised forces)
+    c1: np.ndarray  # their slopes [1/rad]
+    D0: np.ndarray  # still-deck forces (motion-only mode)
+    L0: np.ndarray
+    M0: np.ndarray
+    # traffic in the deck's wind (bridgesim.traffic.traffic_aero): per side (windward, leeward)
+    traffic: bool  # the deck's coefficients change with the vehicles on it
+    dcd: np.ndarray  # (2, angles) increments per unit occupancy on the coefficient grid
+    dcl: np.ndarray
+    dcm: np.ndarray
+    dc0: np.ndarray  # (2, 3) increments at the static angle (linearised forces)
+    dc1: np.ndarray  # (2, 3) their slopes [1/rad]
+
+
+class WindInputs(NamedTuple):
+    """What the caller sets between calls at the wind points: the window of the turbulence
+    record held (replaced when a segmented record slides on) and the deck's occupancy by
+    traffic (rewritten every traffic step); read-only in the kernel."""
+
+    u: np.ndarray  # along-wind turbulence (points, samples) [m/s]
+    v: np.ndarray  # along-span turbulence (points, samples) [m/s]; (2, 2) zeros without vehicle aerodynamics
+    w: np.ndarray  # vertical turbulence (points, samples) [m/s]
+    first_sample: int  # index in the record of these arrays' first sample (a window of a segmented record; else 0)
+    occupancy: np.ndarray  # (2, points) [-] per side (windward, leeward), traffic in the deck's wind
+
+
+class Vehicles(NamedTuple):
+    """Parameters of the vehicle pool (struct of arrays, one row a slot): a slot's row is
+    written by the caller when a vehicle enters it and read-only while it is in the model."""
+
+    ndof: np.ndarray
+    nw: np.ndarray
+    PT: np.ndarray
+    RT: np.ndarray
+    cg: np.ndarray
+    AwT: np.ndarray
+    Zw: np.ndarray
+    wdof: np.ndarray
+    behind: np.ndarray  # wheel distance behind the front bumper [m]
+    left: np.ndarray  # wheel offset left of the centreline [m]
+    kt: np.ndarray  # tyre stiffness [N/m]
+    ct: np.ndarray  # tyre damping [N s/m]
+    fstat: np.ndarray  # static tyre forces on a flat road [N]
+    dsign: np.ndarray  # +1 eastbound, -1 westbound
+    aero_class: np.ndarray  # row of the coefficient tables
+    aero_area: np.ndarray  # reference (side) area [m^2]
+    aero_height: np.ndarray  # reference height of the moments [m]
+    aero_cp: np.ndarray  # centre of pressure behind the front bumper [m]
+    aero_AG: np.ndarray  # A^-1 G packed by column (lift, roll moment, pitch moment), (slots, 3 * NDOF_MAX)
+    seat: np.ndarray  # driver's seat: forward of body 0's centre of mass, left, above the road [m]
+
+
+class VehicleInputs(NamedTuple):
+    """What the caller sets every traffic step in the pool: which slots are in the model
+    and the traffic frames at the step's start and end; read-only in the kernel."""
+
+    active: np.ndarray
+    x0: np.ndarray  # front bumper at the start / end of the traffic step [m]
+    v0: np.ndarray  # signed speed along x at the start / end [m/s]
+    x1: np.ndarray
+    v1: np.ndarray
+    y0: np.ndarray  # lateral position at the start / end [m]
+    y1: np.ndarray
+
+
+class VehicleState(NamedTuple):
+    """The pool's state, carried from step to step and updated in place by the kernel
+    (the caller initialises a slot's row when a vehicle enters and reads the records)."""
+
+    u: np.ndarray
+    ud: np.ndarray
+    ua: np.ndarray
+    force_only: np.ndarray  # carried as its static loads (moving forces; or overturned, unilateral contact)
+    lifted: np.ndarray  # (slots, wheels) off the road (or in tension) in the last accepted step
+    seat_filter: np.ndarray  # states of the Wk and Wd sections, (slots, 4 * N_SECTIONS)
+    fc_last: np.ndarray  # tyre forces of the last accepted step [N]
+    on_deck: np.ndarray  # any wheel on the deck in the last accepted step
+    records: np.ndarray  # (slots, len(VEHICLE_RECORDS))
+    wheel_records: np.ndarray  # (slots, wheels, len(WHEEL_RECORDS))
+
+
+class Comfort(NamedTuple):
+    """ISO 2631-1 weightings as digital second-order sections (bridgesim.vehicles.comfort)."""
+
+    sos_k: np.ndarray  # (sections, 6): b0, b1, b2, 1, a1, a2 of Wk (vertical)
+    sos_d: np.ndarray  # of Wd (lateral)
+    gravity: float  # [m/s^2]
+    road_height: float  # road surface above the deck's reference point [m] (its sway as the deck twists)
+
+
+class VehicleAero(NamedTuple):
+    """Coefficient tables and constants of the vehicles' aerodynamic loads."""
+
+    yaw: np.ndarray  # table angles [rad], 0 to pi/2
+    tables: np.ndarray  # (classes, 4, angles): C_S, C_L, C_R, C_P
+    rho: float  # air density [kg/m^3]
+    lane_windward: float  # load factor in the windward lanes (y < 0)
+    lane_leeward: float
+    road_height: float  # road surface above the deck's reference point [m]
+    mu: float  # tyre-road friction coefficient [-]
+    wx0: float  # first wind point [m]
+    wdx: float  # wind point spacing [m] (regular)
+
+
+class Road(NamedTuple):
+    """The road profiles under the wheels (roughness only; the deck adds its motion)."""
+
+    x0: float  # first sample [m]
+    dx: float  # sample spacing [m]
+    y_lines: np.ndarray  # lateral positions of the profile lines [m]
+    height: np.ndarray  # (lines, samples) [m]
+    slope: np.ndarray  # d height / dx [-]
+    deck_length: float  # [m]; wheels outside [0, deck_length] are off the deck
+
+
+class Envelopes(NamedTuple):
+    """Running extremes of h [m], p [m] and alpha [rad] at the envelope grid (state,
+    updated in place; the grid's shapes are :attr:`Bridge.envelope`)."""
+
+    lo: np.ndarray  # (3, grid) running minima
+    hi: np.ndarray  # (3, grid) running maxima
+
+
+class Scratch(NamedTuple):
+    """Work arrays of one call that do not depend on the vehicle pool."""
+
+    q_new: np.ndarray
+    rhs_b: np.ndarray
+    kb: np.ndarray
+    Q: np.ndarray
+    Q_acc: np.ndarray
+    env_acc: np.ndarray
+    # wind points: trial state, start-of-step state and rate, turbulence, forces
+    hw: np.ndarray
+    pw: np.ndarray
+    aw: np.ndarray
+    hw0: np.ndarray
+    pw0: np.ndarray
+    aw0: np.ndarray
+    hdw0: np.ndarray
+    pdw0: np.ndarray
+    adw0: np.ndarray
+    hdw: np.ndarray
+    pdw: np.ndarray
+    adw: np.ndarray
+    uw: np.ndarray
+    ww: np.ndarray
+    D: np.ndarray
+    L: np.ndarray
+    M: np.ndarray
+    # stations: trial state, start-of-step state and rate, lumped tyre loads
+    H: np.ndarray
+    G: np.ndarray
+    A: np.ndarray
+    H0: np.ndarray
+    G0: np.ndarray
+    A0: np.ndarray
+    Hd0: np.ndarray
+    Gd0: np.ndarray
+    Ad0: np.ndarray
+    FH: np.ndarray
+    FG: np.ndarray
+    FA: np.ndarray
+    basis: np.ndarray
+    r_w: np.ndarray
+    rd_w: np.ndarray
+    va: np.ndarray
+    vc: np.ndarray
+    # the unilateral contact problem of one vehicle (bridgesim.solver.kernel._release_lifted_wheels)
+    lcp_m: np.ndarray  # I - S Zw, row-major (wheels x wheels)
+    lcp_a: np.ndarray  # the reduced system being solved
+    lcp_f0: np.ndarray  # tyre forces with every wheel in contact
+    lcp_c: np.ndarray  # releasing forces
+    lcp_rhs: np.ndarray
+    lcp_f: np.ndarray  # forces of the current set
+    lcp_set: np.ndarray  # wheels off the road (bool)
+    lcp_idx: np.ndarray  # their indices
+    # vehicle aerodynamics: along-span turbulence, vehicles' lateral loads at the wind points
+    vw: np.ndarray
+    Dv: np.ndarray
+    Mv: np.ndarray
+    pddw: np.ndarray  # lateral deck acceleration at the wind points, start of step (comfort)
+    addw: np.ndarray  # twist acceleration at the wind points, start of step (comfort)
+    # the relative flow at the wind points of the pass (bridgesim.bridge.aero.inflow_state): table
+    # interval (kept between passes as the next search's first guess), fraction in it,
+    # 1/2 rho U_r^2 B, cos and sin of the inflow angle
+    lo_w: np.ndarray
+    t_w: np.ndarray
+    qB_w: np.ndarray
+    cphi_w: np.ndarray
+    sphi_w: np.ndarray
+    # traffic in the deck's wind: one side's increment forces at the wind points
+    tD: np.ndarray
+    tL: np.ndarray
+    tM: np.ndarray
+
+
+class WheelScratch(NamedTuple):
+    """Work arrays sized by the vehicle pool (rebuilt when it grows)."""
+
+    upred: np.ndarray  # vehicle state without this step's tyre forces
+    fc: np.ndarray  # trial tyre forces
+    gw: np.ndarray  # tyre inputs k_t r + c_t r'
+    w0: np.ndarray  # predicted wheel displacements
+    wz0: np.ndarray  # deck height under each wheel at the start of the step
+    wzd0: np.ndarray  # and its rate
+    vel: np.ndarray  # signed speed at the substep
+    on_deck: np.ndarray
+    wk: np.ndarray  # element of each wheel
+    wb: np.ndarray  # its station-field weights (height 0:6, slope 6:11)
+    wr0: np.ndarray  # roughness height under each wheel
+    ws0: np.ndarray  # roughness slope
+    wline: np.ndarray  # road line hint
+    road: np.ndarray  # (slots, substeps, wheels, 2): roughness height and slope of this traffic step (_road_sweep)
+    wr: np.ndarray  # road height under each wheel (roughness + deck) of the last pass
+    lift: np.ndarray  # wheel off the road in the last pass (unilateral contact)
+    xf: np.ndarray  # front bumper at the substep [m]
+    yv: np.ndarray  # lateral position at the substep [m]
+    fy: np.ndarray  # aerodynamic side force on the vehicle along +y [N]
+    vrel: np.ndarray  # relative wind speed [m/s]
+    psi: np.ndarray  # yaw angle of the relative wind [rad]
+
+
+def projection(shapes) -> Projection:
+    """Compress three (points, modes) shape matrices into a :class:`Projection`."""
+    parts = []
+    for arr in shapes:
+        modes = np.flatnonzero(np.any(arr != 0, axis=0)).astype(np.int64)
+        sub = arr[:, modes]
+        parts += [np.ascontiguousarray(sub), np.ascontiguousarray(sub.T), modes]
+    return Projection(*parts)
+
+
+def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
+    """Work arrays for ``n_modes`` modes, ``n_wind`` wind points, ``n_stations`` stations and
+    ``n_grid`` envelope points."""
+    e = np.empty
+    return Scratch(
+        q_new=e(n_modes),
+        rhs_b=e(n_modes),
+        kb=e(n_modes),
+        Q=e(n_modes),
+        Q_acc=e(max(n_modes, 1)),
+        env_acc=e(n_grid),
+        **{
+            name: e(n_wind)
+            for name in (
+                "hw",
+                "pw",
+                "aw",
+                "hw0",
+                "pw0",
+                "aw0",
+                "hdw0",
+                "pdw0",
+                "adw0",
+                "hdw",
+                "pdw",
+                "adw",
+                "uw",
+                "ww",
+                "D",
+                "L",
+                "M",
+            )
+        },
+        **{name: e(n_stations) for name in ("H", "G", "A", "H0", "G0", "A0", "Hd0", "Gd0", "Ad0", "FH", "FG", "FA")},
+        basis=e(11),
+        r_w=e(NWHEEL_MAX),
+        rd_w=e(NWHEEL_MAX),
+        va=e(NDOF_MAX),
+        vc=e(NDOF_MAX),
+        lcp_m=e(NWHEEL_MAX * NWHEEL_MAX),
+        lcp_a=e(NWHEEL_MAX * NWHEEL_MAX),
+        lcp_f0=e(NWHEEL_MAX),
+        lcp_c=e(NWHEEL_MAX),
+        lcp_rhs=e(NWHEEL_MAX),
+        lcp_f=e(NWHEEL_MAX),
+        lcp_set=np.zeros(NWHEEL_MAX, dtype=np.bool_),
+        lcp_idx=np.zeros(NWHEEL_MAX, dtype=np.int64),
+        vw=np.zeros(n_wind),
+        Dv=np.zeros(n_wind),
+        Mv=np.zeros(n_wind),
+        pddw=np.zeros(n_wind),
+        addw=np.zeros(n_wind),
+        lo_w=np.zeros(n_wind, dtype=np.int64),
+        t_w=np.zeros(n_wind),
+        qB_w=np.zeros(n_wind),
+        cphi_w=np.zeros(n_wind),
+        sphi_w=np.zeros(n_wind),
+        tD=np.zeros(n_wind),
+        tL=np.zeros(n_wind),
+        tM=np.zeros(n_wind),
+    )
+
+
+def wheel_scratch(capacity: int, n_sub: int) -> WheelScratch:
+    """Per-wheel work arrays for a vehicle pool of ``capacity`` slots and traffic steps of
+    ``n_sub`` structural steps (zeros)."""
+    shape = (capacity, NWHEEL_MAX)
+    return WheelScratch(
+        upred=np.zeros((capacity, NDOF_MAX)),
+        fc=np.zeros(shape),
+        gw=np.zeros(shape),
+        w0=np.zeros(shape),
+        wz0=np.zeros(shape),
+        wzd0=np.zeros(shape),
+        vel=np.zeros(capacity),
+        on_deck=np.zeros(capacity, dtype=np.bool_),
+        wk=np.zeros(shape, dtype=np.int64),
+        wb=np.zeros(shape + (11,)),
+        wr0=np.zeros(shape),
+        ws0=np.zeros(shape),
+        wline=np.zeros(shape, dtype=np.int64),
+        road=np.zeros((capacity, n_sub, NWHEEL_MAX, 2)),
+        wr=np.zeros(shape),
+        lift=np.zeros(shape, dtype=np.bool_),
+        xf=np.zeros(capacity),
+        yv=np.zeros(capacity),
+        fy=np.zeros(capacity),
+        vrel=np.zeros(capacity),
+        psi=np.zeros(capacity),
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# Shape functions
+# ---------------------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _hermite4(xi, length):
+    """Cubic Hermite shape functions of an element and their x-derivatives."""
+    xi2 = xi * xi
+    xi3 = xi2 * xi
+    n0 = 1.0 - 3.0 * xi2 + 2.0 * xi3
+    n1 = (xi - 2.0 * xi2 + xi3) * length
+    n2 = 3.0 * xi2 - 2.0 * xi3
+    n3 = (xi3 - xi2) * length
+    d0 = (-6.0 * xi + 6.0 * xi2) / length
+    d1 = 1.0 - 4.0 * xi + 3.0 * xi2
+    d2 = (6.0 * xi - 6.0 * xi2) / length
+    d3 = 3.0 * xi2 - 2.0 * xi
+    return n0, n1, n2, n3, d0, d1, d2, d3
+
+
+@numba.njit(cache=True, inline="always")
+def element_basis(x, xs, basis):
+    """Element k of the stations holding x and the weights of its end values, in place.
+
+    ``basis`` gets the cubic Hermite weights of (h_k, h'_k, h_k+1, h'_k+1) for the deck
+    height (0:4) and for its x-slope (4:8), the linear weights of (alpha_k, alpha_k+1)
+    (8:10) and 1/length (10). Off the stations every weight is zero: the deck does not
+    move there. Returns (k, on_stations).
+    """
+    if x < xs[0] or x > xs[-1]:
+        for c in range(basis.size):
+            basis[c] = 0.0
+        return 0, False
+    k = np.searchsorted(xs, x, side="right") - 1
+    if k > xs.size - 2:
+        k = xs.size - 2
+    if k < 0:
+        k = 0
+    length = xs[k + 1] - xs[k]
+    xi = (x - xs[k]) / length
+    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite4(xi, length)
+    basis[0], basis[1], basis[2], basis[3] = n0, n1, n2, n3
+    basis[4], basis[5], basis[6], basis[7] = d0, d1, d2, d3
+    basis[8], basis[9], basis[10] = 1.0 - xi, xi, 1.0 / length
+    return k, True
+
+
+@numba.njit(cache=True)
+def axle_shapes(x, xs, h, dh, a, hv, hd, av, ad):
+    """Vertical and torsional station shapes (and x-slopes) at x, for the modes whose columns
+    h, dh, a hold; both wheels of an axle share them. Returns whether x is on the stations."""
+    basis = np.empty(11)
+    k, on = element_basis(x, xs, basis)
+    n0, n1, n2, n3 = basis[0], basis[1], basis[2], basis[3]
+    d0, d1, d2, d3 = basis[4], basis[5], basis[6], basis[7]
+    e0, e1, inv = basis[8], basis[9], basis[10]
+    h0, h1, g0, g1, a0, a1 = h[k], h[k + 1], dh[k], dh[k + 1], a[k], a[k + 1]
+    for jj in range(h.shape[1]):
+        hv[jj] = n0 * h0[jj] + n1 * g0[jj] + n2 * h1[jj] + n3 * g1[jj]
+        hd[jj] = d0 * h0[jj] + d1 * g0[jj] + d2 * h1[jj] + d3 * g1[jj]
+        av[jj] = e0 * a0[jj] + e1 * a1[jj]
+        ad[jj] = (a1[jj] - a0[jj]) * inv
+    return on
+
+
+@numba.njit(cache=True)
+def wheel_shapes(x, y, xs, h, dh, a, modes, phi, dphi):
+    """Deck vertical shape Phi = phi_h - y phi_alpha and its x-slope at (x, y), in place.
+
+    ``h, dh, a`` are the station shapes of the modes listed in ``modes`` only (those with
+    vertical or torsional content); the other entries of ``phi`` stay zero. Outside the
+    stations the deck does not move. Returns whether (x, y) is on the stations' extent.
+    """
+    nv = modes.size
+    hv, hd, av, ad = np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv)
+    on = axle_shapes(x, xs, h, dh, a, hv, hd, av, ad)
+    for j in range(phi.size):
+        phi[j] = 0.0
+        dphi[j] = 0.0
+    for jj in range(nv):
+        phi[modes[jj]] = hv[jj] - y * av[jj]
+        dphi[modes[jj]] = hd[jj] - y * ad[jj]
+    return on
+
+
+@numba.njit(cache=True, inline="always")
+def _wheel_weights(basis, y, wb):
+    """Weights of the station fields (h, h', alpha) giving the deck height under a wheel at
+    lateral offset y and its x-slope: Phi = phi_h - y phi_alpha (wb[0:6] height, wb[6:11] slope)."""
+    wb[0], wb[1], wb[2], wb[3] = basis[0], basis[1], basis[2], basis[3]
+    wb[4], wb[5] = -y * basis[8], -y * basis[9]
+    wb[6], wb[7], wb[8], wb[9] = basis[4], basis[5], basis[6], basis[7]
+    wb[10] = -y * basis[10]
+
+
+@numba.njit(cache=True, inline="always")
+def _deck_height(k, wb, H, G, A):
+    return wb[0] * H[k] + wb[1] * G[k] + wb[2] * H[k + 1] + wb[3] * G[k + 1] + wb[4] * A[k] + wb[5] * A[k + 1]
+
+
+@numba.njit(cache=True, inline="always")
+def _deck_slope(k, wb, H, G, A):
+    return wb[6] * H[k] + wb[7] * G[k] + wb[8] * H[k + 1] + wb[9] * G[k + 1] + wb[10] * (A[k + 1] - A[k])
+
+
+# The three loops below run with the point (or grid) index innermost over contiguous
+# memory and without a reduction in that loop, so LLVM vectorises them while every sum is
+# still formed in the same order as a plain dot product (results do not depend on the SIMD
+# width of the machine).
+@numba.njit(cache=True, inline="always")
+def _project(WT, modes, q, out):
+    """out = W q[modes] for a compressed shape matrix stored transposed, WT (len(modes), points)."""
+    for k in range(out.size):
+        out[k] = 0.0
+    for jj in range(modes.size):
+        qj = q[modes[jj]]
+        row = WT[jj]
+        for k in range(out.size):
+            out[k] += row[k] * qj
+
+
+@numba.njit(cache=True, inline="always")
+def _accumulate(W, modes, f, Q, acc):
+    """Q[modes] += W^T f, for W (points, len(modes)); ``acc`` is scratch of at least len(modes)."""
+    nm = modes.size
+    for jj in range(nm):
+        acc[jj] = 0.0
+    for k in range(W.shape[0]):
+        fk = f[k]
+        row = W[k]
+        for jj in range(nm):
+            acc[jj] += row[jj] * fk
+    for jj in range(nm):
+        Q[modes[jj]] += acc[jj]
+
+
+@numba.njit(cache=True, inline="always")
+def _expand(P, q, out_a, out_b, out_c):
+    """The three deck fields of modal state q at the projection's points."""
+    _project(P.aT, P.modes_a, q, out_a)
+    _project(P.bT, P.modes_b, q, out_b)
+    _project(P.cT, P.modes_c, q, out_c)
+
+
+@numba.njit(cache=True, inline="always")
+def _lump(P, f_a, f_b, f_c, Q, acc):
+    """Q += the generalised loads of point loads on the three fields (the transpose of _expand)."""
+    _accumulate(P.a, P.modes_a, f_a, Q, acc)
+    _accumulate(P.b, P.modes_b, f_b, Q, acc)
+    _accumulate(P.c, P.modes_c, f_c, Q, acc)
+
+
+@numba.njit(cache=True)
+def _envelope(ET, modes, q, lo, hi, acc):
+    """Running min/max of the response ET^T q[modes] at the envelope grid (ET: modes x grid)."""
+    ng = lo.size
+    for g in range(ng):
+        acc[g] = 0.0
+    for jj in range(modes.size):
+        qj = q[modes[jj]]
+        row = ET[jj]
+        for g in range(ng):
+            acc[g] += row[g] * qj
+    for g in range(ng):
+        if acc[g] < lo[g]:
+            lo[g] = acc[g]
+        if acc[g] > hi[g]:
+            hi[g] = acc[g]
+
+
+# ---------------------------------------------------------------------------------------
+# Steps of one structural step
+# ---------------------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _wind_at_points(wind, wind_in, t, uw, ww, vw, with_v):
+    """Turbulence at the wind points at time t, linear between samples (zero in
+    motion-only mode); the along-span v too when ``with_v``. Returns False when t is
+    outside the record (or the window of it the arrays hold: subtracting the window's
+    first index is exact, so a window gives the same samples and weights as the whole)."""
+    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
+    nt = wind_in.u.shape[1]
+    if ft < 0.0 or ft > nt - 1:
+        return False
+    i0 = int(np.floor(ft))
+    fr = ft - i0
+    i1 = i0 + 1 if i0 + 1 < nt else i0
+    turbulence = 1.0 if wind.mode == 1 else 0.0
+    for k in range(uw.size):
+        uw[k] = turbulence * (wind_in.u[k, i0] * (1 - fr) + wind_in.u[k, i1] * fr)
+        ww[k] = turbulence * (wind_in.w[k, i0] * (1 - fr) + wind_in.w[k, i1] * fr)
+    if with_v:
+        for k in range(vw.size):
+            vw[k] = turbulence * (wind_in.v[k, i0] * (1 - fr) + wind_in.v[k, i1] * fr)
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _hermite_weights(tau, dt_traffic):
+    """Cubic Hermite weights at the fraction ``tau`` of a traffic step of ``dt_traffic`` [s]:
+    of (x0, dt v0, x1, dt v1) for the position, then of (x0, v0, x1, v1) for the speed."""
+    return (
+        2 * tau**3 - 3 * tau**2 + 1,
+        tau**3 - 2 * tau**2 + tau,
+        -2 * tau**3 + 3 * tau**2,
+        tau**3 - tau**2,
+        (6 * tau**2 - 6 * tau) / dt_traffic,
+        3 * tau**2 - 4 * tau + 1,
+        (-6 * tau**2 + 6 * tau) / dt_traffic,
+        3 * tau**2 - 2 * tau,
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _front_and_lateral(veh_in, i, hermite, dt_traffic, tau):
+    """Vehicle i's front bumper x [m] (cubic Hermite between the traffic frames) and lateral
+    position [m] (linear) at the substep."""
+    h00, h10, h01, h11 = hermite[0], hermite[1], hermite[2], hermite[3]
+    xf = h00 * veh_in.x0[i] + h10 * dt_traffic * veh_in.v0[i] + h01 * veh_in.x1[i] + h11 * dt_traffic * veh_in.v1[i]
+    return xf, (1 - tau) * veh_in.y0[i] + tau * veh_in.y1[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _wheel_position(veh, i, w, xf, yv):
+    """Wheel w of vehicle i at (x, y) [m] on the deck, for the vehicle's front bumper at
+    ``xf`` and its centreline at ``yv``: one expression for the road sweep and the
+    substep's kinematics, so that both read the road at the same points."""
+    return xf - veh.dsign[i] * veh.behind[i, w], yv + veh.dsign[i] * veh.left[i, w]
+
+
+@numba.njit(cache=True, inline="always")
+def _new_axle(veh, i, w):
+    """Wheel w of vehicle i starts an axle (its left and right wheels share one x)."""
+    return w == 0 or veh.behind[i, w] != veh.behind[i, w - 1]
+
+
+@numba.njit(cache=True, inline="always")
+def _road_sweep(veh, veh_in, road, ws, i, n_sub, dt_traffic):
+    """Roughness height and slope under each wheel of vehicle i at every substep of this
+    traffic step, into ``ws.road``: one sweep along the vehicle's path before the substeps.
+
+    The profiles (23 MB for the default deck) do not stay in a core's cache, and read
+    substep by substep each wheel's read waited for its memory among the step's other work
+    (a quarter of advance's own samples in a profile); here a wheel's reads of the whole
+    traffic step follow one another, independent, so they overlap. The same positions and
+    interpolation as a read at the substep (same expressions), so the same numbers."""
+    for s in range(n_sub):
+        tau = (s + 1) / n_sub
+        xf, yv = _front_and_lateral(veh_in, i, _hermite_weights(tau, dt_traffic), dt_traffic, tau)
+        ir, tr = 0, 0.0
+        for w in range(veh.nw[i]):
+            xw, yw = _wheel_position(veh, i, w, xf, yv)
+            if _new_axle(veh, i, w):  # one road bracket serves both wheels of an axle
+                ir, tr = road_bracket(xw, road.x0, road.dx, road.height.shape[1])
+            r0, s0, line = road_point_bracketed(ir, tr, yw, ws.wline[i, w], road.y_lines, road.height, road.slope)
+            ws.wline[i, w] = line
+            ws.road[i, s, w, 0] = r0
+            ws.road[i, s, w, 1] = s0
+
+
+@numba.njit(cache=True, inline="always")
+def _vehicle_kinematics(veh, veh_in, road, xs, sc, ws, i, hermite, dt_traffic, tau, s):
+    """Position and speed of vehicle i at substep s (cubic Hermite between the traffic
+    frames; lateral position linear), and each wheel's element, station weights, roughness
+    height and slope (from :func:`_road_sweep`), and the deck height and rate under it at
+    the start of the step."""
+    g00, g10, g01, g11 = hermite[4], hermite[5], hermite[6], hermite[7]
+    xf, yv = _front_and_lateral(veh_in, i, hermite, dt_traffic, tau)
+    ws.vel[i] = g00 * veh_in.x0[i] + g10 * veh_in.v0[i] + g01 * veh_in.x1[i] + g11 * veh_in.v1[i]
+    ws.xf[i] = xf
+    ws.yv[i] = yv
+    deck = False
+    on = False
+    k = 0
+    for w in range(veh.nw[i]):
+        xw, yw = _wheel_position(veh, i, w, xf, yv)
+        if _new_axle(veh, i, w):  # one element search serves both wheels of an axle
+            k, on = element_basis(xw, xs, sc.basis)
+        ws.wr0[i, w] = ws.road[i, s, w, 0]
+        ws.ws0[i, w] = ws.road[i, s, w, 1]
+        ws.wk[i, w] = k
+        _wheel_weights(sc.basis, yw, ws.wb[i, w])
+        deck = deck or (on and xw >= 0.0 and xw <= road.deck_length)
+        ws.wz0[i, w] = _deck_height(k, ws.wb[i, w], sc.H0, sc.G0, sc.A0)
+        ws.wzd0[i, w] = _deck_height(k, ws.wb[i, w], sc.Hd0, sc.Gd0, sc.Ad0)
+    ws.on_deck[i] = deck
+
+
+@numba.njit(cache=True, inline="always")
+def _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt):
+    """Vehicle i's Newmark state without this step's tyre forces,
+    u_pred = A^-1 (g + M va + C vc) = cg + PT^T va + RT^T vc, and its wheel displacements."""
+    n = veh.ndof[i]
+    va, vc = sc.va, sc.vc
+    for c in range(n):
+        va[c] = a0 * veh_st.u[i, c] + 4.0 / dt * veh_st.ud[i, c] + veh_st.ua[i, c]
+        vc[c] = a1 * veh_st.u[i, c] + veh_st.ud[i, c]
+    for r in range(n):
+        ws.upred[i, r] = veh.cg[i, r]
+    for c in range(n):
+        base = c * n
+        vac = va[c]
+        vcc = vc[c]
+        for r in range(n):
+            ws.upred[i, r] += veh.PT[i, base + r] * vac + veh.RT[i, base + r] * vcc
+    for w in range(veh.nw[i]):
+        ws.w0[i, w] = ws.upred[i, veh.wdof[i, w]]
+
+
+@numba.njit(cache=True, inline="always")
+def _wind_point_bracket(x, va, n_points):
+    """(k, fr): the wind points k, k + 1 around x and the weight of k + 1 (clamped to the
+    points' extent; the points are regularly spaced)."""
+    fx = (x - va.wx0) / va.wdx
+    if fx < 0.0:
+        fx = 0.0
+    if fx > n_points - 1:
+        fx = n_points - 1.0
+    k = int(fx)
+    if k > n_points - 2:
+        k = n_points - 2
+    return k, fx - k
+
+
+@numba.njit(cache=True, inline="always")
+def _vehicle_aero_loads(veh, wind, va, sc, ws, i, deck_length):
+    """Aerodynamic loads on vehicle i at the substep, from the relative wind at its centre
+    of pressure (bridgesim.vehicles.vehicle_aero): lift, rolling and pitching moment enter its
+    Newmark predictor (u_pred += A^-1 G loads); the side force goes to the deck at road
+    level, linearly onto the two nearest wind points with its torque e F_y.
+
+    The turbulence is that of the substep's end; the deck's lateral rate under the vehicle
+    is the start-of-step one (explicit: it is 1e-3 of the wind speed here)."""
+    d = veh.dsign[i]
+    xc = ws.xf[i] - d * veh.aero_cp[i]
+    crosswind, along, p_rate = 0.0, 0.0, 0.0
+    k, fr = 0, 0.0
+    if wind.mode != 0:
+        k, fr = _wind_point_bracket(xc, va, sc.uw.size)
+        crosswind = wind.U + sc.uw[k] * (1 - fr) + sc.uw[k + 1] * fr
+        along = sc.vw[k] * (1 - fr) + sc.vw[k + 1] * fr
+        p_rate = sc.pdw0[k] * (1 - fr) + sc.pdw0[k + 1] * fr
+    vr, psi = relative_wind(crosswind, along, p_rate, d, d * ws.vel[i])
+    cs, cl, cr, cp = coefficients_at(va.yaw, va.tables[veh.aero_class[i]], psi)
+    lane = va.lane_windward if ws.yv[i] < 0.0 else va.lane_leeward
+    qa = 0.5 * va.rho * vr * vr * veh.aero_area[i] * lane
+    side = d * qa * cs  # along +y
+    lift = qa * cl
+    roll = -qa * veh.aero_height[i] * cr  # the overturning moment lowers the leeward side
+    pitch = qa * veh.aero_height[i] * cp
+    n = veh.ndof[i]
+    for r_ in range(n):
+        ws.upred[i, r_] += (
+            veh.aero_AG[i, r_] * lift + veh.aero_AG[i, n + r_] * roll + veh.aero_AG[i, 2 * n + r_] * pitch
+        )
+    for w in range(veh.nw[i]):
+        ws.w0[i, w] = ws.upred[i, veh.wdof[i, w]]
+    ws.fy[i] = side
+    ws.vrel[i] = vr
+    ws.psi[i] = psi
+    if wind.mode != 0 and xc >= 0.0 and xc <= deck_length:
+        sc.Dv[k] += (1 - fr) * side
+        sc.Dv[k + 1] += fr * side
+        sc.Mv[k] += (1 - fr) * va.road_height * side
+        sc.Mv[k + 1] += fr * va.road_height * side
+
+
+@numba.njit(cache=True, inline="always")
+def _section_forces(wind, sc, c0, c1, cd, cl, cm, out_D, out_L, out_M):
+    """Quasi-steady forces per unit length at the wind points for the relative wind in the
+    scratch, with coefficients (c0, c1) when linearised, else the tables (cd, cl, cm) on
+    ``wind.grid``: the bare deck's, or one side's traffic increments."""
+    offs = wind.offsets
+    if wind.linearised:
+        linearised_forces(
+            wind.U, sc.uw, sc.ww, sc.hdw, sc.pdw, sc.aw, sc.adw, wind.rho, wind.B,
+            offs[0], offs[1], offs[2], c0, c1, out_D, out_L, out_M,
+        )  # fmt: skip
+    else:
+        quasi_steady_forces(
+            wind.U, sc.uw, sc.ww, sc.hdw, sc.pdw, sc.aw, sc.adw, wind.rho, wind.B,
+            offs[0], offs[1], offs[2], wind.static_angle, wind.grid, cd, cl, cm, out_D, out_L, out_M,
+        )  # fmt: skip
+
+
+@numba.njit(cache=True, inline="always")
+def _one_reference_point(wind):
+    """Drag, lift and moment share one reference point and the forces are the non-linear
+    ones: one relative flow per point serves every coefficient table."""
+    offs = wind.offsets
+    return (not wind.linearised) and offs[0] == offs[1] and offs[1] == offs[2]
+
+
+@numba.njit(cache=True, inline="always")
+def _bare_deck_forces(wind, sc):
+    """The bare deck's quasi-steady forces D, L, M at the wind points for the relative wind
+    in the scratch. With one reference point the relative flow is kept in the scratch
+    (``inflow_state``) for the traffic increments of the same pass: the same numbers as a
+    second ``quasi_steady_forces`` call, without its square root, arctangent and search."""
+    if _one_reference_point(wind):
+        inflow_state(
+            wind.U, sc.uw, sc.ww, sc.hdw, sc.pdw, sc.aw, sc.adw, wind.rho, wind.B, wind.offsets[0],
+            wind.static_angle, wind.grid, sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w,
+        )  # fmt: skip
+        forces_from_inflow(
+            sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.cd, wind.cl, wind.cm, sc.D, sc.L, sc.M
+        )
+    else:
+        _section_forces(wind, sc, wind.c0, wind.c1, wind.cd, wind.cl, wind.cm, sc.D, sc.L, sc.M)
+
+
+@numba.njit(cache=True, inline="always")
+def _traffic_increment_forces(wind, wind_in, sc):
+    """D, L, M += phi_s x (the forces of a deck whose coefficients are side s's increments),
+    with the same relative wind (the forces are linear in the coefficients;
+    bridgesim.traffic.traffic_aero)."""
+    shared_flow = _one_reference_point(wind)
+    for s_ in range(2):
+        if shared_flow:  # the relative flow of _bare_deck_forces in this pass
+            forces_from_inflow(
+                sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.dcd[s_], wind.dcl[s_], wind.dcm[s_],
+                sc.tD, sc.tL, sc.tM,
+            )  # fmt: skip
+        else:
+            _section_forces(
+                wind,
+                sc,
+                wind.dc0[s_],
+                wind.dc1[s_],
+                wind.dcd[s_],
+                wind.dcl[s_],
+                wind.dcm[s_],
+                sc.tD,
+                sc.tL,
+                sc.tM,
+            )
+        phi = wind_in.occupancy[s_]
+        for k in range(sc.D.size):
+            sc.D[k] += phi[k] * sc.tD[k]
+            sc.L[k] += phi[k] * sc.tL[k]
+            sc.M[k] += phi[k] * sc.tM[k]
+
+
+@numba.njit(cache=True, inline="always")
+def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
+    """Quasi-steady forces at the wind points with the trial deck motion (its rate from
+    Newmark's relation), weighted by the tributary lengths and projected: Q += ..."""
+    _expand(wind.points, q_new, sc.hw, sc.pw, sc.aw)
+    for k in range(sc.hw.size):
+        sc.hdw[k] = a1 * (sc.hw[k] - sc.hw0[k]) - sc.hdw0[k]
+        sc.pdw[k] = a1 * (sc.pw[k] - sc.pw0[k]) - sc.pdw0[k]
+        sc.adw[k] = a1 * (sc.aw[k] - sc.aw0[k]) - sc.adw0[k]
+    _bare_deck_forces(wind, sc)
+    if wind.traffic:  # the coefficients' traffic increments, side by side
+        _traffic_increment_forces(wind, wind_in, sc)
+    if wind.mode == 2:  # motion only: the still-deck forces removed
+        for k in range(sc.D.size):
+            sc.D[k] -= wind.D0[k]
+            sc.L[k] -= wind.L0[k]
+            sc.M[k] -= wind.M0[k]
+    wt = wind.weights
+    for k in range(sc.D.size):
+        sc.L[k] *= wt[k]
+        sc.D[k] *= wt[k]
+        sc.M[k] *= wt[k]
+    if with_vehicles:  # the vehicles' side forces, through their tyres at road level
+        for k in range(sc.D.size):
+            sc.D[k] += sc.Dv[k]
+            sc.M[k] += sc.Mv[k]
+    # lift on h, drag on p, moment on alpha
+    _lump(wind.points, sc.L, sc.D, sc.M, sc.Q, sc.Q_acc)
+
+
+@numba.njit(cache=True, inline="always")
+def _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
+    """Vehicle i's tyre forces with the trial deck state, lumped onto the station fields.
+
+    Road input under each wheel r = roughness + deck, r' = v (roughness' + deck') + deck
+    rate (Newmark's relation); the wheel displacement follows from the vehicle's wheel
+    compliance, w = w_pred + Zw (k_t r + c_t r') (the full state after convergence).
+    With ``unilateral`` contact a tyre that would pull releases its wheel
+    (:func:`_release_lifted_wheels`). Returns False when that contact problem has no
+    solution within its pivoting budget.
+    """
+    nw = veh.nw[i]
+    if veh_st.force_only[i]:
+        for w in range(nw):
+            ws.fc[i, w] = veh.fstat[i, w]
+    else:
+        for w in range(nw):
+            k = ws.wk[i, w]
+            zd = _deck_height(k, ws.wb[i, w], sc.H, sc.G, sc.A)
+            zs = _deck_slope(k, ws.wb[i, w], sc.H, sc.G, sc.A)
+            zdd = a1 * (zd - ws.wz0[i, w]) - ws.wzd0[i, w]
+            sc.r_w[w] = ws.wr0[i, w] + zd
+            sc.rd_w[w] = ws.vel[i] * (ws.ws0[i, w] + zs) + zdd
+            ws.gw[i, w] = veh.kt[i, w] * sc.r_w[w] + veh.ct[i, w] * sc.rd_w[w]
+        released = False
+        for w in range(nw):
+            acc = ws.w0[i, w]
+            for w2 in range(nw):
+                acc += veh.Zw[i, w * nw + w2] * ws.gw[i, w2]
+            d = veh.wdof[i, w]
+            wdot = a1 * (acc - veh_st.u[i, d]) - veh_st.ud[i, d]
+            ws.fc[i, w] = veh.kt[i, w] * (sc.r_w[w] - acc) + veh.ct[i, w] * (sc.rd_w[w] - wdot)
+            ws.wr[i, w] = sc.r_w[w]
+            ws.lift[i, w] = False
+            if unilateral and ws.fc[i, w] < 0.0:
+                released = True
+        # with every wheel in contact and no tyre pulling, the unilateral step is the
+        # bilateral one, operation for operation (so results agree to the last bit)
+        if released and not _release_lifted_wheels(veh, sc, ws, i, a1):
+            return False
+    # the tyre forces push the deck down: lumped onto the element's end values
+    for w in range(nw):
+        f = ws.fc[i, w]
+        k = ws.wk[i, w]
+        b_ = ws.wb[i, w]
+        sc.FH[k] -= b_[0] * f
+        sc.FG[k] -= b_[1] * f
+        sc.FH[k + 1] -= b_[2] * f
+        sc.FG[k + 1] -= b_[3] * f
+        sc.FA[k] -= b_[4] * f
+        sc.FA[k + 1] -= b_[5] * f
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def _solve_dense(a, b, n):
+    """Solve the n x n system a x = b in place (row-major a; x returned in b), Gaussian
+    elimination with partial pivoting. Returns False for a singular matrix."""
+    for col in range(n):
+        piv = col
+        big = abs(a[col * n + col])
+        for r in range(col + 1, n):
+            if abs(a[r * n + col]) > big:
+                big = abs(a[r * n + col])
+                piv = r
+        if big == 0.0:
+            return False
+        if piv != col:
+            for c in range(n):
+                tmp = a[col * n + c]
+                a[col * n + c] = a[piv * n + c]
+                a[piv * n + c] = tmp
+            tmp = b[col]
+            b[col] = b[piv]
+            b[piv] = tmp
+        for r in range(col + 1, n):
+            f = a[r * n + col] / a[col * n + col]
+            if f != 0.0:
+                for c in range(col, n):
+                    a[r * n + c] -= f * a[col * n + c]
+                b[r] -= f * b[col]
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        for c in range(r + 1, n):
+            acc -= a[r * n + c] * b[c]
+        b[r] = acc / a[r * n + r]
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def _release_lifted_wheels(veh, sc, ws, i, a1):
+    """Unilateral tyre contact of vehicle i for this pass: which wheels leave the road.
+
+    The tyre is a Kelvin-Voigt element that can push but not pull: its force is
+    ``F = max(0, k_t (r - w) + c_t (r' - w'))``. In the step's discrete equations a
+    releasing force ``c >= 0`` added to a wheel's tyre input cancels the pull of its
+    tyre, and with the wheel compliance ``Zw`` of the step and ``S = diag(k_t + a1 c_t)``
+    the forces become ``F = F0 + (I - S Zw) c`` (``F0``: every wheel in contact). The
+    contact conditions ``F >= 0, c >= 0, F c = 0`` are a linear complementarity problem
+    whose matrix ``I - S Zw = S (S^-1 - (W + S)^-1)`` (W the wheels' stiffness in the step
+    without tyres; the bracket is symmetric positive definite) is a P-matrix, so it has
+    one solution, found by Murty's least-index principal pivoting (Murty 1974, "Note on a
+    Bard-type scheme for solving the complementarity problem", Opsearch 11, 123-130;
+    finite for P-matrices, at most 2^nw - 1 pivots, in practice one or two: the set
+    starts as the wheels that pull). The releasing forces are added to the tyre inputs
+    (so the accepted step carries them) and the released wheels get F = 0 exactly.
+    Returns False if the budget of 2^nw pivots runs out (rounding near a tie could).
+    """
+    nw = veh.nw[i]
+    m, f0, c, rhs, force = sc.lcp_m, sc.lcp_f0, sc.lcp_c, sc.lcp_rhs, sc.lcp_f
+    in_set, idx = sc.lcp_set, sc.lcp_idx
+    scale = 0.0
+    for w in range(nw):
+        s_w = veh.kt[i, w] + a1 * veh.ct[i, w]
+        for w2 in range(nw):
+            m[w * nw + w2] = (1.0 if w == w2 else 0.0) - s_w * veh.Zw[i, w * nw + w2]
+        f0[w] = ws.fc[i, w]
+        in_set[w] = f0[w] < 0.0
+        if abs(f0[w]) > scale:
+            scale = abs(f0[w])
+    eps = 1e-12 * scale
+    for _pivot in range(2**nw):
+        # releasing forces of the wheels in the set: (I - S Zw)_LL c_L = -F0_L
+        n_set = 0
+        for w in range(nw):
+            c[w] = 0.0
+            if in_set[w]:
+                idx[n_set] = w
+                n_set += 1
+        for a_ in range(n_set):
+            rhs[a_] = -f0[idx[a_]]
+            for b_ in range(n_set):
+                sc.lcp_a[a_ * n_set + b_] = m[idx[a_] * nw + idx[b_]]
+        if n_set > 0 and not _solve_dense(sc.lcp_a, rhs, n_set):
+            return False
+        for a_ in range(n_set):
+            c[idx[a_]] = rhs[a_]
+        # the forces with these releasing forces, and the least index that breaks a
+        # condition: a wheel in contact pulling, or a released wheel whose releasing force
+        # would push it onto the road
+        bad = -1
+        for w in range(nw):
+            fw = f0[w]
+            for w2 in range(nw):
+                fw += m[w * nw + w2] * c[w2]
+            force[w] = fw
+            if bad < 0 and ((in_set[w] and c[w] < -eps) or (not in_set[w] and fw < -eps)):
+                bad = w
+        if bad < 0:
+            for w in range(nw):
+                if in_set[w]:
+                    ws.gw[i, w] += c[w]
+                    ws.fc[i, w] = 0.0
+                    ws.lift[i, w] = True
+                else:
+                    ws.fc[i, w] = force[w]
+            return True
+        in_set[bad] = not in_set[bad]
+    return False
+
+
+@numba.njit(cache=True, inline="always")
+def _modal_update(bridge, sc):
+    """The diagonal modal equations for the trial loads; returns (largest change, largest |q|)."""
+    change = 0.0
+    scale = 0.0
+    for j in range(bridge.omega.size):
+        qn = (sc.Q[j] + sc.rhs_b[j]) / sc.kb[j]
+        dlt = abs(qn - sc.q_new[j])
+        if dlt > change:
+            change = dlt
+        if abs(qn) > scale:
+            scale = abs(qn)
+        sc.q_new[j] = qn
+    return change, scale
+
+
+@numba.njit(cache=True, inline="always")
+def _accept_bridge(bridge_st, sc, a0, a1, dt, q_limit):
+    """Newmark update of the modal state; False when it is non-finite or beyond the limit."""
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
+    for j in range(q.size):
+        qdd_j = a0 * (sc.q_new[j] - q[j]) - 4.0 / dt * qd[j] - qdd[j]
+        qd[j] = a1 * (sc.q_new[j] - q[j]) - qd[j]
+        qdd[j] = qdd_j
+        q[j] = sc.q_new[j]
+        if not np.isfinite(q[j]) or abs(q[j]) > q_limit:
+            return False
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _wheel_off(ws, i, w, unilateral):
+    """Wheel w of vehicle i is off the road (unilateral contact: released in the contact
+    problem) or its tyre pulls (bilateral)."""
+    if unilateral:
+        return ws.lift[i, w]
+    return ws.fc[i, w] < 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _accept_vehicles(veh, veh_in, veh_st, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc, va, wind_mode):
+    """Newmark update of every vehicle, u_new = u_pred + A^-1 B_t g_w, and its records;
+    False when a state is non-finite."""
+    for i in range(veh_in.active.size):
+        if not veh_in.active[i]:
+            continue
+        n = veh.ndof[i]
+        if not veh_st.force_only[i]:
+            for w in range(veh.nw[i]):
+                base = w * n
+                g_ = ws.gw[i, w]
+                for r_ in range(n):
+                    ws.upred[i, r_] += veh.AwT[i, base + r_] * g_
+            for r_ in range(n):
+                un = ws.upred[i, r_]
+                ua_new = a0 * (un - veh_st.u[i, r_]) - 4.0 / dt * veh_st.ud[i, r_] - veh_st.ua[i, r_]
+                veh_st.ud[i, r_] = a1 * (un - veh_st.u[i, r_]) - veh_st.ud[i, r_]
+                veh_st.ua[i, r_] = ua_new
+                veh_st.u[i, r_] = un
+                if not np.isfinite(un):
+                    return False
+            _seat_comfort(veh, veh_st, ws, cf, sc, va, i, wind_mode, ws.on_deck[i])
+        for w in range(veh.nw[i]):
+            veh_st.fc_last[i, w] = ws.fc[i, w]
+        veh_st.on_deck[i] = ws.on_deck[i]
+        if ws.on_deck[i]:
+            rec = veh_st.records[i]
+            lifted = False
+            for w in range(veh.nw[i]):
+                ratio = ws.fc[i, w] / veh.fstat[i, w]
+                if ratio < rec[R_CONTACT_MIN]:
+                    rec[R_CONTACT_MIN] = ratio
+                    rec[R_T_CONTACT_MIN] = t
+                    rec[R_X_CONTACT_MIN] = ws.xf[i]
+                if _wheel_off(ws, i, w, unilateral):
+                    lifted = True
+            _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic)
+            if lifted:
+                rec[R_LIFT_STEPS] += 1.0
+            rec[R_STEPS_ON_DECK] += 1.0
+            rec[R_SPEED_SUM] += abs(ws.vel[i])
+            for kk in range(3):
+                a_abs = abs(veh_st.ua[i, ACC_DOFS[kk]])
+                if a_abs > rec[R_ACC_BOUNCE + kk]:
+                    rec[R_ACC_BOUNCE + kk] = a_abs
+            _wheel_records(veh, veh_st, ws, i, unilateral)
+        else:
+            # off the deck nothing is recorded: a flight under way when the vehicle
+            # reaches the deck then counts as a lift-off there
+            for w in range(veh.nw[i]):
+                veh_st.lifted[i, w] = False
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _section_cascade(sos, x, state, offset):
+    """One sample through second-order sections (transposed direct form II)."""
+    y = x
+    for k in range(sos.shape[0]):
+        b0, b1, b2, a1, a2 = sos[k, 0], sos[k, 1], sos[k, 2], sos[k, 4], sos[k, 5]
+        z1 = state[offset + 2 * k]
+        z2 = state[offset + 2 * k + 1]
+        out = b0 * y + z1
+        state[offset + 2 * k] = b1 * y - a1 * out + z2
+        state[offset + 2 * k + 1] = b2 * y - a2 * out
+        y = out
+    return y
+
+
+@numba.njit(cache=True, inline="always")
+def _seat_comfort(veh, veh_st, ws, cf, sc, va, i, wind_mode, on_deck):
+    """Weighted accelerations at the driver's seat of vehicle i (bridgesim.vehicles.comfort): Wk of
+    the vertical z'' + xi theta'' + eta phi'', Wd of the lateral
+    d (p'' + e alpha'') - h_s phi'' + g phi (the road surface's lateral acceleration, e above
+    the twisting deck's reference point, at the start of the step); their squares and
+    fourth powers summed on the deck. The filters run off the deck too, so they have
+    settled."""
+    xi, eta, hs = veh.seat[i, 0], veh.seat[i, 1], veh.seat[i, 2]
+    az = veh_st.ua[i, 0] + xi * veh_st.ua[i, 1] + eta * veh_st.ua[i, 2]
+    p_acc = 0.0
+    if wind_mode != 0:
+        k, fr = _wind_point_bracket(ws.xf[i], va, sc.pddw.size)
+        p_acc = sc.pddw[k] * (1 - fr) + sc.pddw[k + 1] * fr
+        p_acc += cf.road_height * (sc.addw[k] * (1 - fr) + sc.addw[k + 1] * fr)
+    ay = veh.dsign[i] * p_acc - hs * veh_st.ua[i, 2] + cf.gravity * veh_st.u[i, 2]
+    n_sec = cf.sos_k.shape[0]
+    wz = _section_cascade(cf.sos_k, az, veh_st.seat_filter[i], 0)
+    wy = _section_cascade(cf.sos_d, ay, veh_st.seat_filter[i], 2 * n_sec)
+    if on_deck:
+        rec = veh_st.records[i]
+        rec[R_AWZ_SQ] += wz * wz
+        rec[R_AWZ_4] += wz * wz * wz * wz
+        rec[R_AWY_SQ] += wy * wy
+        rec[R_AWY_4] += wy * wy * wy * wy
+
+
+@numba.njit(cache=True, inline="always")
+def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
+    """Load-transfer ratios (per axle: wheels 2a, 2a + 1 are its left and right; and of
+    the whole vehicle), the side-slip index |F_y| / (mu sum F) and the relative wind, with
+    the time and the front bumper's x of each maximum. A vehicle whose |LTR| reaches 1
+    has overturned (only wind can do that here, so it is looked for with vehicle
+    aerodynamics on): the time is recorded and, with unilateral contact (where nothing
+    would hold it), it is carried on as its static loads."""
+    total, left, right = 0.0, 0.0, 0.0
+    for a in range(veh.nw[i] // 2):
+        fl = ws.fc[i, 2 * a]
+        fr_ = ws.fc[i, 2 * a + 1]
+        left += fl
+        right += fr_
+        axle = fl + fr_
+        if axle > 0.0:
+            ltr = abs(fl - fr_) / axle
+            if ltr > rec[R_LTR_MAX]:
+                rec[R_LTR_MAX] = ltr
+                rec[R_T_LTR_MAX] = t
+                rec[R_X_LTR_MAX] = ws.xf[i]
+    total = left + right
+    if total > 0.0:
+        ltr_v = abs(left - right) / total
+        if ltr_v > rec[R_LTR_VEHICLE_MAX]:
+            rec[R_LTR_VEHICLE_MAX] = ltr_v
+        if aerodynamic and ltr_v >= 1.0 - 1e-9 and np.isnan(rec[R_T_OVERTURN]):
+            rec[R_T_OVERTURN] = t
+            if unilateral:
+                veh_st.force_only[i] = True
+        ssi = abs(ws.fy[i]) / (mu * total)
+        if ssi > rec[R_SSI_MAX]:
+            rec[R_SSI_MAX] = ssi
+            rec[R_T_SSI_MAX] = t
+            rec[R_X_SSI_MAX] = ws.xf[i]
+    if ws.vrel[i] > rec[R_V_REL_MAX]:
+        rec[R_V_REL_MAX] = ws.vrel[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _wheel_records(veh, veh_st, ws, i, unilateral):
+    """Vehicle i's per-wheel records of an accepted step on the deck: load sums for the
+    dynamic load coefficient, smallest load ratio, lift-offs, time off the road and the
+    largest gap (wheel above the point where its unstretched tyre meets the road)."""
+    for w in range(veh.nw[i]):
+        f = ws.fc[i, w]
+        wr = veh_st.wheel_records[i, w]
+        dev = f - veh.fstat[i, w]
+        wr[W_STEPS] += 1.0
+        wr[W_DEV_SUM] += dev
+        wr[W_DEV_SQ_SUM] += dev * dev
+        ratio = f / veh.fstat[i, w]
+        if ratio < wr[W_RATIO_MIN]:
+            wr[W_RATIO_MIN] = ratio
+        off = _wheel_off(ws, i, w, unilateral)
+        if off:
+            if not veh_st.lifted[i, w]:
+                wr[W_LIFT_OFFS] += 1.0
+            wr[W_LIFT_STEPS] += 1.0
+            gap = veh_st.u[i, veh.wdof[i, w]] - ws.wr[i, w]
+            if gap > wr[W_GAP_MAX]:
+                wr[W_GAP_MAX] = gap
+        veh_st.lifted[i, w] = off
+
+
+@numba.njit(cache=True, inline="always")
+def _envelopes(g, env, q, acc):
+    """Running extremes of the deck fields of modal state q at the grid of projection g."""
+    _envelope(g.aT, g.modes_a, q, env.lo[0], env.hi[0], acc)
+    _envelope(g.bT, g.modes_b, q, env.lo[1], env.hi[1], acc)
+    _envelope(g.cT, g.modes_c, q, env.lo[2], env.hi[2], acc)
+
+
+# ---------------------------------------------------------------------------------------
+# nogil: SUMO may step in another thread meanwhile (bridgesim.traffic.sumo.SteppedAhead).
+# _nrt=False: the kernel allocates nothing (its scratch comes in preallocated), so it needs
+# no reference counting; with it, numba counts a reference up and down for every array
+# taken out of a bundle inside the loops, which made the step 3.5 times dearer (measured
+# with benchmarks/bench_solver.py: 348 against 97 us per step with 106 vehicles).
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf):
+    """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
+
+    Deck motion under the wheels and tyre loads on the modes both go through the station
+    fields: the trial state is expanded once into (h, h', alpha) at the stations, each
+    wheel reads its element's end values with Hermite weights, and each tyre force is
+    lumped back onto the same end values (the transpose), which the station shapes then
+    project onto the modes. That costs O(stations x modes) + O(wheels) per pass instead
+    of O(wheels x modes); it is the same interpolation, so the same discrete equations.
+
+    Parameters
+    ----------
+    t_start : float
+        Structural time of the current state [s].
+    num, bridge, wind, veh, road : Numerics, Bridge, Wind, Vehicles, Road
+        Parameters.
+    wind_in, veh_in : WindInputs, VehicleInputs
+        Set by the caller between calls: the turbulence record's window and the deck's
+        occupancy; the slots in the model and their traffic frames.
+    bridge_st, veh_st, env : BridgeState, VehicleState, Envelopes
+        State, updated in place: the modal state; the vehicles' state and records; the
+        running extremes at the envelope grid.
+    va : VehicleAero
+        The vehicles' aerodynamic coefficients (read when ``num.vehicle_aero``).
+    cf : Comfort
+        The ride-comfort weightings at the structural step.
+    sc, ws : Scratch, WheelScratch
+        Work arrays.
+
+    Returns
+    -------
+    (status, substep, iterations_max) : (int, int, int)
+        A :class:`Status` value, the substep it refers to, the most fixed-point passes any
+        substep took.
+    """
+    dt, dt_traffic, n_sub = num.dt, num.dt_traffic, num.n_sub
+    nv = veh_in.active.size
+    a0 = 4.0 / (dt * dt)
+    a1 = 2.0 / dt
+    omega, zeta = bridge.omega, bridge.zeta
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
+    for j in range(omega.size):
+        sc.kb[j] = omega[j] * omega[j] + a0 + a1 * 2.0 * zeta[j] * omega[j]
+    n_active = 0
+    for i in range(nv):
+        if veh_in.active[i]:
+            n_active += 1
+    it_max = 0
+    # the road under every wheel for the whole traffic step, vehicle by vehicle
+    for i in range(nv):
+        if veh_in.active[i]:
+            _road_sweep(veh, veh_in, road, ws, i, n_sub, dt_traffic)
+    for s in range(n_sub):
+        t = t_start + (s + 1) * dt
+        tau = (s + 1) / n_sub
+        # 1-2. wind at the points and the deck's start-of-step state where forces act
+        with_vehicle_loads = num.vehicle_aero and wind.mode != 0 and n_active > 0
+        if wind.mode != 0:
+            if not _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
+                return Status.WIND_OUT_OF_RECORD, s, it_max
+            _expand(wind.points, q, sc.hw0, sc.pw0, sc.aw0)
+            _expand(wind.points, qd, sc.hdw0, sc.pdw0, sc.adw0)
+        if n_active > 0:
+            _expand(bridge.stations, q, sc.H0, sc.G0, sc.A0)
+            _expand(bridge.stations, qd, sc.Hd0, sc.Gd0, sc.Ad0)
+            if wind.mode != 0:  # the deck's lateral acceleration under the vehicles (comfort)
+                _project(wind.points.bT, wind.points.modes_b, qdd, sc.pddw)
+                _project(wind.points.cT, wind.points.modes_c, qdd, sc.addw)
+        # 3. vehicles: kinematics at this substep, wheel geometry, Newmark predictor
+        hermite = _hermite_weights(tau, dt_traffic)
+        if with_vehicle_loads:
+            for k in range(sc.Dv.size):
+                sc.Dv[k] = 0.0
+                sc.Mv[k] = 0.0
+        for i in range(nv):
+            if not veh_in.active[i]:
+                continue
+            _vehicle_kinematics(veh, veh_in, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
+            _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
+            if num.vehicle_aero and not veh_st.force_only[i]:
+                _vehicle_aero_loads(veh, wind, va, sc, ws, i, road.deck_length)
+        # bridge predictor
+        for j in range(omega.size):
+            sc.rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
+            sc.q_new[j] = q[j] + dt * qd[j] + 0.25 * dt * dt * qdd[j]
+        # 4. fixed-point passes
+        converged = False
+        change_prev = np.inf
+        for it in range(num.max_iterations):
+            for j in range(omega.size):
+                sc.Q[j] = 0.0
+            if wind.mode != 0:
+                _deck_aero_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
+            if n_active > 0:
+                _expand(bridge.stations, sc.q_new, sc.H, sc.G, sc.A)
+                for k in range(sc.FH.size):
+                    sc.FH[k] = 0.0
+                    sc.FG[k] = 0.0
+                    sc.FA[k] = 0.0
+            for i in range(nv):
+                if veh_in.active[i] and not _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, num.unilateral):
+                    return Status.CONTACT_NOT_SOLVED, s, it_max
+            if n_active > 0:
+                _lump(bridge.stations, sc.FH, sc.FG, sc.FA, sc.Q, sc.Q_acc)
+            change, scale = _modal_update(bridge, sc)
+            if it + 1 > it_max:
+                it_max = it + 1
+            # a-posteriori error of a linearly contracting fixed point: with the contraction
+            # c estimated from two successive changes, the distance to the solution is at
+            # most change * c / (1 - c) (c ~ 5e-4 here, so this saves the pass that would
+            # only confirm the previous one). Accepting after one pass with the rate of an
+            # earlier step was tried and rejected: at tolerance 1e-8 it moved a 180 s Case 3
+            # response by 5e-4 relative, far beyond what the tolerance promises, while this
+            # rule stays within 1e-8 of a 1e-13 solution; so every step measures its own.
+            remaining = change
+            if it > 0 and change < change_prev:
+                contraction = change / change_prev
+                remaining = change * contraction / (1.0 - contraction)
+            change_prev = change
+            if remaining <= num.tolerance * scale:
+                converged = True
+                break
+        if not converged:
+            return Status.NOT_CONVERGED, s, it_max
+        # 5. accept the step
+        if not _accept_bridge(bridge_st, sc, a0, a1, dt, num.q_limit):
+            return Status.DIVERGED, s, it_max
+        if not _accept_vehicles(
+            veh, veh_in, veh_st, ws, a0, a1, dt, num.unilateral, t, va.mu, num.vehicle_aero, cf, sc, va, wind.mode
+        ):
+            return Status.DIVERGED, s, it_max
+        _envelopes(bridge.envelope, env, q, sc.env_acc)
+    return Status.OK, n_sub, it_max
