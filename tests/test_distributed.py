@@ -161,19 +161,22 @@ def test_a_client_stopped_and_restarted_runs_only_what_is_missing(smoke_study, t
     assert_clean(out)
 
 
-def test_bad_scheduler_or_location_is_named(tmp_path, capsys):
+def test_bad_scheduler_or_location_is_named(tmp_path, capsys, monkeypatch):
     """Each refused before any run with a message naming it, and no traceback; an
-    unreachable scheduler is refused at once (a half-made Client would stall the exit)."""
+    unreachable scheduler is refused by the probe before a Client is made (a half-made
+    Client would stall the exit): there, making one fails the test."""
     import importlib.util
 
+    import distributed
+
     from bridgesim.cli import main
+    from bridgesim.studies import distributed as study_dask
 
     out = str(tmp_path / "x")
     cases = [
         (["--scheduler", "nowhere", "--out", out], "--scheduler 'nowhere': not an address"),
         (["--scheduler", "foo:bar", "--out", out], "--scheduler 'foo:bar': invalid literal"),
         (["--scheduler", "http://x:1", "--out", out], "unknown address scheme 'http'"),
-        (["--scheduler", "tcp://127.0.0.1:9", "--out", out], "cannot reach the Dask scheduler"),
         (["--out", "s3://bucket/study"], "a URL is written by Dask workers"),
         (["--scheduler", "local", "--out", "foo://x"], "--out foo://x: not a storage fsspec knows"),
         (["--scheduler", "local", "--out", "memory://x", "--until", "h_max"], "reads its results back"),
@@ -181,11 +184,23 @@ def test_bad_scheduler_or_location_is_named(tmp_path, capsys):
     if importlib.util.find_spec("s3fs") is None:
         cases.append((["--scheduler", "local", "--out", "s3://b/x"], "needs a driver that is not installed"))
     for argv, fragment in cases:
-        t0 = time.monotonic()
         assert main(["run", str(SMOKE), *argv]) == 2, argv
         err = capsys.readouterr().err
         assert fragment in err and "Traceback" not in err, (argv, err)
-        assert time.monotonic() - t0 < 15, argv  # refused, not waited on (the probe's timeout is 10 s)
+
+    class NoClient(distributed.Client):  # still a type: the code asks isinstance(x, Client)
+        def __init__(self, *args, **kwargs):
+            raise AssertionError(f"a Dask client was made for an unreachable scheduler: {args}")
+
+    monkeypatch.setattr(distributed, "Client", NoClient)
+    unreachable = ["run", str(SMOKE), "--scheduler", "tcp://127.0.0.1:9", "--out", out]
+    assert main(unreachable) == 2
+    err = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler" in err and "Traceback" not in err, err
+    # the check is live: without the probe, the same address reaches a Client
+    monkeypatch.setattr(study_dask, "_probe", lambda *args, **kwargs: None)
+    with pytest.raises(AssertionError, match="a Dask client was made"):
+        main(unreachable)
 
 
 def test_publish_places_runs_last_refuses_incomplete_runs_and_skips_a_twin(smoke_study, tmp_path):
