@@ -12,7 +12,7 @@ folder's parent holds ``.git``) the version is read from git at import time, wit
 - ``...+g1a2b3c4d5.dirty`` with uncommitted changes to tracked files (setuptools-scm writes
   the date instead, ``.d20250101``);
 - with no tag yet, the distance counts every commit from the first, from ``FALLBACK``
-  (pyproject.toml's ``fallback_version``): ``0.1.1.dev42+g07171e4d8``.
+  (pyproject.toml's ``fallback_version``): ``0.2.1.dev42+g07171e4d8``.
 
 Elsewhere (an installed wheel, or git missing or refusing) it is the installed metadata's,
 else ``"unknown"``.
@@ -26,7 +26,7 @@ from importlib import metadata
 from pathlib import Path
 
 # the same as [tool.setuptools_scm] fallback_version in pyproject.toml
-FALLBACK = "0.1.0"
+FALLBACK = "0.2.0"
 
 _DESCRIBE = re.compile(r"^(?:(?P<tag>.+)-(?P<distance>\d+)-g)?(?P<node>[0-9a-f]+)(?P<dirty>-dirty)?$")
 
@@ -56,7 +56,7 @@ def from_describe(described: str, count: int | None = None) -> str | None:
     >>> from_describe("v0.2.0-3-g1a2b3c4d5-dirty")
     '0.2.1.dev3+g1a2b3c4d5.dirty'
     >>> from_describe("07171e4d8", count=42)
-    '0.1.1.dev42+g07171e4d8'
+    '0.2.1.dev42+g07171e4d8'
     """
     found = _DESCRIBE.match(described)
     if found is None:
