@@ -242,10 +242,12 @@ def test_a_run_whose_workers_keep_dying_is_named():
     class KilledWorker(Exception):  # the name Dask's exception has
         pass
 
-    task = (json.dumps({"case": 3}), "WT", 4, "out", 1)
+    task = (json.dumps({"case": 3}), ("WT",), 4, "out", 1)
     err = _lost_error(KilledWorker("attempted 3 times"), task)
     assert "run case 3 WT realisation 4: the Dask workers running it died repeatedly" in str(err)
     assert _lost_error(ValueError("other"), task) is None
+    shared = (json.dumps({"case": 3}), ("T", "WT"), 4, "out", 1)  # one SUMO session for both
+    assert "run case 3 T+WT realisation 4: the Dask workers" in str(_lost_error(KilledWorker("x"), shared))
 
 
 def test_an_object_store_url_is_written_runs_last_and_resumed(smoke_study, tmp_path):

@@ -243,3 +243,83 @@ def test_vehicle_rows_can_be_switched_off(tmp_path):
     run_realisation(load_scenario(SMOKE, overrides={**base, "output": {"vehicles": False}}), "T", 0, tmp_path / "off")
     assert len(read_table(tmp_path / "on", "vehicles")) > 0 and len(read_table(tmp_path / "off", "vehicles")) == 0
     pd.testing.assert_frame_equal(read_table(tmp_path / "on", "modal"), read_table(tmp_path / "off", "modal"))
+
+
+TINY = Path(__file__).resolve().parent / "data" / "tiny.toml"
+
+
+def _count_sessions(monkeypatch) -> list:
+    """The names of the runs that start a SUMO session, in the order they start one."""
+    from bridgesim.studies import realisation
+
+    started, real = [], realisation.sumo_traffic
+
+    def counted(inputs, threaded):
+        started.append(inputs.plan.name)
+        return real(inputs, threaded)
+
+    monkeypatch.setattr(realisation, "sumo_traffic", counted)
+    return started
+
+
+def test_t_and_wt_of_a_realisation_share_one_sumo_session_with_the_same_numbers(tmp_path, monkeypatch):
+    """One SUMO session feeds the T and WT runs of a realisation (the W run starts none);
+    every column of every table is bit-identical to runs with a session each, the runs come
+    back in the same order, and a resume finds both complete."""
+    from reference_results import digests
+
+    started = _count_sessions(monkeypatch)
+    sc = load_scenario(TINY)
+    together = run_study([sc], ["W", "T", "WT"], [0], tmp_path / "together", progress=False)
+    assert started == ["T"]
+    started.clear()
+    apart = run_study([sc], ["W", "T", "WT"], [0], tmp_path / "apart", progress=False, share_traffic=False)
+    assert started == ["T", "WT"]
+    assert [r.scenario for r in together] == [r.scenario for r in apart] == ["W", "T", "WT"]
+    a, b = digests(tmp_path / "together"), digests(tmp_path / "apart")
+    assert len(a) > 300 and a == b
+    assert [r.timing.get("traffic_shared_by") for r in together] == [None, 2, 2]
+    assert together[1].fingerprint == apart[1].fingerprint and together[2].n_vehicles == apart[2].n_vehicles > 0
+    again = run_study([sc], ["W", "T", "WT"], [0], tmp_path / "together", progress=False)
+    assert len(again) == 0 and again.skipped == 3 and started == ["T", "WT"]
+
+
+def test_only_runs_of_equal_traffic_share_a_session(monkeypatch):
+    """The traffic key is equal for T and WT and across a switch SUMO does not read, and
+    differs with anything it does read (realisation, seed, demand, speed rule); runs of
+    different traffic given together are run one after another, each with its session."""
+    from bridgesim.studies.realisation import run_realisations_together
+    from bridgesim.studies.traffic_sources import traffic_key
+
+    sc = load_scenario(TINY)
+    key = traffic_key(plan(sc, "T", 0))
+    assert traffic_key(plan(sc, "WT", 0)) == key
+    switched = sc.model_copy(update={"mechanisms": sc.mechanisms.model_copy(update={"vehicle_aerodynamics": True})})
+    assert traffic_key(plan(switched, "WT", 0)) == key
+    assert traffic_key(plan(sc, "T", 1)) != key
+    assert traffic_key(plan(load_scenario(TINY, overrides={"seed": 7}), "T", 0)) != key
+    assert traffic_key(plan(load_scenario(TINY, overrides={"traffic": {"daily_volume": 20_000.0}}), "T", 0)) != key
+    rule = {"lower_ms": 0.0, "upper_ms": P.CLOSURE_WIND_SPEED_MS, "limit_kmh": 50.0}
+    slower = load_scenario(TINY, overrides={"wind": {"speed_rules": [rule]}})
+    assert traffic_key(plan(slower, "T", 0)) != key
+    started = _count_sessions(monkeypatch)
+    short = load_scenario(TINY, overrides={"duration_s": 0.5, "solver": {"run_up_s": 0.0}})
+    results = run_realisations_together([(short, "T", 0), (short, "WT", 1), (short, "WT", 0)])
+    assert started == ["T", "WT"] and [(r.scenario, r.realisation) for r in results] == [("T", 0), ("WT", 1), ("WT", 0)]
+    assert results[0].timing["traffic_shared_by"] == results[2].timing["traffic_shared_by"] == 2
+    assert "traffic_shared_by" not in results[1].timing
+
+
+def test_a_pair_that_would_not_fit_in_memory_together_runs_apart(monkeypatch):
+    """The T and WT of a realisation are held at once when they share SUMO: with less
+    memory available than their two estimates together (but enough for each), they run
+    one after the other instead."""
+    from bridgesim.studies import memory, realisation
+
+    sc = load_scenario(TINY)
+    plans = [plan(sc, "W", 0), plan(sc, "T", 0), plan(sc, "WT", 0)]
+    each = [memory.estimate(pl).total for pl in plans]
+    monkeypatch.setattr(memory, "available_bytes", lambda: each[1] + each[2] + 1.0)
+    assert realisation._traffic_groups(plans) == [[0], [1, 2]]
+    monkeypatch.setattr(memory, "available_bytes", lambda: max(each) + 1.0)
+    assert realisation._traffic_groups(plans) == [[0], [1], [2]]

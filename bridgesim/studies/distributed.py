@@ -196,15 +196,16 @@ def _workers_per_host(client) -> int:
     return max(hosts.values(), default=1)
 
 
-def run_task(scenario_json: str, name: str, realisation: int, out: str, concurrent_runs: int, stop_event: str):
-    """One realisation on a Dask worker: run into a staging folder, publish when complete.
+def run_task(scenario_json: str, names, realisation: int, out: str, concurrent_runs: int, stop_event: str):
+    """One task on a Dask worker: its runs (one, or the T and WT of a realisation fed by
+    one SUMO session) into a staging folder, each published when all are complete.
 
-    Returns the run's result record (without its model and history), or None when the
-    study was stopped before the run could be published.
+    Returns the runs' result records (without their model and history), or None when the
+    study was stopped before they could be published.
     """
     from ..config import Scenario
     from ..results.storage import publish, staging_folder
-    from .realisation import run_realisation
+    from .realisation import run_realisations_together
 
     sc = Scenario.model_validate_json(scenario_json)
     with _RUN_LOCK:
@@ -212,15 +213,18 @@ def run_task(scenario_json: str, name: str, realisation: int, out: str, concurre
             return None
         staging = staging_folder(out)
         try:
-            result = run_realisation(sc, name, realisation, staging, concurrent_runs=concurrent_runs)
+            members = [(sc, name, realisation) for name in names]
+            results = run_realisations_together(members, staging, concurrent_runs=concurrent_runs)
             if _stopped(stop_event):
                 return None
-            publish(staging, out, sc.case, name, realisation)
+            for name in names:
+                publish(staging, out, sc.case, name, realisation)
         finally:
             shutil.rmtree(staging, ignore_errors=True)
-    result.model = None  # stored with the results; not worth sending back
-    result.history = None
-    return result
+    for result in results:
+        result.model = None  # stored with the results; not worth sending back
+        result.history = None
+    return results
 
 
 def _stopped(stop_event: str) -> bool:
@@ -263,7 +267,8 @@ class DaskStudy:
     def run(self, tasks, on_error) -> list:
         """Submit every task; return the records in task order.
 
-        ``tasks``: (scenario JSON, name, realisation, out, _) tuples as the study makes them;
+        ``tasks``: (scenario JSON, names, realisation, out, _) tuples as the study makes them
+        (a list of records per task is returned);
         ``on_error(err, task)``: the error to raise for a task's exception, or None.
         """
         from distributed import Event, as_completed
@@ -279,7 +284,7 @@ class DaskStudy:
                 t[3],
                 concurrent,
                 self.stop_event,
-                key=f"bridgesim-run-{t[1]}-{t[2]}-{uuid.uuid4().hex[:12]}",
+                key=f"bridgesim-run-{'+'.join(t[1])}-{t[2]}-{uuid.uuid4().hex[:12]}",
                 pure=False,
                 retries=0,
             )
@@ -287,7 +292,7 @@ class DaskStudy:
         ]
         index = {f.key: i for i, f in enumerate(self.futures)}
         results = [None] * len(tasks)
-        bar = _bar(len(tasks), self.progress)
+        bar = _bar(sum(len(t[1]) for t in tasks), self.progress)
         finished = as_completed(self.futures, loop=self.client.loop)  # this client's, not a default one
         remaining = len(self.futures)
         try:
@@ -308,13 +313,14 @@ class DaskStudy:
                         raise mapped from None
                     if results[i] is None:  # only a stop makes a task publish nothing
                         raise RuntimeError(
-                            f"run {tasks[i][1]} realisation {tasks[i][2]}: its task returned without publishing, "
-                            "though the study was not stopped"
+                            f"run {'+'.join(tasks[i][1])} realisation {tasks[i][2]}: its task returned without "
+                            "publishing, though the study was not stopped"
                         )
                     if bar is not None:
-                        r = results[i]
-                        bar.set_postfix_str(f"case {r.case} {r.scenario} r{r.realisation} {r.wall_s:.0f} s")
-                        bar.update(1)
+                        r = results[i][-1]
+                        names = "+".join(x.scenario for x in results[i])
+                        bar.set_postfix_str(f"case {r.case} {names} r{r.realisation} {r.wall_s:.0f} s")
+                        bar.update(len(results[i]))
         except BaseException:
             self.stop()
             raise

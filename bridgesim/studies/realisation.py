@@ -98,6 +98,8 @@ __all__ = [
     "build_run",
     "integrate",
     "run_realisation",
+    "run_realisations_together",
+    "integrate_together",
     "RealisationResult",
     "midspan_extremes",
     # bridgesim.studies.inputs
@@ -289,36 +291,77 @@ def integrate(run, frames, inputs: RealisationInputs, recorders=()) -> Integrati
     -------
     IntegrationTotals
     """
-    n_steps, n_run_up = inputs.n_steps, inputs.n_run_up_steps
-    dt_traffic = inputs.scenario.traffic.dt_s
-    totals = IntegrationTotals()
-    prev = _start(run, frames, inputs, recorders, totals)
+    return integrate_together([run], frames, [inputs], [recorders])[0]
+
+
+def integrate_together(runs, frames, inputs, recorders) -> list[IntegrationTotals]:
+    """Several runs fed the same traffic frames, step by step: one SUMO session for all.
+
+    Each run is integrated exactly as :func:`integrate` would integrate it alone (the runs
+    share nothing but the frames, which they only read), so each gives the numbers it gives
+    with a session of its own. What the runs share must make the same frames
+    (:func:`bridgesim.studies.traffic_sources.traffic_key`); they must also have the same
+    steps.
+
+    Parameters
+    ----------
+    runs : sequence of CoupledRun
+    frames : NoTraffic or SumoTraffic
+    inputs : sequence of RealisationInputs
+        One per run.
+    recorders : sequence of sequences of Recorder
+        One sequence per run.
+
+    Returns
+    -------
+    list of IntegrationTotals
+        One per run; each carries the wait for the shared frames in full.
+    """
+    first = inputs[0]
+    n_steps, n_run_up = first.n_steps, first.n_run_up_steps
+    dt_traffic = first.scenario.traffic.dt_s
+    for other in inputs[1:]:
+        steps = (other.n_steps, other.n_run_up_steps, other.scenario.traffic.dt_s)
+        if steps != (n_steps, n_run_up, dt_traffic):
+            raise ValueError(
+                f"runs fed the same frames need the same steps: {steps} against {(n_steps, n_run_up, dt_traffic)}"
+            )
+    totals = [IntegrationTotals() for _ in runs]
+    prev = _start(runs, frames, inputs, recorders, totals)
     for k in range(1, n_steps + 1):
-        nxt, seconds, solved = _advance(run, frames, recorders, prev, k, last=k == n_steps)
-        totals.vehicle_steps += run.fleet.n_active()
-        if k == n_run_up:
-            run.reset_records()
-            for rec in recorders:
-                rec.window(run)
-        k_rec = k - n_run_up
-        info = StepInfo(
-            k=k,
-            t=k_rec * dt_traffic if k_rec >= 0 else None,
-            k_rec=k_rec if k_rec >= 0 else None,
-            **seconds,
-        )
-        _record(run, recorders, totals, info, solved)
+        nxt, wait_s, synced = _next_frame(runs, frames, recorders, prev, k, last=k == n_steps)
+        for run, recs, total, sync_s in zip(runs, recorders, totals, synced):
+            t3 = time.perf_counter()
+            run.advance()
+            solved = time.perf_counter()
+            total.vehicle_steps += run.fleet.n_active()
+            if k == n_run_up:
+                run.reset_records()
+                for rec in recs:
+                    rec.window(run)
+            k_rec = k - n_run_up
+            info = StepInfo(
+                k=k,
+                t=k_rec * dt_traffic if k_rec >= 0 else None,
+                k_rec=k_rec if k_rec >= 0 else None,
+                wait_s=wait_s,
+                sync_s=sync_s,
+                solve_s=solved - t3,
+            )
+            _record(run, recs, total, info, solved)
         prev = nxt
-    totals.steps = n_steps
-    run.retire_all()
-    for rec in recorders:
-        rec.finish(run, totals)
+    for run, recs, total in zip(runs, recorders, totals):
+        total.steps = n_steps
+        run.retire_all()
+        for rec in recs:
+            rec.finish(run, total)
     return totals
 
 
-def _start(run, frames, inputs: RealisationInputs, recorders, totals: IntegrationTotals):
-    """The static start on the first frame (SUMO steps on to the next meanwhile), the
-    recorders' start and, without a run-up, the recorded window opened on the start state.
+def _start(runs, frames, inputs, recorders, totals):
+    """The static start of every run on the first frame (SUMO steps on to the next
+    meanwhile), the recorders' start and, without a run-up, the recorded window opened on
+    the start state.
 
     Returns
     -------
@@ -327,48 +370,52 @@ def _start(run, frames, inputs: RealisationInputs, recorders, totals: Integratio
     """
     t1 = time.perf_counter()
     prev = frames.first()
-    totals.wait_s += time.perf_counter() - t1
+    waited = time.perf_counter() - t1
     frames.prefetch()
-    static_start.initialise(run, prev)
-    if inputs.start_state is not None:  # solver.start = "stationary"
-        static_start.add_stationary_motion(run, *inputs.start_state)
-    for rec in recorders:
-        rec.start(run, inputs.n_steps)
-    if inputs.n_run_up_steps == 0:
-        run.reset_records()
-        for rec in recorders:
-            rec.window(run)
-            rec.step(run, StepInfo(k=0, t=0.0, k_rec=0))
+    for run, one, recs, total in zip(runs, inputs, recorders, totals):
+        total.wait_s += waited
+        static_start.initialise(run, prev)
+        if one.start_state is not None:  # solver.start = "stationary"
+            static_start.add_stationary_motion(run, *one.start_state)
+        for rec in recs:
+            rec.start(run, one.n_steps)
+        if one.n_run_up_steps == 0:
+            run.reset_records()
+            for rec in recs:
+                rec.window(run)
+                rec.step(run, StepInfo(k=0, t=0.0, k_rec=0))
     return prev
 
 
-def _advance(run, frames, recorders, prev, k: int, last: bool):
-    """Traffic step k: frame k in, the vehicles synchronised to it, the kernel's step.
+def _next_frame(runs, frames, recorders, prev, k: int, last: bool):
+    """Traffic step k's frame in, every run's vehicles synchronised to it, SUMO started on
+    the next.
 
     Returns
     -------
     nxt : TrafficFrame
         Frame k.
-    seconds : dict
-        ``wait_s``, ``sync_s``, ``solve_s`` of the step (StepInfo's).
-    solved : float
-        ``time.perf_counter()`` when the kernel's step ended (the recorders' time from there).
+    wait_s : float
+        Seconds waited for it.
+    sync_s : list of float
+        Seconds each run's synchronisation took.
     """
     # With the traffic thread, SUMO computes frame k + 1 while the kernel integrates
     # step k; the recorders' frame hook runs while that thread is idle (SUMO's step
     # briefly points stderr at the run's console log, which would swallow output).
     t1 = time.perf_counter()
     nxt = frames.next(k)
-    t2 = time.perf_counter()
-    for rec in recorders:
-        rec.frame(run, k)
-    run.sync(prev, nxt)
-    t3 = time.perf_counter()
+    wait_s = time.perf_counter() - t1
+    sync_s = []
+    for run, recs in zip(runs, recorders):
+        t2 = time.perf_counter()
+        for rec in recs:
+            rec.frame(run, k)
+        run.sync(prev, nxt)
+        sync_s.append(time.perf_counter() - t2)
     if not last:
         frames.prefetch()
-    run.advance()
-    t4 = time.perf_counter()
-    return nxt, dict(wait_s=t2 - t1, sync_s=t3 - t2, solve_s=t4 - t3), t4
+    return nxt, wait_s, sync_s
 
 
 def _record(run, recorders, totals: IntegrationTotals, info: StepInfo, solved: float) -> None:
@@ -542,77 +589,187 @@ def run_realisation(
         )
 
 
+def run_realisations_together(
+    runs,
+    out_dir=None,
+    progress: bool = False,
+    concurrent_runs: int = 1,
+) -> list[RealisationResult]:
+    """Runs of one traffic fed from one SUMO session, in lockstep (steps 1-4 for each).
+
+    The T and WT runs of a realisation, and runs of scenarios that differ in nothing SUMO
+    reads (an attribution step, a mechanism switched), see the same traffic frames:
+    :func:`bridgesim.studies.traffic_sources.traffic_key` tells. Here SUMO steps once for
+    them all and every run is integrated from its frames, each with its own tables and
+    ``runs`` row; the numbers are those each run gives with a session of its own
+    (:func:`run_realisation`). Runs whose traffic differs are run one after another.
+
+    Parameters
+    ----------
+    runs : sequence of (Scenario, str, int)
+        (scenario, name, realisation) of each run, in the order of the results.
+    out_dir, progress, concurrent_runs
+        As for :func:`run_realisation` (``concurrent_runs`` counts the groups sharing the
+        machine).
+
+    Returns
+    -------
+    list of RealisationResult
+        In the order of ``runs``. A shared session's seconds are in each run's timing
+        (``traffic``), with ``traffic_shared_by`` the number of runs it fed; each run's
+        ``wall_s`` is the group's.
+
+    Notes
+    -----
+    A failure aborts every run of its group not yet committed: each run is complete or
+    absent, as for one run.
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        wall0 = time.perf_counter()
+        plans = [plan(sc, name, r) for sc, name, r in runs]
+        results = [None] * len(runs)
+        for group in _traffic_groups(plans):
+            members = [plans[i] for i in group]
+            threaded = traffic_thread_wanted(members[0].scenario.solver.traffic_thread, concurrent_runs)
+            for i, result in zip(group, _run_group(members, out_dir, [], progress, threaded, wall0)):
+                results[i] = result
+            wall0 = time.perf_counter()
+        return results
+
+
+def _traffic_groups(plans) -> list[list[int]]:
+    """Indices of ``plans`` grouped by the traffic SUMO would make for them (first seen
+    first); a run without traffic is a group of its own, and so is each run of a group
+    whose runs together would not fit in the memory available
+    (:func:`bridgesim.studies.memory.estimate`, as each run alone is checked)."""
+    from .memory import available_bytes, estimate
+    from .traffic_sources import traffic_key
+
+    groups: dict = {}
+    for i, pl in enumerate(plans):
+        key = traffic_key(pl) if pl.has_traffic else ("no traffic", i)
+        groups.setdefault(key, []).append(i)
+    budget = available_bytes()
+    found = []
+    for group in groups.values():
+        # the runs of a group are held at once: a group that would not fit runs apart
+        if len(group) > 1 and budget is not None and sum(estimate(plans[i]).total for i in group) > budget:
+            found.extend([i] for i in group)
+        else:
+            found.append(group)
+    return found
+
+
 def _run(scenario, name, realisation, out_dir, extra, progress, threaded) -> RealisationResult:
-    """Steps 1-4 of ``run_realisation``: with ``out_dir`` the tables are committed, the
-    ``runs`` row last; on failure nothing of the run is left (:func:`_abort`)."""
+    """Steps 1-4 of ``run_realisation``."""
     wall0 = time.perf_counter()
-    inputs = prepare_inputs(scenario, name, realisation)
-    opened = _Opened(extra=extra)
+    return _run_group([plan(scenario, name, realisation)], out_dir, extra, progress, threaded, wall0)[0]
+
+
+def _run_group(plans, out_dir, extra, progress, threaded, wall0: float) -> list[RealisationResult]:
+    """Steps 1-4 for the planned runs of one traffic (one run, or several fed by one SUMO
+    session): with ``out_dir`` each run's tables are committed, its ``runs`` row last; on
+    failure nothing of a run not yet committed is left (:func:`_abort`)."""
+    inputs = [build_inputs(pl) for pl in plans]
+    opened = [_Opened(extra=extra) for _ in plans]
+    source = _Source()
     try:
         if out_dir is not None:
             from ..results.tables import remove_run
 
             # a run redone is not complete until it is written again, and none of its old
             # tables may be left beside a failed redo
-            remove_run(out_dir, scenario.case, name, realisation)
-        n_ids = _open_traffic(opened, inputs, threaded)
-        run = build_run(inputs, n_ids)
-        timing = Timing(wall0, inputs.timing)
-        opened.tables = parquet_recorders(out_dir, inputs, run) if out_dir is not None else {}
-        history = ModalHistory(every=inputs.output_every) if out_dir is None else None
-        recorders = list(opened.tables.values()) + ([history] if history else []) + [timing] + extra
-        if progress:
-            recorders.append(ProgressBar(f"case {scenario.case} {name} r{realisation}"))
-        totals = integrate(run, opened.frames, inputs, recorders)
-        stats = _close_traffic(opened, timing)
-        result = _result(inputs, run, stats, totals, timing, history, out_dir, threaded)
-        result.wall_s = time.perf_counter() - wall0
-        if out_dir is not None:
-            _commit(out_dir, result, opened)
+            for one in inputs:
+                remove_run(out_dir, one.scenario.case, one.plan.name, one.plan.realisation)
+        if len(inputs) > 1:
+            from .traffic_sources import session_inputs
+
+            if len({session_inputs(one) for one in inputs}) != 1:
+                raise RuntimeError("runs grouped on one traffic session would make different sessions")
+        n_ids = _open_traffic(source, inputs, threaded)
+        runs = [build_run(one, n_ids) for one in inputs]
+        timings = [Timing(wall0, one.timing) for one in inputs]
+        histories, recorders = [], []
+        for one, run, timing, held in zip(inputs, runs, timings, opened):
+            held.tables = parquet_recorders(out_dir, one, run) if out_dir is not None else {}
+            history = ModalHistory(every=one.output_every) if out_dir is None else None
+            recs = list(held.tables.values()) + ([history] if history else []) + [timing] + extra
+            if progress:
+                pl = one.plan
+                recs.append(ProgressBar(f"case {one.scenario.case} {pl.name} r{pl.realisation}"))
+            histories.append(history)
+            recorders.append(recs)
+        totals = integrate_together(runs, source.frames, inputs, recorders)
+        stats = _close_traffic(source, timings)
+        results = [
+            _result(one, run, stats, total, timing, history, out_dir, threaded)
+            for one, run, total, timing, history in zip(inputs, runs, totals, timings, histories)
+        ]
+        wall_s = time.perf_counter() - wall0
+        for result, held in zip(results, opened):
+            result.wall_s = wall_s
+            if out_dir is not None:
+                _commit(out_dir, result, held)
         for rec in extra:
             rec.close()
-        return result
+        return results
     except BaseException:
-        _abort(opened)
+        for held in opened:
+            _abort(held)
+        if source.frames is not None:
+            source.frames.close()
         raise
 
 
 @dataclass
 class _Opened:
-    """What a run holds open, for its commit or its abort: the traffic source, the Parquet
-    tables' recorders, the ``runs`` table once opened, the user's recorders. A part set
-    back to None is done with (closed, or committed)."""
+    """What a run holds open, for its commit or its abort: the Parquet tables' recorders,
+    the ``runs`` table once opened, the user's recorders. A part set back to None is done
+    with (committed)."""
 
     extra: list
-    frames: object = None
     tables: dict | None = None
     runs: object = None
 
 
-def _open_traffic(opened: _Opened, inputs: RealisationInputs, threaded: bool) -> int:
-    """Open the run's traffic source (into ``opened``); how many vehicle ids it may show."""
-    if inputs.plan.has_traffic:
+@dataclass
+class _Source:
+    """The traffic source of a group of runs, until it is closed (then None)."""
+
+    frames: object = None
+
+
+def _open_traffic(source: _Source, inputs, threaded: bool) -> int:
+    """Open the runs' traffic source (into ``source``); how many vehicle ids it may show."""
+    first = inputs[0]
+    if first.plan.has_traffic:
         # with the thread, SUMO's warm-up runs while the run is set up; the wind came
         # first because its many small numpy calls would wait on libsumo's lock
-        opened.frames = sumo_traffic(inputs, threaded)
-        return opened.frames.session.n_vehicle_ids
-    opened.frames = NoTraffic(inputs.scenario.traffic.dt_s)
+        source.frames = sumo_traffic(first, threaded)
+        return source.frames.session.n_vehicle_ids
+    source.frames = NoTraffic(first.scenario.traffic.dt_s)
     return 1
 
 
-def _close_traffic(opened: _Opened, timing: Timing):
-    """Close the traffic source after the last step, its busy seconds into the timing.
+def _close_traffic(source: _Source, timings):
+    """Close the traffic source after the last step, its busy seconds into each run's
+    timing (with how many runs it fed, when more than one).
 
     Returns
     -------
     TrafficStats or None
         SUMO's counts and events (None without traffic).
     """
-    frames = opened.frames
+    frames = source.frames
     stats = frames.stats
     frames.close()
-    timing.seconds["traffic"] = frames.busy_s
-    opened.frames = None
+    for timing in timings:
+        timing.seconds["traffic"] = frames.busy_s
+        if len(timings) > 1:
+            timing.seconds["traffic_shared_by"] = len(timings)
+    source.frames = None
     return stats
 
 
@@ -706,7 +863,7 @@ def _commit(out_dir, result: RealisationResult, opened: _Opened) -> None:
 
 def _abort(opened: _Opened) -> None:
     """The run leaves nothing: every table's partition (temporary or already renamed) is
-    removed, SUMO is closed (its run folder with it)."""
+    removed (the caller closes SUMO, its run folder with it)."""
     for rec in [opened.runs, *(opened.tables or {}).values(), *opened.extra]:
         if rec is None:
             continue
@@ -714,5 +871,3 @@ def _abort(opened: _Opened) -> None:
             rec.abort()
         except Exception:
             pass
-    if opened.frames is not None:
-        opened.frames.close()

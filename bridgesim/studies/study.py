@@ -41,7 +41,7 @@ from ..results.tables import (
 )
 from . import progress as _progress
 from .inputs import Plan, bridge_model
-from .realisation import SCENARIOS, plan, run_realisation
+from .realisation import SCENARIOS, plan, run_realisation, run_realisations_together
 
 __all__ = [
     "SCENARIOS",
@@ -113,25 +113,36 @@ def parse_realisations(text: str | None, default_count: int, flag: str = "--real
 
 
 # ---------------------------------------------------------------------------------------
+def run_task_runs(task, progress: bool):
+    """The runs of one task, a list of results: one run, or the runs that one SUMO session
+    feeds (:func:`bridgesim.studies.realisation.run_realisations_together`)."""
+    scenario_json, names, realisation, out_dir, workers = task
+    sc = Scenario.model_validate_json(scenario_json)
+    members = [(sc, name, realisation) for name in names]
+    return run_realisations_together(members, out_dir, progress=progress, concurrent_runs=workers)
+
+
+def _label(task) -> str:
+    """``case 3 T+WT realisation 0``: the runs of a task, for messages."""
+    return f"case {json.loads(task[0])['case']} {'+'.join(task[1])} realisation {task[2]}"
+
+
 def _task(args):
     global _in_task
-    scenario_json, name, realisation, out_dir, workers = args
-    sc = Scenario.model_validate_json(scenario_json)
     if _stopped is not None:  # told to stop: start nothing more
         _leave_worker()
     _in_task = True
     try:
-        result = run_realisation(
-            sc, name, realisation, out_dir, progress=_progress.in_worker(), concurrent_runs=workers
-        )
+        results = run_task_runs(args, _progress.in_worker())
     except BaseException:
         # StudyInterrupted, or what a library made of it when the signal landed in its
         # code (pyarrow turns an exception raised while it checks for signals into its own)
         if _stopped is None:
             raise
     else:
-        result.model = None  # stored with the results; not worth pickling back from every worker
-        return result
+        for result in results:
+            result.model = None  # stored with the results; not worth pickling back from every worker
+        return results
     finally:
         _in_task = False
     # stopped: the run has aborted its writers and closed SUMO (its run folder with it)
@@ -511,11 +522,9 @@ def _write_error(err: BaseException, out_dir, task) -> ResultsWriteError | None:
     text = str(err)
     if err.errno not in WRITE_ERRNOS and "No space left" not in text and "Disk quota" not in text:
         return None
-    _, name, r, *_ = task
-    case = json.loads(task[0])["case"]
     what = err.strerror or text
     return ResultsWriteError(
-        f"run case {case} {name} realisation {r}: writing into {out_dir} failed ({what}); that run left nothing "
+        f"run {_label(task)}: writing into {out_dir} failed ({what}); that run left nothing "
         "and complete runs stay. Free space or make the folder writable (or give another --out), then run the "
         "same command again: it resumes"
     )
@@ -550,11 +559,15 @@ def run_study(
     progress: bool = True,
     sources=None,
     scheduler=None,
+    share_traffic: bool = True,
 ) -> StudyResults:
     """Every (scenario file, W/T/WT, realisation) run; complete runs are skipped (resume).
 
-    Each run is a separate task; with ``workers > 1`` they go to a process pool (one libsumo
-    per process; spawn so that no simulation state is inherited). Before the first run
+    Each run is a task, but for the T and WT runs of one realisation, which see the same
+    traffic: they are one task, fed by one SUMO session in lockstep
+    (:func:`bridgesim.studies.realisation.run_realisations_together`; the numbers are those
+    of separate runs). With ``workers > 1`` the tasks go to a process pool (one libsumo per
+    process; spawn so that no simulation state is inherited). Before the first run
     starts: the results folder is checked and locked (one study per folder), every run of
     every scenario is planned (validated), and the complete runs found in the folder are
     checked to come from the same inputs (their fingerprint). SIGINT and SIGTERM stop the
@@ -586,6 +599,9 @@ def run_study(
         processes on this machine), a scheduler address or scheduler file, or a Client of
         the caller's. Default: this machine's process pool. ``out_dir`` may then also be an
         fsspec URL (:mod:`bridgesim.results.storage`).
+    share_traffic : bool
+        Feed the T and WT runs of a realisation from one SUMO session (default); False runs
+        each with its own (the same numbers, SUMO's cost twice).
 
     Returns
     -------
@@ -622,7 +638,7 @@ def run_study(
         _check_out_dir(out)
         if scheduler is not None:  # workers elsewhere resolve a relative path against their own folder
             out = out.absolute()
-    planned, tasks, seen = [], [], set()
+    planned, to_run, seen = [], [], set()
     fingerprints = {}
     for i, sc in enumerate(scenarios):
         for name in names if names is not None else sc.scenarios:
@@ -669,7 +685,7 @@ def run_study(
                     else:
                         skipped += 1
                         continue
-            tasks.append((sc.model_dump_json(), name, r, str(out), workers))
+            to_run.append((sc.model_dump_json(), name, r))
         # complete runs of the same cases that this study does not touch must come from the
         # same inputs too: W+T and the statistics across realisations combine them
         touched = {(sc.case, name, r) for _, sc, name, r in planned}
@@ -686,6 +702,7 @@ def run_study(
                     stale.append((sc, name, r, _run_differences(check.recorded, fingerprints[i], sc)))
                 elif check.damaged:
                     elsewhere.append(check)
+        tasks, positions = _tasks(to_run, str(out), workers, share_traffic)
         if stale:
             sc, name, r, diffs = stale[0]
             raise ResultsFolderError(
@@ -710,9 +727,10 @@ def run_study(
             with _interruptible():
                 try:
                     if scheduler is None:
-                        results.extend(_run_tasks(tasks, out, workers, progress))
+                        per_task = _run_tasks(tasks, out, workers, progress)
                     else:
-                        results.extend(_run_on_dask(tasks, out, scheduler, workers, progress))
+                        per_task = _run_on_dask(tasks, out, scheduler, workers, progress)
+                    results.extend(_in_run_order(per_task, positions))
                 except BaseException as err:
                     # StudyInterrupted, or what a library made of it (pyarrow)
                     stopped = err.signum if isinstance(err, StudyInterrupted) else (_stopped or (0, None))[1]
@@ -732,6 +750,33 @@ def run_study(
     return results
 
 
+def _tasks(to_run, out: str, workers: int, share_traffic: bool):
+    """The study's tasks: (scenario JSON, names, realisation, out, workers), the T and WT
+    runs of one scenario and realisation in one task (``share_traffic``), every other run
+    in a task of its own; and the positions in ``to_run`` of each task's runs."""
+    tasks, positions, grouped = [], [], {}
+    for pos, (scenario_json, name, r) in enumerate(to_run):
+        key = (scenario_json, r) if share_traffic and name in ("T", "WT") else pos
+        if key in grouped:
+            i = grouped[key]
+            tasks[i] = (*tasks[i][:1], (*tasks[i][1], name), *tasks[i][2:])
+            positions[i].append(pos)
+            continue
+        grouped[key] = len(tasks)
+        tasks.append((scenario_json, (name,), r, out, workers))
+        positions.append([pos])
+    return tasks, positions
+
+
+def _in_run_order(per_task, positions) -> list:
+    """The tasks' results (a list per task) in the order of the runs they came from."""
+    ordered = [None] * sum(map(len, positions))
+    for results, where in zip(per_task, positions):
+        for result, pos in zip(results, where):
+            ordered[pos] = result
+    return ordered
+
+
 def _run_on_dask(tasks, out, scheduler, workers: int, progress: bool) -> list:
     from .distributed import DaskStudy
 
@@ -748,10 +793,8 @@ def _lost_error(err: BaseException, task) -> ResultsWriteError | None:
     """A run whose workers kept dying (Dask's KilledWorker) as one message naming the run."""
     if type(err).__name__ != "KilledWorker":
         return None
-    _, name, r, *_ = task
-    case = json.loads(task[0])["case"]
     return ResultsWriteError(
-        f"run case {case} {name} realisation {r}: the Dask workers running it died repeatedly ({err}); that run "
+        f"run {_label(task)}: the Dask workers running it died repeatedly ({err}); that run "
         "left nothing and complete runs stay. Look at the workers' logs (memory limit?), then run the same "
         "command again: it resumes"
     )
@@ -763,9 +806,8 @@ def _run_tasks(tasks, out, workers: int, progress: bool) -> list:
         if progress and tasks:
             _progress.compile_notice()  # before the run's set-up compiles its first kernels
         for t in tasks:
-            sc = Scenario.model_validate_json(t[0])
             try:
-                results.append(run_realisation(sc, t[1], t[2], t[3], progress=progress))
+                results.append(run_task_runs(t, progress))
             except OSError as err:
                 mapped = _write_error(err, out, t)
                 if mapped is None:
@@ -777,7 +819,7 @@ def _run_tasks(tasks, out, workers: int, progress: bool) -> list:
     ctx = mp.get_context("spawn")
     results = [None] * len(tasks)
     # a bar over the runs and one per running realisation, drawn here (bridgesim.studies.progress)
-    with _progress.StudyBars(len(tasks), workers, progress, ctx) as bars:
+    with _progress.StudyBars(sum(len(t[1]) for t in tasks), workers, progress, ctx) as bars:
         pool = ProcessPoolExecutor(workers, ctx, initializer=_init_worker, initargs=(os.getpid(), bars.initargs))
         procs = []
         try:

@@ -5,15 +5,17 @@ The pipeline (:func:`bridgesim.studies.realisation.integrate`) reads one
 ``next(k)``, ``prefetch()`` and ``close()`` and the ``busy_s`` and ``stats`` the runs row
 reports: :class:`SumoTraffic` (a libsumo session, stepped in a thread of its own or in
 line) or :class:`NoTraffic` (scenario W, or traffic off). :func:`sumo_traffic` starts the
-realisation's session; :func:`traffic_thread_wanted` reads ``solver.traffic_thread``.
+realisation's session; :func:`traffic_thread_wanted` reads ``solver.traffic_thread``;
+:func:`traffic_key` tells which runs one session may feed.
 """
 
 from __future__ import annotations
 
+import json
 import os
 
 from ..traffic.frames import TrafficFrame, empty_frame
-from .inputs import RealisationInputs
+from .inputs import Plan, RealisationInputs
 
 
 class NoTraffic:
@@ -102,3 +104,47 @@ def sumo_traffic(inputs: RealisationInputs, threaded: bool) -> SumoTraffic:
         pl.scenario, pl.speed_limit_kmh, pl.streams, read_accel=False, operation=decisions, banned_at_start=banned
     )
     return SumoTraffic(session, threaded)
+
+
+def traffic_key(pl: Plan) -> str:
+    """What SUMO's session of a planned run with traffic is made from, as one text: runs
+    with equal keys see the same frames, so one session may feed them all.
+
+    It holds every input :func:`sumo_traffic` passes on (the traffic section, the vehicle
+    types, the horizon, the traffic stream, the speed limit) and, with the wind-responsive
+    operation, what its decisions are drawn from (the operation, wind, turbulence and
+    bridge sections, the mean wind and the turbulence stream): more than the session reads,
+    never less, so equal keys are equal sessions. The T and WT runs of one realisation have
+    equal keys; so do the runs of scenarios that differ only in what SUMO does not read
+    (the mechanisms, the solver's step, the outputs).
+    """
+    sc = pl.scenario
+
+    def stream(seq):
+        return [str(seq.entropy), list(map(int, seq.spawn_key))]
+
+    parts = {
+        "traffic": sc.traffic.model_dump(mode="json"),
+        "vehicle_types": sc.vehicles.sumo_types(),
+        "horizon_s": [sc.solver.run_up_s, sc.duration_s],
+        "traffic_stream": stream(pl.streams.traffic),
+        "speed_limit_kmh": pl.speed_limit_kmh,
+        "operation": sc.operation.model_dump(mode="json"),
+    }
+    if sc.operation.wind_responsive:
+        parts.update(
+            wind=sc.wind.model_dump(mode="json"),
+            turbulence=sc.turbulence.model_dump(mode="json"),
+            bridge=sc.bridge.model_dump(mode="json"),
+            mean_speed_ms=pl.mean_speed,
+            turbulence_stream=stream(pl.streams.turbulence),
+        )
+    return json.dumps(parts, sort_keys=True, default=repr)
+
+
+def session_inputs(inputs: RealisationInputs) -> str:
+    """The inputs :func:`sumo_traffic` makes the session from, as one text (to check that
+    runs given one session by their :func:`traffic_key` do have equal ones)."""
+    pl = inputs.plan
+    decisions, banned = inputs.operation or ((), ())
+    return json.dumps([traffic_key(pl), [repr(d) for d in decisions], sorted(int(b) for b in banned)], default=repr)
