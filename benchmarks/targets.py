@@ -19,6 +19,8 @@ TARGETS = {
     "memory_growth_600_to_3600_s_pct": 5.0,
     # the default study (3 cases x W, T, WT x 6 x 600 s) on 2 workers [min]
     "default_study_min_2_workers": 3.5,
+    # every attribution step of the default study (make attribution) on 2 workers [min]
+    "attribution_min_2_workers": 12.0,
     # compiling the kernels on a first run [s]
     "first_run_compile_s": 45.0,
 }

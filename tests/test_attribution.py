@@ -120,7 +120,9 @@ def test_attribute_command_on_a_tiny_study(tmp_path, capsys):
 def test_attribution_of_a_short_smoke_study(smoke_attribution):
     """Every step of a 10 s smoke study: the table has each mechanism once per quantity, the
     contributions add up to the last step's difference, and the crosswind on the vehicles
-    pushes the deck downwind (its side forces act along +y): it adds to p at midspan."""
+    pushes the deck downwind (its side forces act along +y): it adds to p at midspan. The
+    steps' shared traffic recordings are gone once every step is done."""
+    assert not (smoke_attribution / A.FRAMES_FOLDER).exists()
     table = A.attribution_table(smoke_attribution)
     assert set(table["mechanism"]) == {"none", *A.MECHANISMS}
     for _, part in table.groupby(["case", "location", "quantity"]):

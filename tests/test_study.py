@@ -250,15 +250,16 @@ TINY = Path(__file__).resolve().parent / "data" / "tiny.toml"
 
 def _count_sessions(monkeypatch) -> list:
     """The names of the runs that start a SUMO session, in the order they start one."""
-    from bridgesim.studies import realisation
+    from bridgesim.studies import realisation, traffic_sources
 
-    started, real = [], realisation.sumo_traffic
+    started, real = [], traffic_sources.sumo_traffic
 
     def counted(inputs, threaded):
         started.append(inputs.plan.name)
         return real(inputs, threaded)
 
-    monkeypatch.setattr(realisation, "sumo_traffic", counted)
+    monkeypatch.setattr(realisation, "sumo_traffic", counted)  # the pipeline's own
+    monkeypatch.setattr(traffic_sources, "sumo_traffic", counted)  # recorded_traffic's
     return started
 
 
@@ -323,3 +324,37 @@ def test_a_pair_that_would_not_fit_in_memory_together_runs_apart(monkeypatch):
     assert realisation._traffic_groups(plans) == [[0], [1, 2]]
     monkeypatch.setattr(memory, "available_bytes", lambda: max(each) + 1.0)
     assert realisation._traffic_groups(plans) == [[0], [1], [2]]
+
+
+def test_recorded_traffic_feeds_later_runs_of_the_same_traffic(tmp_path, monkeypatch, capsys):
+    """A study given a frames folder records its traffic; a later study of the same traffic
+    (a mechanism switched, as the attribution's steps are) replays it without SUMO, to the
+    same numbers as with SUMO; a damaged recording is said, run by SUMO again and recorded
+    anew; another code version does not read it."""
+    from bridgesim import provenance
+    from bridgesim.studies.attribution import variant
+
+    from reference_results import digests
+
+    started = _count_sessions(monkeypatch)
+    frames = tmp_path / "frames"
+    sc = load_scenario(TINY)
+    run_study([sc], ["T", "WT"], [0], tmp_path / "first", progress=False, frames_dir=frames)
+    assert started == ["T"] and len(list(frames.glob("frames-*.npz"))) == 1
+    switched = variant(sc, ["vehicle_bridge_interaction", "vehicle_aerodynamics"])
+    replayed = run_study([switched], ["WT"], [0], tmp_path / "replayed", progress=False, frames_dir=frames)
+    assert started == ["T"] and replayed[0].timing["traffic_replayed"] == 1.0
+    by_sumo = run_study([switched], ["WT"], [0], tmp_path / "by_sumo", progress=False)
+    assert started == ["T", "WT"] and "traffic_replayed" not in by_sumo[0].timing
+    a, b = digests(tmp_path / "replayed"), digests(tmp_path / "by_sumo")
+    assert len(a) > 100 and a == b
+    assert replayed[0].n_vehicles == by_sumo[0].n_vehicles > 0 and replayed[0].collisions == by_sumo[0].collisions
+
+    (recording,) = frames.glob("frames-*.npz")
+    recording.write_bytes(b"not a recording")
+    run_study([switched], ["WT"], [0], tmp_path / "again", progress=False, frames_dir=frames)
+    assert started == ["T", "WT", "WT"] and "does not read" in capsys.readouterr().err
+    assert digests(tmp_path / "again") == b and recording.stat().st_size > 1000  # recorded anew
+    monkeypatch.setattr(provenance, "code_version", lambda: "0.0.0")
+    run_study([switched], ["WT"], [0], tmp_path / "other_code", progress=False, frames_dir=frames)
+    assert started == ["T", "WT", "WT", "WT"] and len(list(frames.glob("frames-*.npz"))) == 2

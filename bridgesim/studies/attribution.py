@@ -53,6 +53,8 @@ MECHANISMS = mechanisms.attribution_order()
 #: has no wind, but the vehicles' own motion makes a relative wind: their lift in still air)
 W_DEPENDS_ON = tuple(m for m in mechanisms.changes("W") if m in MECHANISMS)
 T_DEPENDS_ON = tuple(m for m in mechanisms.changes("T") if m in MECHANISMS)
+#: the recorded traffic frames the steps share, in the attribution folder while it runs
+FRAMES_FOLDER = ".frames"
 COMPONENTS = ("h", "p", "alpha")
 METRICS = ("max", "min", "rms")
 LOCATIONS = ("midspan", "span")
@@ -129,7 +131,13 @@ def variant(scenario: Scenario, on) -> Scenario:
 
 
 def run_attribution(
-    scenarios: list[Scenario], out_dir, realisations=None, workers: int = 1, progress: bool = True, **study_kw
+    scenarios: list[Scenario],
+    out_dir,
+    realisations=None,
+    workers: int = 1,
+    progress: bool = True,
+    share_traffic: bool = True,
+    **study_kw,
 ) -> dict:
     """Run every step's scenarios (complete runs are skipped: the study's resume).
 
@@ -143,6 +151,11 @@ def run_attribution(
         Default: each scenario's own count.
     workers : int
         Processes (bridgesim.studies.study.run_study).
+    share_traffic : bool
+        One SUMO run per realisation and case for every step (default): the first step
+        that runs a realisation's traffic records its frames in ``out_dir/.frames``, the
+        other steps replay them (the same numbers; the recordings are removed when every
+        step is done). False: every T and WT run steps SUMO itself.
     **study_kw
         Passed to :func:`bridgesim.studies.study.run_study` (e.g. ``scheduler``).
 
@@ -151,15 +164,32 @@ def run_attribution(
     dict
         Step folder name -> its StudyResults.
     """
+    import shutil
+
+    from ..results.storage import is_url
     from .study import run_study
 
     out = Path(out_dir)
+    # the steps switch mechanisms SUMO does not read: a realisation's traffic is recorded
+    # by the first step that runs it and replayed by the others (kept until the last step
+    # is done, so an attribution resumed after a stop still replays it)
+    frames_dir = None if is_url(out_dir) or not share_traffic else out / FRAMES_FOLDER
     done = {}
     for step in steps():
         variants = [variant(s, step.on) for s in scenarios]
         done[step.folder] = run_study(
-            variants, list(step.runs), realisations, out / step.folder, workers=workers, progress=progress, **study_kw
+            variants,
+            list(step.runs),
+            realisations,
+            out / step.folder,
+            workers=workers,
+            progress=progress,
+            frames_dir=frames_dir,
+            share_traffic=share_traffic,
+            **study_kw,
         )
+    if frames_dir is not None:
+        shutil.rmtree(frames_dir, ignore_errors=True)
     return done
 
 

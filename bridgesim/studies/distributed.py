@@ -196,7 +196,9 @@ def _workers_per_host(client) -> int:
     return max(hosts.values(), default=1)
 
 
-def run_task(scenario_json: str, names, realisation: int, out: str, concurrent_runs: int, stop_event: str):
+def run_task(
+    scenario_json: str, names, realisation: int, out: str, concurrent_runs: int, stop_event: str, frames_dir=None
+):
     """One task on a Dask worker: its runs (one, or the T and WT of a realisation fed by
     one SUMO session) into a staging folder, each published when all are complete.
 
@@ -214,7 +216,9 @@ def run_task(scenario_json: str, names, realisation: int, out: str, concurrent_r
         staging = staging_folder(out)
         try:
             members = [(sc, name, realisation) for name in names]
-            results = run_realisations_together(members, staging, concurrent_runs=concurrent_runs)
+            results = run_realisations_together(
+                members, staging, concurrent_runs=concurrent_runs, frames_dir=frames_dir
+            )
             if _stopped(stop_event):
                 return None
             for name in names:
@@ -267,7 +271,7 @@ class DaskStudy:
     def run(self, tasks, on_error) -> list:
         """Submit every task; return the records in task order.
 
-        ``tasks``: (scenario JSON, names, realisation, out, _) tuples as the study makes them
+        ``tasks``: (scenario JSON, names, realisation, out, _, frames folder) tuples as the study makes them
         (a list of records per task is returned);
         ``on_error(err, task)``: the error to raise for a task's exception, or None.
         """
@@ -284,6 +288,7 @@ class DaskStudy:
                 t[3],
                 concurrent,
                 self.stop_event,
+                t[5],
                 key=f"bridgesim-run-{'+'.join(t[1])}-{t[2]}-{uuid.uuid4().hex[:12]}",
                 pure=False,
                 retries=0,

@@ -594,6 +594,7 @@ def run_realisations_together(
     out_dir=None,
     progress: bool = False,
     concurrent_runs: int = 1,
+    frames_dir=None,
 ) -> list[RealisationResult]:
     """Runs of one traffic fed from one SUMO session, in lockstep (steps 1-4 for each).
 
@@ -611,6 +612,12 @@ def run_realisations_together(
     out_dir, progress, concurrent_runs
         As for :func:`run_realisation` (``concurrent_runs`` counts the groups sharing the
         machine).
+    frames_dir : path-like, optional
+        A folder of recorded traffic frames: a group whose traffic was recorded there (by
+        an earlier call with the same folder) is fed from the recording and starts no
+        SUMO; one whose traffic was not is recorded there when its runs are done
+        (:func:`bridgesim.studies.traffic_sources.recording_path`). How the attribution's
+        steps share one SUMO run per realisation.
 
     Returns
     -------
@@ -633,7 +640,8 @@ def run_realisations_together(
         for group in _traffic_groups(plans):
             members = [plans[i] for i in group]
             threaded = traffic_thread_wanted(members[0].scenario.solver.traffic_thread, concurrent_runs)
-            for i, result in zip(group, _run_group(members, out_dir, [], progress, threaded, wall0)):
+            done = _run_group(members, out_dir, [], progress, threaded, wall0, frames_dir)
+            for i, result in zip(group, done):
                 results[i] = result
             wall0 = time.perf_counter()
         return results
@@ -668,7 +676,7 @@ def _run(scenario, name, realisation, out_dir, extra, progress, threaded) -> Rea
     return _run_group([plan(scenario, name, realisation)], out_dir, extra, progress, threaded, wall0)[0]
 
 
-def _run_group(plans, out_dir, extra, progress, threaded, wall0: float) -> list[RealisationResult]:
+def _run_group(plans, out_dir, extra, progress, threaded, wall0: float, frames_dir=None) -> list[RealisationResult]:
     """Steps 1-4 for the planned runs of one traffic (one run, or several fed by one SUMO
     session): with ``out_dir`` each run's tables are committed, its ``runs`` row last; on
     failure nothing of a run not yet committed is left (:func:`_abort`)."""
@@ -688,19 +696,11 @@ def _run_group(plans, out_dir, extra, progress, threaded, wall0: float) -> list[
 
             if len({session_inputs(one) for one in inputs}) != 1:
                 raise RuntimeError("runs grouped on one traffic session would make different sessions")
-        n_ids = _open_traffic(source, inputs, threaded)
+        n_ids = _open_traffic(source, inputs, threaded, frames_dir)
+        threaded = threaded and isinstance(source.frames, SumoTraffic)  # a replay has no thread
         runs = [build_run(one, n_ids) for one in inputs]
         timings = [Timing(wall0, one.timing) for one in inputs]
-        histories, recorders = [], []
-        for one, run, timing, held in zip(inputs, runs, timings, opened):
-            held.tables = parquet_recorders(out_dir, one, run) if out_dir is not None else {}
-            history = ModalHistory(every=one.output_every) if out_dir is None else None
-            recs = list(held.tables.values()) + ([history] if history else []) + [timing] + extra
-            if progress:
-                pl = one.plan
-                recs.append(ProgressBar(f"case {one.scenario.case} {pl.name} r{pl.realisation}"))
-            histories.append(history)
-            recorders.append(recs)
+        histories, recorders = _recorders(inputs, runs, timings, opened, out_dir, extra, progress)
         totals = integrate_together(runs, source.frames, inputs, recorders)
         stats = _close_traffic(source, timings)
         results = [
@@ -723,6 +723,22 @@ def _run_group(plans, out_dir, extra, progress, threaded, wall0: float) -> list[
         raise
 
 
+def _recorders(inputs, runs, timings, opened, out_dir, extra, progress):
+    """Each run's recorders (its tables into ``opened``, or its modal history in memory),
+    its timing, the user's and the progress bar; (histories, recorders), one each a run."""
+    histories, recorders = [], []
+    for one, run, timing, held in zip(inputs, runs, timings, opened):
+        held.tables = parquet_recorders(out_dir, one, run) if out_dir is not None else {}
+        history = ModalHistory(every=one.output_every) if out_dir is None else None
+        recs = list(held.tables.values()) + ([history] if history else []) + [timing] + extra
+        if progress:
+            pl = one.plan
+            recs.append(ProgressBar(f"case {one.scenario.case} {pl.name} r{pl.realisation}"))
+        histories.append(history)
+        recorders.append(recs)
+    return histories, recorders
+
+
 @dataclass
 class _Opened:
     """What a run holds open, for its commit or its abort: the Parquet tables' recorders,
@@ -736,14 +752,22 @@ class _Opened:
 
 @dataclass
 class _Source:
-    """The traffic source of a group of runs, until it is closed (then None)."""
+    """The traffic source of a group of runs, until it is closed (then None), and where
+    its frames are to be recorded (None: nowhere)."""
 
     frames: object = None
+    recording: object = None
 
 
-def _open_traffic(source: _Source, inputs, threaded: bool) -> int:
-    """Open the runs' traffic source (into ``source``); how many vehicle ids it may show."""
+def _open_traffic(source: _Source, inputs, threaded: bool, frames_dir=None) -> int:
+    """Open the runs' traffic source (into ``source``): SUMO, a recording of it in
+    ``frames_dir``, or none; how many vehicle ids it may show."""
     first = inputs[0]
+    if first.plan.has_traffic and frames_dir is not None:
+        from .traffic_sources import recorded_traffic
+
+        source.frames, source.recording = recorded_traffic(frames_dir, first, threaded)
+        return source.frames.session.n_vehicle_ids
     if first.plan.has_traffic:
         # with the thread, SUMO's warm-up runs while the run is set up; the wind came
         # first because its many small numpy calls would wait on libsumo's lock
@@ -754,21 +778,28 @@ def _open_traffic(source: _Source, inputs, threaded: bool) -> int:
 
 
 def _close_traffic(source: _Source, timings):
-    """Close the traffic source after the last step, its busy seconds into each run's
-    timing (with how many runs it fed, when more than one).
+    """Close the traffic source after the last step (its frames saved when they were to be
+    recorded), its busy seconds into each run's timing (with how many runs it fed, when more
+    than one, and whether it was a recording).
 
     Returns
     -------
     TrafficStats or None
         SUMO's counts and events (None without traffic).
     """
+    from .traffic_sources import ReplayedTraffic, save_recording
+
     frames = source.frames
     stats = frames.stats
     frames.close()
+    if source.recording is not None:  # after the close: SUMO's last counts come with it
+        save_recording(source.recording, frames)
     for timing in timings:
         timing.seconds["traffic"] = frames.busy_s
         if len(timings) > 1:
             timing.seconds["traffic_shared_by"] = len(timings)
+        if isinstance(frames, ReplayedTraffic):
+            timing.seconds["traffic_replayed"] = 1.0
     source.frames = None
     return stats
 

@@ -116,10 +116,12 @@ def parse_realisations(text: str | None, default_count: int, flag: str = "--real
 def run_task_runs(task, progress: bool):
     """The runs of one task, a list of results: one run, or the runs that one SUMO session
     feeds (:func:`bridgesim.studies.realisation.run_realisations_together`)."""
-    scenario_json, names, realisation, out_dir, workers = task
+    scenario_json, names, realisation, out_dir, workers, frames_dir = task
     sc = Scenario.model_validate_json(scenario_json)
     members = [(sc, name, realisation) for name in names]
-    return run_realisations_together(members, out_dir, progress=progress, concurrent_runs=workers)
+    return run_realisations_together(
+        members, out_dir, progress=progress, concurrent_runs=workers, frames_dir=frames_dir
+    )
 
 
 def _label(task) -> str:
@@ -560,6 +562,7 @@ def run_study(
     sources=None,
     scheduler=None,
     share_traffic: bool = True,
+    frames_dir=None,
 ) -> StudyResults:
     """Every (scenario file, W/T/WT, realisation) run; complete runs are skipped (resume).
 
@@ -602,6 +605,12 @@ def run_study(
     share_traffic : bool
         Feed the T and WT runs of a realisation from one SUMO session (default); False runs
         each with its own (the same numbers, SUMO's cost twice).
+    frames_dir : path-like, optional
+        A folder of recorded traffic frames shared with other studies of the same traffic
+        (the attribution's steps): a task whose traffic was recorded there replays it, one
+        whose traffic was not records it
+        (:func:`bridgesim.studies.realisation.run_realisations_together`). A local or
+        shared folder.
 
     Returns
     -------
@@ -702,7 +711,8 @@ def run_study(
                     stale.append((sc, name, r, _run_differences(check.recorded, fingerprints[i], sc)))
                 elif check.damaged:
                     elsewhere.append(check)
-        tasks, positions = _tasks(to_run, str(out), workers, share_traffic)
+        frames = None if frames_dir is None else str(frames_dir)
+        tasks, positions = _tasks(to_run, str(out), workers, share_traffic, frames)
         if stale:
             sc, name, r, diffs = stale[0]
             raise ResultsFolderError(
@@ -750,8 +760,8 @@ def run_study(
     return results
 
 
-def _tasks(to_run, out: str, workers: int, share_traffic: bool):
-    """The study's tasks: (scenario JSON, names, realisation, out, workers), the T and WT
+def _tasks(to_run, out: str, workers: int, share_traffic: bool, frames_dir=None):
+    """The study's tasks: (scenario JSON, names, realisation, out, workers, frames_dir), the T and WT
     runs of one scenario and realisation in one task (``share_traffic``), every other run
     in a task of its own; and the positions in ``to_run`` of each task's runs."""
     tasks, positions, grouped = [], [], {}
@@ -763,7 +773,7 @@ def _tasks(to_run, out: str, workers: int, share_traffic: bool):
             positions[i].append(pos)
             continue
         grouped[key] = len(tasks)
-        tasks.append((scenario_json, (name,), r, out, workers))
+        tasks.append((scenario_json, (name,), r, out, workers, frames_dir))
         positions.append([pos])
     return tasks, positions
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import json
 import os
 
+import numpy as np
+
 from ..traffic.frames import TrafficFrame, empty_frame
 from .inputs import Plan, RealisationInputs
 
@@ -148,3 +150,153 @@ def session_inputs(inputs: RealisationInputs) -> str:
     pl = inputs.plan
     decisions, banned = inputs.operation or ((), ())
     return json.dumps([traffic_key(pl), [repr(d) for d in decisions], sorted(int(b) for b in banned)], default=repr)
+
+
+# ---------------------------------------------------------------------------------------
+# recorded frames: one SUMO run for every later run of the same traffic
+# ---------------------------------------------------------------------------------------
+#: the arrays of a frame a recording keeps (``accel`` is not read by the runs)
+RECORDED_FIELDS = ("vehicle_id", "vclass", "direction", "lane", "y", "x", "speed")
+
+
+class RecordingTraffic:
+    """A source's frames, kept as they pass, for :func:`save_recording` once the run is done."""
+
+    def __init__(self, source):
+        self.source = source
+        self.frames: list[TrafficFrame] = []
+
+    @property
+    def session(self):
+        return self.source.session
+
+    @property
+    def busy_s(self) -> float:
+        return self.source.busy_s
+
+    @property
+    def stats(self):
+        return self.source.stats
+
+    def first(self) -> TrafficFrame:
+        frame = self.source.first()
+        self.frames.append(frame)
+        return frame
+
+    def next(self, k: int) -> TrafficFrame:
+        frame = self.source.next(k)
+        self.frames.append(frame)
+        return frame
+
+    def prefetch(self) -> None:
+        self.source.prefetch()
+
+    def close(self) -> None:
+        self.source.close()
+
+
+class _Ids:
+    """What :func:`build_run` reads of a session: how many vehicle ids the frames may show."""
+
+    def __init__(self, n_vehicle_ids: int):
+        self.n_vehicle_ids = int(n_vehicle_ids)
+
+
+class ReplayedTraffic:
+    """The frames of a recording (:func:`save_recording`), one per traffic step, and the
+    counts SUMO reported: a run fed from it gives the numbers it gives fed by SUMO."""
+
+    def __init__(self, path):
+        import time
+
+        from ..traffic.sumo import TrafficStats
+
+        t0 = time.perf_counter()
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            self._t = data["t"]
+            self._offsets = data["offsets"]
+            self._arrays = {name: data[name] for name in RECORDED_FIELDS}
+        self.session = _Ids(meta["n_vehicle_ids"])
+        self.stats = TrafficStats(**meta["stats"])
+        self.busy_s = time.perf_counter() - t0
+
+    def _frame(self, k: int) -> TrafficFrame:
+        a, b = self._offsets[k], self._offsets[k + 1]
+        return TrafficFrame(t=float(self._t[k]), **{name: v[a:b] for name, v in self._arrays.items()})
+
+    def first(self) -> TrafficFrame:
+        return self._frame(0)
+
+    def next(self, k: int) -> TrafficFrame:
+        return self._frame(k)
+
+    def prefetch(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def recorded_traffic(frames_dir, inputs: RealisationInputs, threaded: bool):
+    """The frames of a run with traffic when recordings are shared in ``frames_dir``: its
+    recording, replayed, or SUMO's session, recorded as it goes.
+
+    Returns
+    -------
+    frames : ReplayedTraffic or RecordingTraffic
+    save_to : Path or None
+        Where :func:`save_recording` is to write the frames once the runs are done (None
+        for a replay). A recording that does not read (damaged since) is said on stderr and
+        made anew.
+    """
+    import sys
+
+    path = recording_path(frames_dir, inputs)
+    if path.is_file():
+        try:
+            return ReplayedTraffic(path), None
+        except Exception as err:
+            print(f"bridgesim: the recorded traffic {path} does not read ({err}); SUMO runs it again", file=sys.stderr)
+    return RecordingTraffic(sumo_traffic(inputs, threaded)), path
+
+
+def recording_path(frames_dir, inputs: RealisationInputs):
+    """Where the frames of a run's traffic are recorded in ``frames_dir``: named by the
+    digest of its session's inputs (:func:`session_inputs`), the code's version and
+    sources, and SUMO's version, so that a recording is replayed only into runs of the
+    same traffic made by the same code."""
+    from importlib import metadata
+    from pathlib import Path
+
+    from ..cache import digest
+    from ..provenance import code_version
+    from ..results.tables import package_source_digest
+
+    key = digest(session_inputs(inputs), code_version(), package_source_digest(), metadata.version("libsumo"))
+    return Path(frames_dir) / f"frames-{key[:32]}.npz"
+
+
+def save_recording(path, recording: RecordingTraffic) -> bool:
+    """Write a finished run's frames and SUMO's counts (after the session closed) to
+    ``path``, atomically; False (nothing written) when the counts would not read back
+    equal."""
+    import dataclasses
+    from pathlib import Path
+
+    from ..traffic.sumo import TrafficStats
+
+    stats = dataclasses.asdict(recording.stats)
+    text = json.dumps({"n_vehicle_ids": recording.session.n_vehicle_ids, "stats": stats})
+    if TrafficStats(**json.loads(text)["stats"]) != recording.stats:
+        return False
+    frames = recording.frames
+    arrays = {name: np.concatenate([getattr(f, name) for f in frames]) for name in RECORDED_FIELDS}
+    offsets = np.concatenate([[0], np.cumsum([len(f) for f in frames])]).astype(np.int64)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, meta=np.array(text), t=np.array([f.t for f in frames]), offsets=offsets, **arrays)
+    os.replace(tmp, path)
+    return True
