@@ -338,6 +338,7 @@ def refuse_work(monkeypatch):
     from bridgesim.vehicles import vehicle_aero, wheel_loads
 
     monkeypatch.setattr(study, "run_realisation", _no_work)
+    monkeypatch.setattr(study, "run_realisations_together", _no_work)  # what a study's tasks call
     monkeypatch.setattr(distributed, "connect", _no_work)
     monkeypatch.setattr(traffic.TrafficSession, "start", _no_work)
     monkeypatch.setattr(traffic, "simulate_traffic", _no_work)

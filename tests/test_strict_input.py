@@ -47,6 +47,7 @@ def no_work(monkeypatch):
         raise _Reached(args[0] if args else None)
 
     monkeypatch.setattr(study, "run_realisation", reached)
+    monkeypatch.setattr(study, "run_realisations_together", reached)  # what a study's tasks call
     monkeypatch.setattr(traffic, "simulate_traffic", reached)
 
 

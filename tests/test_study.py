@@ -248,6 +248,15 @@ def test_vehicle_rows_can_be_switched_off(tmp_path):
 TINY = Path(__file__).resolve().parent / "data" / "tiny.toml"
 
 
+def _sumo_counts(out) -> list:
+    """What SUMO reported into a results folder beside the digests' columns: each run's
+    counts and its traffic events."""
+    runs = read_table(out, "runs").sort_values(["scenario", "realisation"])
+    columns = ["scenario", "collisions", "teleports", "emergency_brakings", "n_vehicles"]
+    events = read_table(out, "traffic_events")
+    return [runs[columns].to_dict("records"), events.drop(columns=["case"], errors="ignore").to_dict("records")]
+
+
 def _count_sessions(monkeypatch) -> list:
     """The names of the runs that start a SUMO session, in the order they start one."""
     from bridgesim.studies import realisation, traffic_sources
@@ -265,8 +274,9 @@ def _count_sessions(monkeypatch) -> list:
 
 def test_t_and_wt_of_a_realisation_share_one_sumo_session_with_the_same_numbers(tmp_path, monkeypatch):
     """One SUMO session feeds the T and WT runs of a realisation (the W run starts none);
-    every column of every table is bit-identical to runs with a session each, the runs come
-    back in the same order, and a resume finds both complete."""
+    every numeric column the reference digests cover, SUMO's counts and the traffic events
+    are bit-identical to runs with a session each, the runs come back in the same order,
+    and a resume finds both complete."""
     from reference_results import digests
 
     started = _count_sessions(monkeypatch)
@@ -279,6 +289,7 @@ def test_t_and_wt_of_a_realisation_share_one_sumo_session_with_the_same_numbers(
     assert [r.scenario for r in together] == [r.scenario for r in apart] == ["W", "T", "WT"]
     a, b = digests(tmp_path / "together"), digests(tmp_path / "apart")
     assert len(a) > 300 and a == b
+    assert _sumo_counts(tmp_path / "together") == _sumo_counts(tmp_path / "apart")
     assert [r.timing.get("traffic_shared_by") for r in together] == [None, 2, 2]
     assert together[1].fingerprint == apart[1].fingerprint and together[2].n_vehicles == apart[2].n_vehicles > 0
     again = run_study([sc], ["W", "T", "WT"], [0], tmp_path / "together", progress=False)
@@ -313,8 +324,8 @@ def test_only_runs_of_equal_traffic_share_a_session(monkeypatch):
 
 def test_a_pair_that_would_not_fit_in_memory_together_runs_apart(monkeypatch):
     """The T and WT of a realisation are held at once when they share SUMO: with less
-    memory available than their two estimates together (but enough for each), they run
-    one after the other instead."""
+    memory available (or a lower worker limit) than their two estimates together, but
+    enough for each, they run one after the other instead."""
     from bridgesim.studies import memory, realisation
 
     sc = load_scenario(TINY)
@@ -324,6 +335,10 @@ def test_a_pair_that_would_not_fit_in_memory_together_runs_apart(monkeypatch):
     assert realisation._traffic_groups(plans) == [[0], [1, 2]]
     monkeypatch.setattr(memory, "available_bytes", lambda: max(each) + 1.0)
     assert realisation._traffic_groups(plans) == [[0], [1], [2]]
+    # a Dask worker's own limit below the machine's memory counts too
+    monkeypatch.setattr(memory, "available_bytes", lambda: 1e15)
+    assert realisation._traffic_groups(plans, memory_limit=max(each) + 1.0) == [[0], [1], [2]]
+    assert realisation._traffic_groups(plans, memory_limit=None) == [[0], [1, 2]]
 
 
 def test_recorded_traffic_feeds_later_runs_of_the_same_traffic(tmp_path, monkeypatch, capsys):
@@ -348,6 +363,7 @@ def test_recorded_traffic_feeds_later_runs_of_the_same_traffic(tmp_path, monkeyp
     assert started == ["T", "WT"] and "traffic_replayed" not in by_sumo[0].timing
     a, b = digests(tmp_path / "replayed"), digests(tmp_path / "by_sumo")
     assert len(a) > 100 and a == b
+    assert _sumo_counts(tmp_path / "replayed") == _sumo_counts(tmp_path / "by_sumo")
     assert replayed[0].n_vehicles == by_sumo[0].n_vehicles > 0 and replayed[0].collisions == by_sumo[0].collisions
 
     (recording,) = frames.glob("frames-*.npz")
@@ -358,3 +374,25 @@ def test_recorded_traffic_feeds_later_runs_of_the_same_traffic(tmp_path, monkeyp
     monkeypatch.setattr(provenance, "code_version", lambda: "0.0.0")
     run_study([switched], ["WT"], [0], tmp_path / "other_code", progress=False, frames_dir=frames)
     assert started == ["T", "WT", "WT", "WT"] and len(list(frames.glob("frames-*.npz"))) == 2
+
+
+def test_a_wt_that_fails_beside_its_t_leaves_the_t_complete(tmp_path, monkeypatch):
+    """A run that fails in a T and WT pair takes no other with it: the pair is run again
+    apart, the T run is committed, the WT run leaves nothing and its error is raised."""
+    from bridgesim.solver import coupling
+
+    original = coupling.CoupledRun.advance
+
+    def failing_with_wind(self):
+        if self.wind is not None:
+            raise coupling.DivergenceError("injected failure")
+        return original(self)
+
+    monkeypatch.setattr(coupling.CoupledRun, "advance", failing_with_wind)
+    started = _count_sessions(monkeypatch)
+    sc = load_scenario(TINY, overrides={"duration_s": 0.5})
+    with pytest.raises(coupling.DivergenceError, match="injected"):
+        run_study([sc], ["T", "WT"], [0], tmp_path, progress=False)
+    assert started == ["T", "T", "WT"]  # the pair, then each apart
+    assert run_complete(tmp_path, 3, "T", 0) and not run_complete(tmp_path, 3, "WT", 0)
+    assert not list(tmp_path.rglob("*scenario=WT*/*.parquet")) and not list(tmp_path.rglob("*.tmp"))

@@ -168,7 +168,7 @@ TABLES = {
         "dt_traffic_s": Column("float64", "s", "traffic step"),
         "n_modes": Column("int64", "1", "modes of the bridge model"),
         "n_vehicles": Column("int64", "1", "vehicles on the deck in the window"),
-        "wall_s": Column("float64", "s", "wall time of the run"),
+        "wall_s": Column("float64", "s", "wall time of the run (of the T and WT pair when they shared SUMO)"),
         "collisions": Column("int64", "1", "SUMO collisions in the window"),
         "teleports": Column("int64", "1", "SUMO teleports in the window"),
         "emergency_brakings": Column("int64", "1", "SUMO emergency brakings, warm-up included"),
@@ -180,7 +180,12 @@ TABLES = {
             "string", "1", "whose damping the modes had: 'model' (their own zeta) or 'scenario' (bridge.damping_ratio)"
         ),
         "scenario_json": Column("string", "1", "the resolved scenario"),
-        "timing_json": Column("string", "s", "seconds per part of the run"),
+        "timing_json": Column(
+            "string",
+            "s",
+            "seconds per part of the run; traffic_shared_by: the runs SUMO's session fed, "
+            "traffic_replayed: 1 for recorded frames",
+        ),
         "fingerprint": Column("string", "1", "digest of what determines the result: scenario, bridge model, code"),
         "fingerprint_json": Column("string", "1", "the fingerprint's parts: scenario and model digests, code version"),
         "files_json": Column(

@@ -1,14 +1,15 @@
-"""A study's runs on a Dask cluster: one task per realisation, written by the worker itself.
+"""A study's runs on a Dask cluster: one task per run (or per T and WT pair of a
+realisation, on one SUMO session), written by the worker itself.
 
 :func:`bridgesim.studies.study.run_study` hands its tasks here when given a ``scheduler`` (an
-address, ``"local"`` or a ``distributed.Client``). Each task runs one realisation of one
-scenario on a worker (:func:`run_task`): the run is written into a staging folder of its
-own and published into the results location when complete, ``runs`` last
-(:mod:`bridgesim.results.storage`), and only the run's small result record goes back to the
+address, ``"local"`` or a ``distributed.Client``). Each task runs its runs of one realisation
+of one scenario on a worker (:func:`run_task`): they are written into a staging folder of
+its own and each published into the results location when all are complete, ``runs`` last
+(:mod:`bridgesim.results.storage`), and only the runs' small result records go back to the
 client. What that gives:
 
 - **the same numbers as a local run**: a task calls the same
-  :func:`bridgesim.studies.realisation.run_realisation` with the same inputs; BLAS runs on one
+  :func:`bridgesim.studies.realisation.run_realisations_together` with the same inputs; BLAS runs on one
   thread in it, as in a local run (and the Dask nanny starts workers with
   ``OMP_NUM_THREADS=1``, ``OPENBLAS_NUM_THREADS=1`` and ``MKL_NUM_THREADS=1``);
 - **a worker lost mid-task is harmless**: the scheduler retries the task elsewhere
@@ -217,7 +218,11 @@ def run_task(
         try:
             members = [(sc, name, realisation) for name in names]
             results = run_realisations_together(
-                members, staging, concurrent_runs=concurrent_runs, frames_dir=frames_dir
+                members,
+                staging,
+                concurrent_runs=concurrent_runs,
+                frames_dir=frames_dir,
+                memory_limit=_worker_memory_limit(),  # a pair held at once must fit in it
             )
             if _stopped(stop_event):
                 return None
@@ -229,6 +234,18 @@ def run_task(
         result.model = None  # stored with the results; not worth sending back
         result.history = None
     return results
+
+
+def _worker_memory_limit() -> float | None:
+    """The memory limit [B] of the Dask worker running the task (its nanny's
+    ``--memory-limit``), or None when it has none or this is not a worker."""
+    try:
+        from distributed import get_worker
+
+        limit = get_worker().memory_manager.memory_limit
+    except Exception:
+        return None
+    return float(limit) if limit else None
 
 
 def _stopped(stop_event: str) -> bool:

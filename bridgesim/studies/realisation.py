@@ -595,6 +595,7 @@ def run_realisations_together(
     progress: bool = False,
     concurrent_runs: int = 1,
     frames_dir=None,
+    memory_limit: float | None = None,
 ) -> list[RealisationResult]:
     """Runs of one traffic fed from one SUMO session, in lockstep (steps 1-4 for each).
 
@@ -618,6 +619,9 @@ def run_realisations_together(
         SUMO; one whose traffic was not is recorded there when its runs are done
         (:func:`bridgesim.studies.traffic_sources.recording_path`). How the attribution's
         steps share one SUMO run per realisation.
+    memory_limit : float, optional
+        Bytes the process may use when that is less than the machine has available (a
+        Dask worker's limit): runs held at once must fit in it together.
 
     Returns
     -------
@@ -628,8 +632,10 @@ def run_realisations_together(
 
     Notes
     -----
-    A failure aborts every run of its group not yet committed: each run is complete or
-    absent, as for one run.
+    A run that fails in a group takes no other with it: the group's runs are then run
+    again one after another, each on its own session, so those that do not fail are
+    committed, and the first failure is raised. Each run is complete or absent, as for one
+    run.
     """
     from threadpoolctl import threadpool_limits
 
@@ -637,20 +643,39 @@ def run_realisations_together(
         wall0 = time.perf_counter()
         plans = [plan(sc, name, r) for sc, name, r in runs]
         results = [None] * len(runs)
-        for group in _traffic_groups(plans):
+        for group in _traffic_groups(plans, memory_limit):
             members = [plans[i] for i in group]
             threaded = traffic_thread_wanted(members[0].scenario.solver.traffic_thread, concurrent_runs)
-            done = _run_group(members, out_dir, [], progress, threaded, wall0, frames_dir)
+            try:
+                done = _run_group(members, out_dir, [], progress, threaded, wall0, frames_dir)
+            except Exception:
+                if len(members) == 1:
+                    raise
+                done = _run_apart(members, out_dir, progress, threaded, frames_dir)
             for i, result in zip(group, done):
                 results[i] = result
             wall0 = time.perf_counter()
         return results
 
 
-def _traffic_groups(plans) -> list[list[int]]:
+def _run_apart(plans, out_dir, progress, threaded, frames_dir) -> list[RealisationResult]:
+    """The runs of a group that failed, one after another on sessions of their own: the
+    ones that do not fail alone are committed; then the first failure is raised."""
+    done, failure = [], None
+    for pl in plans:
+        try:
+            done += _run_group([pl], out_dir, [], progress, threaded, time.perf_counter(), frames_dir)
+        except Exception as err:
+            failure = failure or err
+    if failure is not None:
+        raise failure
+    return done  # the group's failure did not come back run by run (a transient fault)
+
+
+def _traffic_groups(plans, memory_limit: float | None = None) -> list[list[int]]:
     """Indices of ``plans`` grouped by the traffic SUMO would make for them (first seen
     first); a run without traffic is a group of its own, and so is each run of a group
-    whose runs together would not fit in the memory available
+    whose runs together would not fit in the memory available or in ``memory_limit`` [B]
     (:func:`bridgesim.studies.memory.estimate`, as each run alone is checked)."""
     from .memory import available_bytes, estimate
     from .traffic_sources import traffic_key
@@ -660,6 +685,8 @@ def _traffic_groups(plans) -> list[list[int]]:
         key = traffic_key(pl) if pl.has_traffic else ("no traffic", i)
         groups.setdefault(key, []).append(i)
     budget = available_bytes()
+    if memory_limit:
+        budget = memory_limit if budget is None else min(budget, memory_limit)
     found = []
     for group in groups.values():
         # the runs of a group are held at once: a group that would not fit runs apart
@@ -697,7 +724,7 @@ def _run_group(plans, out_dir, extra, progress, threaded, wall0: float, frames_d
             if len({session_inputs(one) for one in inputs}) != 1:
                 raise RuntimeError("runs grouped on one traffic session would make different sessions")
         n_ids = _open_traffic(source, inputs, threaded, frames_dir)
-        threaded = threaded and isinstance(source.frames, SumoTraffic)  # a replay has no thread
+        threaded = threaded and not _replayed(source)  # a replay has no thread
         runs = [build_run(one, n_ids) for one in inputs]
         timings = [Timing(wall0, one.timing) for one in inputs]
         histories, recorders = _recorders(inputs, runs, timings, opened, out_dir, extra, progress)
@@ -721,6 +748,12 @@ def _run_group(plans, out_dir, extra, progress, threaded, wall0: float, frames_d
         if source.frames is not None:
             source.frames.close()
         raise
+
+
+def _replayed(source) -> bool:
+    from .traffic_sources import ReplayedTraffic
+
+    return isinstance(source.frames, ReplayedTraffic)
 
 
 def _recorders(inputs, runs, timings, opened, out_dir, extra, progress):
@@ -792,6 +825,7 @@ def _close_traffic(source: _Source, timings):
     frames = source.frames
     stats = frames.stats
     frames.close()
+    source.frames = None  # closed: an abort from here on does not close it again
     if source.recording is not None:  # after the close: SUMO's last counts come with it
         save_recording(source.recording, frames)
     for timing in timings:
@@ -800,7 +834,6 @@ def _close_traffic(source: _Source, timings):
             timing.seconds["traffic_shared_by"] = len(timings)
         if isinstance(frames, ReplayedTraffic):
             timing.seconds["traffic_replayed"] = 1.0
-    source.frames = None
     return stats
 
 

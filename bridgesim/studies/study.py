@@ -526,8 +526,8 @@ def _write_error(err: BaseException, out_dir, task) -> ResultsWriteError | None:
         return None
     what = err.strerror or text
     return ResultsWriteError(
-        f"run {_label(task)}: writing into {out_dir} failed ({what}); that run left nothing "
-        "and complete runs stay. Free space or make the folder writable (or give another --out), then run the "
+        f"run {_label(task)}: writing into {out_dir} failed ({what}); no incomplete run is "
+        "left and complete runs stay. Free space or make the folder writable (or give another --out), then run the "
         "same command again: it resumes"
     )
 
@@ -711,7 +711,8 @@ def run_study(
                     stale.append((sc, name, r, _run_differences(check.recorded, fingerprints[i], sc)))
                 elif check.damaged:
                     elsewhere.append(check)
-        frames = None if frames_dir is None else str(frames_dir)
+        # absolute, as ``out``: workers elsewhere resolve a relative path against their own folder
+        frames = None if frames_dir is None else str(Path(frames_dir).absolute())
         tasks, positions = _tasks(to_run, str(out), workers, share_traffic, frames)
         if stale:
             sc, name, r, diffs = stale[0]
@@ -804,8 +805,8 @@ def _lost_error(err: BaseException, task) -> ResultsWriteError | None:
     if type(err).__name__ != "KilledWorker":
         return None
     return ResultsWriteError(
-        f"run {_label(task)}: the Dask workers running it died repeatedly ({err}); that run "
-        "left nothing and complete runs stay. Look at the workers' logs (memory limit?), then run the same "
+        f"run {_label(task)}: the Dask workers running it died repeatedly ({err}); no incomplete "
+        "run is left and complete runs stay. Look at the workers' logs (memory limit?), then run the same "
         "command again: it resumes"
     )
 
@@ -817,7 +818,7 @@ def _run_tasks(tasks, out, workers: int, progress: bool) -> list:
             _progress.compile_notice()  # before the run's set-up compiles its first kernels
         for t in tasks:
             try:
-                results.append(run_task_runs(t, progress))
+                results.append(run_task_runs((*t[:4], 1, *t[5:]), progress))  # the only runs on the machine
             except OSError as err:
                 mapped = _write_error(err, out, t)
                 if mapped is None:

@@ -264,7 +264,7 @@ def recorded_traffic(frames_dir, inputs: RealisationInputs, threaded: bool):
 def recording_path(frames_dir, inputs: RealisationInputs):
     """Where the frames of a run's traffic are recorded in ``frames_dir``: named by the
     digest of its session's inputs (:func:`session_inputs`), the code's version and
-    sources, and SUMO's version, so that a recording is replayed only into runs of the
+    sources, the SUMO network's sources and SUMO's version, so that a recording is replayed only into runs of the
     same traffic made by the same code."""
     from importlib import metadata
     from pathlib import Path
@@ -272,16 +272,25 @@ def recording_path(frames_dir, inputs: RealisationInputs):
     from ..cache import digest
     from ..provenance import code_version
     from ..results.tables import package_source_digest
+    from ..traffic.sumo import network_sources_digest
 
-    key = digest(session_inputs(inputs), code_version(), package_source_digest(), metadata.version("libsumo"))
+    key = digest(
+        session_inputs(inputs),
+        code_version(),
+        package_source_digest(),
+        network_sources_digest(),
+        metadata.version("libsumo"),
+    )
     return Path(frames_dir) / f"frames-{key[:32]}.npz"
 
 
 def save_recording(path, recording: RecordingTraffic) -> bool:
     """Write a finished run's frames and SUMO's counts (after the session closed) to
     ``path``, atomically; False (nothing written) when the counts would not read back
-    equal."""
+    equal or the file cannot be written (said on stderr: a recording only saves SUMO's
+    time, so the runs it came from stand)."""
     import dataclasses
+    import sys
     from pathlib import Path
 
     from ..traffic.sumo import TrafficStats
@@ -296,7 +305,12 @@ def save_recording(path, recording: RecordingTraffic) -> bool:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, meta=np.array(text), t=np.array([f.t for f in frames]), offsets=offsets, **arrays)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, meta=np.array(text), t=np.array([f.t for f in frames]), offsets=offsets, **arrays)
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        print(f"bridgesim: the traffic could not be recorded in {path} ({err}); later runs step SUMO", file=sys.stderr)
+        return False
     return True

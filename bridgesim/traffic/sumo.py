@@ -113,6 +113,13 @@ def _sources_digest(source_dir: Path, options=NETCONVERT_OPTIONS) -> str:
     )
 
 
+def network_sources_digest() -> str:
+    """Digest of what the default network is built from: its sources in ``sumo_net/``,
+    sumolib's version and netconvert's options (what a recording of its traffic depends on
+    beside the code)."""
+    return _sources_digest(SUMO_NET_DIR)
+
+
 @dataclass(frozen=True)
 class RoadLayout:
     """The network's edges: the default one, or with the bridge edges split for closures.
