@@ -158,3 +158,31 @@ def test_the_queue_behind_a_blocked_lane_grows_at_the_kinematic_wave_speed_and_d
     peak = max(n for t_, n in slow_on_deck.items() if t_ <= stopped + 300.0)
     assert peak > 100 and slow_on_deck[600.0] <= 0.1 * peak, (peak, slow_on_deck[600.0])
     assert head[400.0] < 1347.0 - 250.0 and head[600.0] < 200.0  # measured: 1046 m and 71 m (-4.7 m/s)
+
+
+def test_a_replayed_recording_carries_the_incident_and_its_events(tmp_path):
+    """The attribution's recorded traffic (run_study's ``frames_dir``) keeps SUMO's events: a
+    T run with the incident replayed from its recording writes the same traffic_events
+    rows, counts and numbers as the run that stepped SUMO."""
+    import json
+    import sys
+
+    from bridgesim.results.tables import read_table
+    from bridgesim.studies.study import run_study
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from reference_results import digests
+
+    sc = _scenario([INCIDENT])
+    frames = tmp_path / "frames"
+    by_sumo = run_study([sc], ["T"], [0], tmp_path / "by_sumo", progress=False, frames_dir=frames)
+    replayed = run_study([sc], ["T"], [0], tmp_path / "replayed", progress=False, frames_dir=frames)
+    assert "traffic_replayed" not in by_sumo[0].timing and replayed[0].timing["traffic_replayed"] == 1.0
+
+    def events(out):  # a DataFrame: NaN readings (no anemometer) compare equal there
+        return read_table(out, "traffic_events").sort_values("t", kind="stable").reset_index(drop=True)
+
+    assert list(events(tmp_path / "replayed")["event"]) == ["incident_requested", "incident_stopped"]
+    assert events(tmp_path / "replayed").equals(events(tmp_path / "by_sumo"))
+    assert json.dumps(replayed[0].traffic_events) == json.dumps(by_sumo[0].traffic_events)
+    assert digests(tmp_path / "replayed") == digests(tmp_path / "by_sumo")

@@ -253,8 +253,9 @@ def _sumo_counts(out) -> list:
     counts and its traffic events."""
     runs = read_table(out, "runs").sort_values(["scenario", "realisation"])
     columns = ["scenario", "collisions", "teleports", "emergency_brakings", "n_vehicles"]
-    events = read_table(out, "traffic_events")
-    return [runs[columns].to_dict("records"), events.drop(columns=["case"], errors="ignore").to_dict("records")]
+    events = read_table(out, "traffic_events").sort_values(["scenario", "t"], kind="stable")
+    # as JSON text: an event's NaN readings (no anemometer) compare equal there
+    return [runs[columns].to_json(orient="records"), events.to_json(orient="records")]
 
 
 def _count_sessions(monkeypatch) -> list:
