@@ -113,14 +113,16 @@ def parse_realisations(text: str | None, default_count: int, flag: str = "--real
 
 
 # ---------------------------------------------------------------------------------------
-def run_task_runs(task, progress: bool):
+def run_task_runs(task, progress: bool, concurrent_runs: int | None = None):
     """The runs of one task, a list of results: one run, or the runs that one SUMO session
-    feeds (:func:`bridgesim.studies.realisation.run_realisations_together`)."""
+    feeds (:func:`bridgesim.studies.realisation.run_realisations_together`).
+    ``concurrent_runs``: the runs sharing the machine (default: the task's workers)."""
     scenario_json, names, realisation, out_dir, workers, frames_dir = task
     sc = Scenario.model_validate_json(scenario_json)
     members = [(sc, name, realisation) for name in names]
+    concurrent = workers if concurrent_runs is None else concurrent_runs
     return run_realisations_together(
-        members, out_dir, progress=progress, concurrent_runs=workers, frames_dir=frames_dir
+        members, out_dir, progress=progress, concurrent_runs=concurrent, frames_dir=frames_dir
     )
 
 
@@ -765,17 +767,15 @@ def _tasks(to_run, out: str, workers: int, share_traffic: bool, frames_dir=None)
     """The study's tasks: (scenario JSON, names, realisation, out, workers, frames_dir), the T and WT
     runs of one scenario and realisation in one task (``share_traffic``), every other run
     in a task of its own; and the positions in ``to_run`` of each task's runs."""
-    tasks, positions, grouped = [], [], {}
+    grouped: dict = {}  # key -> (scenario JSON, realisation, [(position, name), ...]), first seen first
     for pos, (scenario_json, name, r) in enumerate(to_run):
         key = (scenario_json, r) if share_traffic and name in ("T", "WT") else pos
-        if key in grouped:
-            i = grouped[key]
-            tasks[i] = (*tasks[i][:1], (*tasks[i][1], name), *tasks[i][2:])
-            positions[i].append(pos)
-            continue
-        grouped[key] = len(tasks)
-        tasks.append((scenario_json, (name,), r, out, workers, frames_dir))
-        positions.append([pos])
+        grouped.setdefault(key, (scenario_json, r, []))[2].append((pos, name))
+    tasks = [
+        (scenario_json, tuple(name for _, name in runs), r, out, workers, frames_dir)
+        for scenario_json, r, runs in grouped.values()
+    ]
+    positions = [[pos for pos, _ in runs] for _, _, runs in grouped.values()]
     return tasks, positions
 
 
@@ -818,7 +818,7 @@ def _run_tasks(tasks, out, workers: int, progress: bool) -> list:
             _progress.compile_notice()  # before the run's set-up compiles its first kernels
         for t in tasks:
             try:
-                results.append(run_task_runs((*t[:4], 1, *t[5:]), progress))  # the only runs on the machine
+                results.append(run_task_runs(t, progress, concurrent_runs=1))  # the only runs on the machine
             except OSError as err:
                 mapped = _write_error(err, out, t)
                 if mapped is None:

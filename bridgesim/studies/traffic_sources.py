@@ -310,7 +310,8 @@ def save_recording(path, recording: RecordingTraffic) -> bool:
             np.savez(fh, meta=np.array(text), t=np.array([f.t for f in frames]), offsets=offsets, **arrays)
         os.replace(tmp, path)
     except OSError as err:
-        tmp.unlink(missing_ok=True)
         print(f"bridgesim: the traffic could not be recorded in {path} ({err}); later runs step SUMO", file=sys.stderr)
         return False
+    finally:  # written or not (a stop mid-write included), no temporary file stays
+        tmp.unlink(missing_ok=True)
     return True
