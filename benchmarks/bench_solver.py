@@ -132,6 +132,11 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
         variants["WT+deck"] = ("WT", sc.model_copy(update={"mechanisms": deck}))
         every = sc.mechanisms.model_copy(update=every_mechanism())
         variants["WT+all"] = ("WT", sc.model_copy(update={"mechanisms": every}))
+    if "deck_aero_step" in type(sc.solver).model_fields:  # the multi-rate step beside the substep one
+        for variant, (name, scenario) in list(variants.items()):
+            if "W" in variant:
+                solver = scenario.solver.model_copy(update={"deck_aero_step": "multirate"})
+                variants[f"{variant}/mr"] = (name, scenario.model_copy(update={"solver": solver}))
     out = {}
     for name, scenario in variants.values():
         run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms}))
@@ -266,6 +271,12 @@ def main() -> None:
     if "WT+all" in last:
         ratio = last["WT+all"]["us_per_step"] / last["WT"]["us_per_step"]
         print(f"every new mechanism on costs {ratio:.3f}x the WT step")
+    multirate = [v for v in last if v.endswith("/mr")]
+    if multirate:
+        print(
+            "the multi-rate deck step (solver.deck_aero_step = multirate) against the substep one: "
+            + ", ".join(f"{v[:-3]} {last[v[:-3]]['us_per_step'] / last[v]['us_per_step']:.2f}x" for v in multirate)
+        )
     for code, res in results.items():
         if code != "this tree":
             shared = [v for v in res if v in last]

@@ -630,6 +630,10 @@ class SolverConfig(_Section):
     #: SUMO in a thread of its own, one step ahead of the solver (same results): "auto" uses
     #: it when there are two cores per concurrent run (bridgesim.studies.study.traffic_thread_wanted)
     traffic_thread: Literal["auto", "on", "off"] = "auto"
+    #: how the deck's aerodynamic forces are stepped: "substep" (the non-linear forces at
+    #: every substep and pass) or "multirate" (the still deck's forces at the wind's samples
+    #: and the motion's part linearised at every pass; bridgesim.parameters.DECK_AERO_STEP)
+    deck_aero_step: Literal["substep", "multirate"] = P.DECK_AERO_STEP
 
 
 class OutputConfig(_Section):

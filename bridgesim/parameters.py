@@ -834,6 +834,15 @@ MIN_STEPS_PER_PERIOD = 8.0
 COUPLING_TOLERANCE = 1e-10
 #: Largest number of fixed-point iterations in one step before the run stops. [A]
 COUPLING_MAX_ITERATIONS = 50
+#: How the deck's aerodynamic forces are stepped [A, numerics]: "substep" evaluates the
+#: non-linear quasi-steady forces at every structural substep and fixed-point pass, with the
+#: turbulence interpolated between its samples; "multirate" evaluates the still deck's
+#: forces (turbulence on the deck held at its mean-wind twist) at the wind's own samples,
+#: interpolates their modal loads between them, and adds the deck motion's part through the
+#: aeroelastic stiffness and damping linearised about that mean state at every pass
+#: (bridgesim.solver.kernel, docs/architecture.md "Numerical scheme"). What "multirate"
+#: drops is second order: turbulence times deck motion.
+DECK_AERO_STEP = "substep"
 #: Structural run-up before t = 0 (not written) [s]. [A] several decay times of the
 #: aerodynamically damped vertical modes (1 / (zeta omega) ~ 25 s at 20 m/s).
 RUN_UP_S = 60.0

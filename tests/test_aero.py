@@ -246,3 +246,68 @@ def test_inflow_state_gives_the_forces_of_quasi_steady_forces_bit_for_bit():
             for g, e in zip(got, want):
                 assert np.array_equal(g, e)
         alpha += rng.normal(0.0, 0.002, n)
+
+
+def test_motion_jacobian_is_the_derivative_of_the_non_linear_forces():
+    """:func:`motion_jacobian` against central differences of :func:`quasi_steady_forces`
+    itself, in a turbulent flow (inflow angles up to ~0.3 rad), with three different
+    reference points and a curved random table. The difference's truncation error is
+    O(step^2 C''') and its rounding 1e-16 F / step: with a step of 1e-6 in each motion both
+    are below 1e-7 of the largest derivative, so that is the tolerance. Points whose angle
+    lies within the step of a table node (a kink: the one-sided slopes differ) are left
+    out; points beyond the table (held: slope zero) are kept."""
+    rng = np.random.default_rng(11)
+    n = 300
+    U = 21.7
+    u, w = rng.normal(0.0, 3.0, n), rng.normal(0.0, 3.0, n)
+    alpha = rng.normal(0.0, 0.08, n)  # some beyond the table's +-10 degrees
+    grid = np.deg2rad(np.linspace(-10.0, 10.0, 41))
+    cd, cl, cm = (rng.normal(0.0, 1.0, grid.size) for _ in range(3))
+    rho, B, alpha_s = 1.22, 31.0, np.deg2rad(0.5)
+    m = (0.05, -0.1, 0.2)
+    J = np.zeros((n, 3, 4))
+    A.motion_jacobian(U, u, w, alpha, rho, B, *m, alpha_s, grid, cd, cl, cm, J)
+
+    def forces(**motion):
+        args = {k: np.zeros(n) for k in ("h_dot", "p_dot", "alpha_dot")}
+        args.update(motion)
+        a = args.pop("alpha", alpha)
+        out = [np.empty(n) for _ in range(3)]
+        A.quasi_steady_forces(
+            U, u, w, args["h_dot"], args["p_dot"], a, args["alpha_dot"], rho, B, *m, alpha_s, grid, cd, cl, cm, *out
+        )
+        return np.stack(out, axis=1)
+
+    step = 1e-6
+    numeric = np.zeros_like(J)
+    for col, key in ((A.J_ALPHA, "alpha"), (A.J_P_DOT, "p_dot"), (A.J_H_DOT, "h_dot"), (A.J_ALPHA_DOT, "alpha_dot")):
+        base = alpha if key == "alpha" else np.zeros(n)
+        numeric[:, :, col] = (forces(**{key: base + step}) - forces(**{key: base - step})) / (2 * step)
+    # points away from the table's nodes (the perturbed angles move by at most step)
+    vy = U + u
+    angle = alpha_s + alpha + np.arctan2(w, vy)
+    keep = np.min(np.abs(angle[:, None] - grid[None, :]), axis=1) >= 10 * step
+    assert keep.sum() > 0.8 * n and np.any(np.abs(angle) > grid[-1])
+    scale = np.abs(numeric[keep]).max(axis=0, keepdims=True)
+    assert np.all(np.abs(J[keep] - numeric[keep]) <= 1e-7 * scale + 1e-12), np.abs(J[keep] - numeric[keep]).max()
+
+
+def test_motion_jacobian_in_the_mean_wind_is_the_linearised_sections():
+    """Without turbulence the derivatives are the linearised forces' damping and stiffness
+    (bridgesim.bridge.buffeting.section_matrices, derived separately from
+    :func:`linearised_forces`' expansion), at each point's own twist: equal to round-off."""
+    from bridgesim.bridge.buffeting import section_matrices
+
+    deck = A.DeckAerodynamics()
+    pr, t = deck.params, deck.table
+    m = (0.05, -0.1, 0.2)
+    alpha = np.linspace(-0.05, 0.05, 11)
+    J = np.zeros((alpha.size, 3, 4))
+    zero = np.zeros(alpha.size)
+    A.motion_jacobian(U, zero, zero, alpha, pr.air_density, pr.width_m, *m, 0.0, t.alpha_rad, t.C_D, t.C_L, t.C_M, J)
+    c0 = np.stack(t.at(alpha), axis=-1)
+    c1 = np.stack(t.slopes(alpha), axis=-1)
+    _, _, damp, stiff = section_matrices(U, pr.air_density, pr.width_m, m, c0, c1)
+    np.testing.assert_allclose(J[:, :, A.J_ALPHA], stiff[:, :, 2], rtol=1e-9, atol=1e-9 * np.abs(stiff).max())
+    for col, k in ((A.J_P_DOT, 0), (A.J_H_DOT, 1), (A.J_ALPHA_DOT, 2)):
+        np.testing.assert_allclose(J[:, :, col], damp[:, :, k], rtol=1e-9, atol=1e-9 * np.abs(damp).max())

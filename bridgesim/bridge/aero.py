@@ -418,6 +418,88 @@ def linearised_forces(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_L,
         out_M[k] = q * B * B * (c0[2] * (1.0 + du) + c1[2] * (alpha[k] + phi_m))
 
 
+#: column of each motion in :func:`motion_jacobian`'s output: twist, lateral rate, vertical
+#: rate, twist rate
+J_ALPHA, J_P_DOT, J_H_DOT, J_ALPHA_DOT = 0, 1, 2, 3
+
+
+@numba.njit(cache=True, inline="always")
+def _value_and_slope(lo, t, held, grid, values):
+    """A table's value and slope in the bracket (lo, t) of :func:`_bracket`: its segment's
+    slope, zero where the table is held beyond its ends."""
+    if held:
+        return _at(lo, t, values), 0.0
+    return _at(lo, t, values), (values[lo + 1] - values[lo]) / (grid[lo + 1] - grid[lo])
+
+
+@numba.njit(cache=True)
+def motion_jacobian(U, u, w, alpha, rho, B, m_D, m_L, m_M, alpha_s, grid, cd, cl, cm, out):
+    """The derivatives of the non-linear quasi-steady forces with respect to the deck's
+    motion, at a still deck twisted by ``alpha`` in the flow U + u, w (in place).
+
+    With r_i = |V_i|, V_y = U + u - p_dot and V_z,i = w - h_dot + m_i B alpha_dot the module
+    docstring's forces are, per unit length,
+    D = 1/2 rho B (r_D V_y C_D(a_D) - r_L V_z,L C_L(a_L)),
+    L = 1/2 rho B (r_L V_y C_L(a_L) + r_D V_z,D C_D(a_D)),
+    M = 1/2 rho B^2 r_M^2 C_M(a_M),  a_i = alpha_s + alpha + atan2(V_z,i, V_y),
+    and with d(phi)/dV_y = -V_z / r^2, d(phi)/dV_z = V_y / r^2 the derivatives follow by
+    the chain rule (C' is the table segment's slope, zero where the table is held). At
+    u = w = 0 they are the linearised forces' (bridgesim.bridge.buffeting.section_matrices).
+
+    Parameters
+    ----------
+    U, u, w, alpha, rho, B, m_D, m_L, m_M, alpha_s, grid, cd, cl, cm
+        As :func:`quasi_steady_forces` (the deck still: no rates).
+    out : ndarray (points, 3, 4)
+        Output: rows D [N/m], L [N/m], M [N m/m]; columns per unit twist [rad], lateral
+        rate, vertical rate [m/s] and twist rate [rad/s] (:data:`J_ALPHA` ...).
+    """
+    half = 0.5 * rho * B
+    for k in range(u.size):
+        vy = U + u[k]
+        a0 = alpha_s + alpha[k]
+        # the still deck: one relative flow for all three reference points (V_z = w);
+        # r V_y C and r V_z C of each table with their V_y, V_z and alpha derivatives
+        vz = w[k]
+        r2 = vy * vy + vz * vz
+        r = np.sqrt(r2)
+        a = a0 + np.arctan2(vz, vy)
+        lo, t = _bracket(a, grid)  # one search serves the three tables
+        held = a <= grid[0] or a >= grid[grid.size - 1]
+        c, c1 = _value_and_slope(lo, t, held, grid, cd)
+        gD_y = (vy * vy / r + r) * c - vy * vz / r * c1  # d(r V_y C_D)/dV_y
+        gD_z = vy * vz / r * c + vy * vy / r * c1  # d(r V_y C_D)/dV_z
+        gD_a = r * vy * c1
+        hD_y = vy * vz / r * c - vz * vz / r * c1  # d(r V_z C_D)/dV_y
+        hD_z = (vz * vz / r + r) * c + vy * vz / r * c1
+        hD_a = r * vz * c1
+        c, c1 = _value_and_slope(lo, t, held, grid, cl)
+        gL_y = (vy * vy / r + r) * c - vy * vz / r * c1
+        gL_z = vy * vz / r * c + vy * vy / r * c1
+        gL_a = r * vy * c1
+        hL_y = vy * vz / r * c - vz * vz / r * c1
+        hL_z = (vz * vz / r + r) * c + vy * vz / r * c1
+        hL_a = r * vz * c1
+        c, c1 = _value_and_slope(lo, t, held, grid, cm)
+        kM_y = 2.0 * vy * c - vz * c1  # d(r^2 C_M)/dV_y
+        kM_z = 2.0 * vz * c + vy * c1
+        kM_a = r2 * c1
+        # V_y = U + u - p_dot; V_z,i = w - h_dot + m_i B alpha_dot
+        o = out[k]
+        o[0, J_ALPHA] = half * (gD_a - hL_a)
+        o[0, J_P_DOT] = -half * (gD_y - hL_y)
+        o[0, J_H_DOT] = -half * (gD_z - hL_z)
+        o[0, J_ALPHA_DOT] = half * B * (m_D * gD_z - m_L * hL_z)
+        o[1, J_ALPHA] = half * (gL_a + hD_a)
+        o[1, J_P_DOT] = -half * (gL_y + hD_y)
+        o[1, J_H_DOT] = -half * (gL_z + hD_z)
+        o[1, J_ALPHA_DOT] = half * B * (m_L * gL_z + m_D * hD_z)
+        o[2, J_ALPHA] = half * B * kM_a
+        o[2, J_P_DOT] = -half * B * kM_y
+        o[2, J_H_DOT] = -half * B * kM_z
+        o[2, J_ALPHA_DOT] = half * B * B * m_M * kM_z
+
+
 class DeckAerodynamics:
     """Forces at a fixed set of wind points for given turbulence and deck motion.
 

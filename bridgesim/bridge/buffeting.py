@@ -41,10 +41,13 @@ __all__ = [
     "BuffetingError",
     "BuffetingResult",
     "aerodynamic_matrices",
+    "aeroelastic_matrices",
+    "section_jacobian",
     "buffeting_response",
     "frequency_grid",
     "grid_convergence",
     "modal_covariance",
+    "section_matrices",
     "stationary_state",
 ]
 
@@ -91,26 +94,126 @@ def _local_matrices(U: float, aero):
     M = q B^2 [C_M (1 + 2 (u - p')/U) + C_M' (alpha + phi_M)].
     """
     pr = aero.params
-    rho, B = pr.air_density, pr.width_m
-    m_d, m_l, m_m = pr.reference_offsets
-    (cd, cl, cm), (dcd, dcl, dcm) = aero.c0, aero.c1
+    return section_matrices(U, pr.air_density, pr.width_m, pr.reference_offsets, aero.c0, aero.c1)
+
+
+def section_matrices(U: float, rho: float, B: float, offsets, c0, c1):
+    """The linearised section's mean force, buffeting, damping and stiffness per unit length
+    about its own angle (:func:`_local_matrices`), for coefficients given point by point.
+
+    Parameters
+    ----------
+    U : float
+        Mean wind speed [m/s].
+    rho, B : float
+        Air density [kg/m^3] and deck width [m].
+    offsets : tuple of float
+        Reference points of drag, lift and moment downstream of the shear centre [deck widths].
+    c0, c1 : array_like (..., 3)
+        (C_D, C_L, C_M) [-] and their slopes [1/rad] at each point's angle.
+
+    Returns
+    -------
+    (f0, buff, damp, stiff) : ndarrays (..., 3), (..., 3, 2), (..., 3, 3), (..., 3, 3)
+        Rows (D, L, M); buffeting columns (u, w), damping and stiffness columns
+        (p, h, alpha); the points' axes first.
+    """
+    m_d, m_l, m_m = offsets
+    c0, c1 = np.asarray(c0, dtype=float), np.asarray(c1, dtype=float)
+    cd, cl, cm = np.moveaxis(c0, -1, 0)
+    dcd, dcl, dcm = np.moveaxis(c1, -1, 0)
     q = 0.5 * rho * U * U
-    s = np.array([q * B, q * B, q * B * B])  # row scale
-    buff = s[:, None] * np.array([[2 * cd, dcd - cl], [2 * cl, dcl + cd], [2 * cm, dcm]]) / U
+    zero = np.zeros_like(cd)
+    s = np.array([q * B, q * B, q * B * B])[:, None]  # row scale
+
+    def rows(*entries):  # (..., 3, n) from rows of entries
+        return np.stack([np.stack(np.broadcast_arrays(*r), axis=-1) for r in entries], axis=-2)
+
+    buff = s * rows((2 * cd, dcd - cl), (2 * cl, dcl + cd), (2 * cm, dcm)) / U
     damp = (
-        s[:, None]
-        * np.array(
-            [
-                [-2 * cd, -(dcd - cl), (dcd * m_d - cl * m_l) * B],
-                [-2 * cl, -(dcl + cd), (dcl * m_l + cd * m_d) * B],
-                [-2 * cm, -dcm, dcm * m_m * B],
-            ]
+        s
+        * rows(
+            (-2 * cd, -(dcd - cl), (dcd * m_d - cl * m_l) * B),
+            (-2 * cl, -(dcl + cd), (dcl * m_l + cd * m_d) * B),
+            (-2 * cm, -dcm, dcm * m_m * B),
         )
         / U
     )
-    stiff = s[:, None] * np.array([[0.0, 0.0, dcd], [0.0, 0.0, dcl], [0.0, 0.0, dcm]])
-    f0 = s * np.array([cd, cl, cm])
+    stiff = s * rows((zero, zero, dcd), (zero, zero, dcl), (zero, zero, dcm))
+    f0 = s[:, 0] * np.stack([cd, cl, cm], axis=-1)
     return f0, buff, damp, stiff
+
+
+def section_jacobian(U: float, aero, alpha) -> np.ndarray:
+    """The derivatives of the deck's forces with respect to its motion, linearised about a
+    still deck twisted by ``alpha`` in the mean wind, at each point: the deck-motion part of
+    the multi-rate step (``solver.deck_aero_step = "multirate"``, bridgesim.solver.kernel).
+
+    Parameters
+    ----------
+    U : float
+        Mean wind speed [m/s].
+    aero : DeckAerodynamics
+        Coefficients and section data. A linearised one's forces are linear: its slopes at
+        the static angle serve every twist (:func:`section_matrices`); the non-linear
+        forces' derivatives are taken at each point's angle
+        (:func:`bridgesim.bridge.aero.motion_jacobian`).
+    alpha : ndarray
+        The twist at each point [rad].
+
+    Returns
+    -------
+    ndarray (points, 3, 4)
+        Rows D, L, M; columns twist, lateral rate, vertical rate, twist rate
+        (bridgesim.bridge.aero.J_ALPHA ...).
+    """
+    from .aero import J_ALPHA, J_ALPHA_DOT, J_H_DOT, J_P_DOT, motion_jacobian
+
+    pr = aero.params
+    alpha = np.ascontiguousarray(alpha, dtype=float)
+    J = np.zeros((alpha.size, 3, 4))
+    if aero.linearised:
+        c0, c1 = np.broadcast_to(aero.c0, (alpha.size, 3)), np.broadcast_to(aero.c1, (alpha.size, 3))
+        _, _, damp, stiff = section_matrices(U, pr.air_density, pr.width_m, pr.reference_offsets, c0, c1)
+        J[:, :, J_ALPHA] = stiff[:, :, 2]
+        J[:, :, J_P_DOT], J[:, :, J_H_DOT], J[:, :, J_ALPHA_DOT] = damp[:, :, 0], damp[:, :, 1], damp[:, :, 2]
+        return J
+    zero = np.zeros(alpha.size)
+    t = aero.table
+    motion_jacobian(
+        float(U), zero, zero, alpha, pr.air_density, pr.width_m, *pr.reference_offsets, pr.static_angle_rad,
+        t.alpha_rad, t.C_D, t.C_L, t.C_M, J,
+    )  # fmt: skip
+    return J
+
+
+def aeroelastic_matrices(shapes, weights, jacobian):
+    """Modal aerodynamic damping and stiffness from the sections' motion derivatives.
+
+    Parameters
+    ----------
+    shapes : tuple of ndarray
+        (h, p, alpha) mode shapes at the points, each (points, modes).
+    weights : ndarray
+        Trapezoid weights of the points [m].
+    jacobian : ndarray (points, 3, 4)
+        :func:`section_jacobian`'s.
+
+    Returns
+    -------
+    (C_q, K_q) : ndarrays (modes, modes) [1/s], [1/s^2]
+        Q = C_q q' + K_q q is the motion's part of the generalised forces, as in
+        :func:`aerodynamic_matrices` (the modal equation q'' + (C_s - C_q) q' + (K_s - K_q) q = ...).
+    """
+    from .aero import J_ALPHA, J_ALPHA_DOT, J_H_DOT, J_P_DOT
+
+    h, p, a = shapes
+    Phi = np.stack([p, h, a], axis=1)  # (Nw, 3, Nm): rows p, h, alpha
+    weighted = np.asarray(weights)[:, None, None] * Phi
+    damp = jacobian[:, :, [J_P_DOT, J_H_DOT, J_ALPHA_DOT]]  # columns p', h', alpha'
+    C_q = np.einsum("kim,kij,kjn->mn", weighted, damp, Phi)
+    K_q = np.einsum("kim,ki,kn->mn", weighted, jacobian[:, :, J_ALPHA], a)
+    return C_q, K_q
 
 
 def aerodynamic_matrices(model, U: float, aero, x_wind):

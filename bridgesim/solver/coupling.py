@@ -180,6 +180,10 @@ class SolverSettings:
         (False: bilateral contact, the tyre may pull, as in the linear model).
     vehicle_aero : bool
         Aerodynamic loads on the vehicles from the relative wind (bridgesim.vehicles.vehicle_aero).
+    deck_aero_step : str
+        "substep": the deck's non-linear forces at every substep and pass; "multirate": the
+        still deck's forces at the wind's samples and the motion's part linearised at every
+        pass (bridgesim.parameters.DECK_AERO_STEP).
     """
 
     dt: float = P.DT_STRUCTURE_S
@@ -193,6 +197,7 @@ class SolverSettings:
     divergence_displacement_m: float = P.DIVERGENCE_DISPLACEMENT_M
     unilateral_contact: bool = P.UNILATERAL_TYRE_CONTACT
     vehicle_aero: bool = P.VEHICLE_AERODYNAMICS
+    deck_aero_step: str = P.DECK_AERO_STEP
 
 
 def check_time_step(dt: float, dt_traffic: float, vehicle_models, min_steps: float = P.MIN_STEPS_PER_PERIOD) -> int:
@@ -415,6 +420,7 @@ class CoupledRun:
             if end <= self.wind_first + self.wind_length - 1:
                 break
         # past the record's end the kernel reports the time outside it
+        self._scratch.qs_index[:] = -1  # the multi-rate step's kept samples, from the new window
         self._wind_in = self._wind_in._replace(
             u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first
         )
@@ -444,6 +450,7 @@ class CoupledRun:
                 L0=self.L0,
                 M0=self.M0,
                 **self._no_traffic_fields(),
+                **self._no_multirate_fields(),
             )
         a, pr = self.aero, self.aero.params
         return K.Wind(
@@ -468,6 +475,54 @@ class CoupledRun:
             L0=self.L0,
             M0=self.M0,
             **self._traffic_fields(a.table.alpha_rad, float(pr.static_angle_rad)),
+            **self._multirate_fields(),
+        )
+
+    def _no_multirate_fields(self) -> dict:
+        nm, nw = self.model.n_modes, self.wind_x.size
+        return dict(
+            multirate=False,
+            q_ref=np.zeros(nm),
+            alpha_ref=np.zeros(nw),
+            C_q=np.zeros((nm, nm)),
+            K_q=np.zeros((nm, nm)),
+            J_mean=np.zeros((3, 4, nw)),
+            J_traffic=np.zeros((2, 3, 4, nw)),
+            turbulent_jacobian=False,
+            c_ref=np.zeros((2, 3, nw)),
+        )
+
+    def _multirate_fields(self) -> dict:
+        """The Wind bundle's multi-rate part: the mean state q_ref (the bare deck's static
+        equilibrium under the mean wind), its twist at the wind points, the forces' motion
+        derivatives there and their projection onto the modes
+        (bridgesim.bridge.buffeting.section_jacobian, aeroelastic_matrices), with each
+        side's traffic increments' derivatives per unit occupancy."""
+        if self.settings.deck_aero_step != "multirate":
+            return self._no_multirate_fields()
+        from ..bridge.buffeting import aeroelastic_matrices, section_jacobian
+
+        self.q_ref = static_start.mean_wind_equilibrium(self)
+        alpha_ref = np.ascontiguousarray(self.wind_shapes[2] @ self.q_ref)
+        J_mean = section_jacobian(self.U, self.aero, alpha_ref)
+        C_q, K_q = aeroelastic_matrices(self.wind_shapes, self.wweights, J_mean)
+        J_traffic = np.zeros((2, 3, 4, alpha_ref.size))
+        if self.deck_traffic is not None:
+            for s_, side in enumerate(self.traffic_side_aero):
+                J_traffic[s_] = np.moveaxis(section_jacobian(self.U, side, alpha_ref), 0, -1)
+        table, angle = self.aero.table, self.aero.params.static_angle_rad + alpha_ref
+        return dict(
+            # the kernel reads them point by point in a row: points last
+            c_ref=np.ascontiguousarray([table.at(angle), table.slopes(angle)]),
+            multirate=True,
+            q_ref=self.q_ref,
+            alpha_ref=alpha_ref,
+            C_q=np.ascontiguousarray(C_q),
+            K_q=np.ascontiguousarray(K_q),
+            J_mean=np.ascontiguousarray(np.moveaxis(J_mean, 0, -1)),
+            J_traffic=np.ascontiguousarray(J_traffic),
+            # linearised forces have the same derivatives in any flow; motion only has no turbulence
+            turbulent_jacobian=bool(not self.settings.linearised_aero and self.aero_mode == AeroMode.FULL),
         )
 
     @staticmethod

@@ -31,6 +31,18 @@ a core's cache, and reads in a row overlap). Then per substep:
    per-wheel records: ``_safety_records``, ``_seat_comfort``, ``_wheel_records``),
    ``_envelopes``.
 
+The multi-rate deck step (``Wind.multirate``, ``solver.deck_aero_step = "multirate"``)
+replaces the deck's part of 1, 2 and 4: ``_still_deck_loads_at`` interpolates the modal
+loads of the still deck (at the mean state's twist, no motion) between the record's
+samples, each sample's computed once by ``_still_deck_at_sample`` (the non-linear forces,
+and the turbulence's change of their motion derivatives, ``motion_jacobian``);
+``_explicit_deck_loads`` adds, once a substep at the state extrapolated to its end, that
+change of the derivatives times the motion, the mean-wind second-order terms
+(``_second_order_forces``) and the traffic increments' derivatives; each fixed-point
+pass then costs two modal matrix products (``_multirate_deck_forces``: C_q q' + K_q (q -
+q_ref), the derivatives in the mean wind projected once for the run). No table search or
+arctangent is left in a substep or pass.
+
 Bundles by role (each quantity declared once, in the bundle of its role, in the spirit of
 OpenFAST's registry)::
 
@@ -66,6 +78,9 @@ Legend (one structural step ``dt``; modal mass 1)::
     FH, FG, FA      tyre loads lumped onto those station fields [N, N m, N m]
     D, L, M         drag, lift, moment per unit length at the wind points [N/m, N/m, N m/m]
     phi             occupancy of a side's tributary length by vehicles (bridgesim.traffic.traffic_aero) [-]
+    q_ref           the mean state: the bare deck's static equilibrium under the mean wind (multi-rate)
+    C_q, K_q        modal aerodynamic damping and stiffness of the mean wind [1/s, 1/s^2] (multi-rate)
+    J               the forces' derivatives with respect to (alpha, p', h', alpha') at a wind point
 
 Equations (see docs/architecture.md, "Numerical scheme"): bridge
 ``q'' + 2 zeta omega q' + omega^2 q = Q_aero(q, q', t) - sum_w Phi_w^T F_w``; vehicle
@@ -81,7 +96,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, quasi_steady_forces
+from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, motion_jacobian, quasi_steady_forces
 from ..vehicles.roughness import road_bracket, road_point_bracketed
 from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 
@@ -328,6 +343,18 @@ class Wind(NamedTuple):
     dcm: np.ndarray
     dc0: np.ndarray  # (2, 3) increments at the static angle (linearised forces)
     dc1: np.ndarray  # (2, 3) their slopes [1/rad]
+    # the multi-rate step (solver.deck_aero_step = "multirate"): the still deck's forces at
+    # the record's samples, the motion's part linearised about the mean state q_ref
+    multirate: bool
+    q_ref: np.ndarray  # (modes,) the deck in its static equilibrium under the mean wind
+    alpha_ref: np.ndarray  # (points,) its twist at the wind points [rad]
+    C_q: np.ndarray  # (modes, modes) modal aerodynamic damping [1/s]: Q += C_q q'
+    K_q: np.ndarray  # (modes, modes) modal aerodynamic stiffness [1/s^2]: Q += K_q (q - q_ref)
+    J_mean: np.ndarray  # (3, 4, points) the forces' motion derivatives in the mean wind
+    #   (bridgesim.bridge.aero.motion_jacobian's, points last; C_q and K_q are their projection)
+    J_traffic: np.ndarray  # (2, 3, 4, points) each side's increments' per unit occupancy
+    turbulent_jacobian: bool  # the turbulence's change of the derivatives is kept (non-linear forces)
+    c_ref: np.ndarray  # (2, 3, points) (C_D, C_L, C_M) and their slopes at the mean state's angles
 
 
 class WindInputs(NamedTuple):
@@ -511,6 +538,21 @@ class Scratch(NamedTuple):
     tD: np.ndarray
     tL: np.ndarray
     tM: np.ndarray
+    # the multi-rate step: the still deck's modal loads at two record samples (their
+    # indices in the record, -1 none; kept between calls: recomputing gives the same
+    # numbers), interpolated to the substep; the vehicles' side loads on the modes; the
+    # trial state's rate and its change from q_ref
+    Qs: np.ndarray  # (2, modes)
+    Js: np.ndarray  # (2, 3, 4, points) the turbulence's change of the motion derivatives there
+    J_point: np.ndarray  # (points, 3, 4) motion_jacobian's output, before it is laid out as Js
+    F_ext: np.ndarray  # (3, points) the explicit forces D, L, M at the wind points
+    qs_index: np.ndarray  # (2,) int64
+    Q_still: np.ndarray
+    Q_explicit: np.ndarray  # the substep's explicit loads (turbulence x motion, traffic, vehicles)
+    qd_new: np.ndarray
+    dq: np.ndarray
+    q_ext: np.ndarray  # the state extrapolated to the substep's end (explicit terms)
+    qd_ext: np.ndarray
 
 
 class WheelScratch(NamedTuple):
@@ -609,6 +651,17 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
         tD=np.zeros(n_wind),
         tL=np.zeros(n_wind),
         tM=np.zeros(n_wind),
+        Qs=np.zeros((2, n_modes)),
+        Js=np.zeros((2, 3, 4, n_wind)),
+        J_point=np.zeros((n_wind, 3, 4)),
+        F_ext=np.zeros((3, n_wind)),
+        qs_index=np.full(2, -1, dtype=np.int64),
+        Q_still=np.zeros(n_modes),
+        Q_explicit=np.zeros(n_modes),
+        qd_new=np.zeros(n_modes),
+        dq=np.zeros(n_modes),
+        q_ext=np.zeros(n_modes),
+        qd_ext=np.zeros(n_modes),
     )
 
 
@@ -1113,6 +1166,186 @@ def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
 
 
 @numba.njit(cache=True, inline="always")
+def _still_deck_at_sample(wind, wind_in, sc, sample, b):
+    """At record sample ``sample``, for slot b of the kept pair: sc.Qs[b] = the generalised
+    loads of the still deck (at its mean twist alpha_ref, no motion) in that sample's
+    turbulence (the non-linear forces, with the traffic increments of this call's
+    occupancy, weighted and projected), and sc.Js[b] = the turbulence's change of the
+    forces' motion derivatives there (when kept)."""
+    col = sample - wind_in.first_sample
+    turbulence = 1.0 if wind.mode == 1 else 0.0
+    for k in range(sc.uw.size):
+        sc.uw[k] = turbulence * wind_in.u[k, col]
+        sc.ww[k] = turbulence * wind_in.w[k, col]
+        sc.hdw[k] = 0.0
+        sc.pdw[k] = 0.0
+        sc.adw[k] = 0.0
+        sc.aw[k] = wind.alpha_ref[k]
+    if wind.turbulent_jacobian:
+        offs = wind.offsets
+        motion_jacobian(
+            wind.U, sc.uw, sc.ww, sc.aw, wind.rho, wind.B, offs[0], offs[1], offs[2], wind.static_angle,
+            wind.grid, wind.cd, wind.cl, wind.cm, sc.J_point,
+        )  # fmt: skip
+        for r_ in range(3):
+            for c_ in range(4):
+                row, mean = sc.Js[b, r_, c_], wind.J_mean[r_, c_]
+                for k in range(sc.uw.size):
+                    row[k] = sc.J_point[k, r_, c_] - mean[k]
+    _bare_deck_forces(wind, sc)
+    if wind.traffic:
+        _traffic_increment_forces(wind, wind_in, sc)
+    if wind.mode == 2:  # motion only: the still-deck forces of the untwisted deck removed
+        for k in range(sc.D.size):
+            sc.D[k] -= wind.D0[k]
+            sc.L[k] -= wind.L0[k]
+            sc.M[k] -= wind.M0[k]
+    wt = wind.weights
+    for k in range(sc.D.size):
+        sc.L[k] *= wt[k]
+        sc.D[k] *= wt[k]
+        sc.M[k] *= wt[k]
+    out = sc.Qs[b]
+    for j in range(out.size):
+        out[j] = 0.0
+    _lump(wind.points, sc.L, sc.D, sc.M, out, sc.Q_acc)
+
+
+@numba.njit(cache=True, inline="always")
+def _still_deck_loads_at(wind, wind_in, sc, t):
+    """sc.Q_still = the still deck's generalised loads at time t, linear between the record's
+    samples (each sample's computed once and kept while it brackets a substep). Returns the
+    weight of the later sample, or -1 when t is outside the record held (as
+    :func:`_wind_at_points`)."""
+    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
+    nt = wind_in.u.shape[1]
+    if ft < 0.0 or ft > nt - 1:
+        return -1.0
+    i0 = int(np.floor(ft))
+    fr = ft - i0
+    i1 = i0 + 1 if i0 + 1 < nt else i0
+    s0 = i0 + wind_in.first_sample
+    s1 = i1 + wind_in.first_sample
+    if sc.qs_index[0] != s0:
+        if sc.qs_index[1] == s0:  # the step moved on by one sample
+            for j in range(sc.Q_still.size):
+                sc.Qs[0, j] = sc.Qs[1, j]
+            if wind.turbulent_jacobian:
+                for r_ in range(3):
+                    for c_ in range(4):
+                        for k in range(sc.uw.size):
+                            sc.Js[0, r_, c_, k] = sc.Js[1, r_, c_, k]
+        else:
+            _still_deck_at_sample(wind, wind_in, sc, s0, 0)
+        sc.qs_index[0] = s0
+    if sc.qs_index[1] != s1:
+        _still_deck_at_sample(wind, wind_in, sc, s1, 1)
+        sc.qs_index[1] = s1
+    for j in range(sc.Q_still.size):
+        sc.Q_still[j] = sc.Qs[0, j] * (1 - fr) + sc.Qs[1, j] * fr
+    return fr
+
+
+@numba.njit(cache=True, inline="always")
+def _explicit_deck_loads(wind, wind_in, sc, q, qd, qdd, dt, fr):
+    """sc.Q_explicit = the multi-rate step's small deck-motion terms, explicit at the state
+    extrapolated to the substep's end (q + dt q' + dt^2/2 q'', q' + dt q''; second order,
+    like the step): the turbulence's change of the motion derivatives (interpolated between
+    the kept samples with weight fr) and the traffic increments' derivatives weighted by the
+    occupancy, times the deck's twist from q_ref and its rates at the wind points."""
+    nm = sc.Q.size
+    for j in range(nm):
+        sc.q_ext[j] = q[j] + dt * qd[j] + 0.5 * dt * dt * qdd[j] - wind.q_ref[j]
+        sc.qd_ext[j] = qd[j] + dt * qdd[j]
+    P = wind.points
+    _project(P.cT, P.modes_c, sc.q_ext, sc.aw)
+    _project(P.aT, P.modes_a, sc.qd_ext, sc.hdw)
+    _project(P.bT, P.modes_b, sc.qd_ext, sc.pdw)
+    twist_rate = wind.offsets[0] != 0.0 or wind.offsets[1] != 0.0 or wind.offsets[2] != 0.0
+    if twist_rate:  # else the twist rate's derivatives are zero: nothing of it enters
+        _project(P.cT, P.modes_c, sc.qd_ext, sc.adw)
+    motion = (sc.aw, sc.pdw, sc.hdw, sc.adw)  # in the derivatives' column order
+    n_motion = 4 if twist_rate else 3
+    F = sc.F_ext
+    for r_ in range(3):
+        f = F[r_]
+        for k in range(f.size):
+            f[k] = 0.0
+        if wind.turbulent_jacobian:  # (1 - fr) J_0 + fr J_1, column by column
+            g = 1.0 - fr
+            for c_ in range(n_motion):
+                j0, j1, m = sc.Js[0, r_, c_], sc.Js[1, r_, c_], motion[c_]
+                for k in range(f.size):
+                    f[k] += (g * j0[k] + fr * j1[k]) * m[k]
+        if wind.traffic:
+            for s_ in range(2):
+                phi = wind_in.occupancy[s_]
+                for c_ in range(n_motion):
+                    jt, m = wind.J_traffic[s_, r_, c_], motion[c_]
+                    for k in range(f.size):
+                        f[k] += phi[k] * jt[k] * m[k]
+    if wind.turbulent_jacobian:  # the non-linear forces' second-order terms
+        _second_order_forces(wind, sc.aw, sc.pdw, sc.hdw, sc.adw, twist_rate, F)
+    wt = wind.weights
+    for k in range(wt.size):
+        sc.D[k] = F[0, k] * wt[k]
+        sc.L[k] = F[1, k] * wt[k]
+        sc.M[k] = F[2, k] * wt[k]
+    _lump(P, sc.L, sc.D, sc.M, sc.Q_explicit, sc.Q_acc)
+
+
+@numba.njit(cache=True, inline="always")
+def _second_order_forces(wind, alpha, p_dot, h_dot, alpha_dot, twist_rate, F):
+    """F += the non-linear forces' terms of second order in the deck's motion, about the
+    still deck in the mean wind (the multi-rate step's explicit part): rows D, L, M
+    [N/m, N/m, N m/m] at the wind points, for the twist ``alpha`` from the mean state and
+    the rates p', h', alpha' there (alpha' read only when ``twist_rate``).
+
+    With dy = -p', dz_i = -h' + m_i B alpha', the coefficients C, C' at the mean state's
+    angle (the table's segments are straight, so C'' = 0) and the compact forms of
+    bridgesim.bridge.aero.motion_jacobian, the second-order parts of r V_y C, r V_z C and
+    r^2 C are C (dy^2 + dz^2 / 2) + 2 U C' dy alpha + C' dy dz, C dy dz + U C' dz alpha +
+    C' dz^2 and C (dy^2 + dz^2) + 2 U C' dy alpha + C' dy dz."""
+    U, B = wind.U, wind.B
+    half = 0.5 * wind.rho * B
+    c, s = wind.c_ref[0], wind.c_ref[1]
+    offs = wind.offsets
+    for k in range(alpha.size):
+        a_ = alpha[k]
+        dy = -p_dot[k]
+        rate = alpha_dot[k] * B if twist_rate else 0.0
+        z_d = -h_dot[k] + offs[0] * rate
+        z_l = -h_dot[k] + offs[1] * rate
+        z_m = -h_dot[k] + offs[2] * rate
+        g_d = c[0, k] * (dy * dy + 0.5 * z_d * z_d) + s[0, k] * (2.0 * U * dy * a_ + dy * z_d)
+        g_l = c[1, k] * (dy * dy + 0.5 * z_l * z_l) + s[1, k] * (2.0 * U * dy * a_ + dy * z_l)
+        h_d = c[0, k] * dy * z_d + s[0, k] * (U * z_d * a_ + z_d * z_d)
+        h_l = c[1, k] * dy * z_l + s[1, k] * (U * z_l * a_ + z_l * z_l)
+        k_m = c[2, k] * (dy * dy + z_m * z_m) + s[2, k] * (2.0 * U * dy * a_ + dy * z_m)
+        F[0, k] += half * (g_d - h_l)
+        F[1, k] += half * (g_l + h_d)
+        F[2, k] += half * B * k_m
+
+
+@numba.njit(cache=True, inline="always")
+def _multirate_deck_forces(wind, sc, q, qd, a1):
+    """Q += the deck's aerodynamic loads of the multi-rate step for the trial state
+    sc.q_new: the still deck's loads of the substep (sc.Q_still), the linearised motion
+    part C_q q' + K_q (q - q_ref) with the trial rate from Newmark's relation, and the
+    substep's explicit loads (sc.Q_explicit)."""
+    nm = sc.Q.size
+    for j in range(nm):
+        sc.qd_new[j] = a1 * (sc.q_new[j] - q[j]) - qd[j]
+        sc.dq[j] = sc.q_new[j] - wind.q_ref[j]
+    for j in range(nm):
+        acc = sc.Q_still[j] + sc.Q_explicit[j]
+        Cj, Kj = wind.C_q[j], wind.K_q[j]
+        for l_ in range(nm):
+            acc += Cj[l_] * sc.qd_new[l_] + Kj[l_] * sc.dq[l_]
+        sc.Q[j] += acc
+
+
+@numba.njit(cache=True, inline="always")
 def _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
     """Vehicle i's tyre forces with the trial deck state, lumped onto the station fields.
 
@@ -1537,6 +1770,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         if veh_in.active[i]:
             n_active += 1
     it_max = 0
+    if wind.multirate and wind.traffic:  # the occupancy changed: the kept still loads with it
+        sc.qs_index[0] = -1
+        sc.qs_index[1] = -1
     # the road under every wheel for the whole traffic step, vehicle by vehicle
     for i in range(nv):
         if veh_in.active[i]:
@@ -1546,7 +1782,17 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         tau = (s + 1) / n_sub
         # 1-2. wind at the points and the deck's start-of-step state where forces act
         with_vehicle_loads = num.vehicle_aero and wind.mode != 0 and n_active > 0
-        if wind.mode != 0:
+        fr_wind = 0.0
+        if wind.mode != 0 and wind.multirate:
+            # the still deck's loads of the substep; the wind and the deck's lateral rate
+            # at the points only where the vehicles read them
+            fr_wind = _still_deck_loads_at(wind, wind_in, sc, t)
+            if fr_wind < 0.0:
+                return Status.WIND_OUT_OF_RECORD, s, it_max
+            if with_vehicle_loads:
+                _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, True)
+                _project(wind.points.bT, wind.points.modes_b, qd, sc.pdw0)
+        elif wind.mode != 0:
             if not _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
             _expand(wind.points, q, sc.hw0, sc.pw0, sc.aw0)
@@ -1570,6 +1816,14 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
             if num.vehicle_aero and not veh_st.force_only[i]:
                 _vehicle_aero_loads(veh, wind, va, sc, ws, i, road.deck_length)
+        if wind.mode != 0 and wind.multirate:  # the explicit loads, once a substep
+            for j in range(omega.size):
+                sc.Q_explicit[j] = 0.0
+            if wind.turbulent_jacobian or wind.traffic:
+                _explicit_deck_loads(wind, wind_in, sc, q, qd, qdd, dt, fr_wind)
+            if with_vehicle_loads:  # the vehicles' side forces, through their tyres at road level
+                _accumulate(wind.points.b, wind.points.modes_b, sc.Dv, sc.Q_explicit, sc.Q_acc)
+                _accumulate(wind.points.c, wind.points.modes_c, sc.Mv, sc.Q_explicit, sc.Q_acc)
         # bridge predictor
         for j in range(omega.size):
             sc.rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
@@ -1580,7 +1834,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         for it in range(num.max_iterations):
             for j in range(omega.size):
                 sc.Q[j] = 0.0
-            if wind.mode != 0:
+            if wind.mode != 0 and wind.multirate:
+                _multirate_deck_forces(wind, sc, q, qd, a1)
+            elif wind.mode != 0:
                 _deck_aero_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
             if n_active > 0:
                 _expand(bridge.stations, sc.q_new, sc.H, sc.G, sc.A)

@@ -184,6 +184,42 @@ def _vehicle_side_forces(run, slots, pos, qd=None) -> np.ndarray:
     return Q
 
 
+def mean_wind_equilibrium(run, max_iter: int = 200, tol: float = 1e-13) -> np.ndarray:
+    """The bare deck's static equilibrium under the mean wind alone (no turbulence, no
+    vehicles, no traffic increments): the mean state the multi-rate step linearises the
+    deck's motion about (``solver.deck_aero_step = "multirate"``).
+
+    A fixed point q = Q(q) / omega^2 on the quasi-steady forces of the twisted still deck
+    (the aerodynamic stiffness is a small part of the structure's, so it contracts fast).
+
+    Returns
+    -------
+    ndarray
+        q_ref (modes,).
+
+    Raises
+    ------
+    DivergenceError
+        When it does not converge (aerodynamic divergence at this mean wind).
+    """
+    nm = run.model.n_modes
+    if run.aero_mode != AeroMode.FULL:  # motion only, or no wind: the untwisted deck
+        return np.zeros(nm)
+    omega2 = run.model.omega**2
+    zero = np.zeros(run.wind_x.size)
+    Wh, Wp, Wa = run.wind_shapes
+    wt = run.wweights
+    q = np.zeros(nm)
+    for _ in range(max_iter):
+        D, L, M = run.aero.forces(run.U, zero, zero, zero, zero, Wa @ q, zero)
+        q_new = (Wh.T @ (wt * L) + Wp.T @ (wt * D) + Wa.T @ (wt * M)) / omega2
+        change = np.max(np.abs(q_new - q)) if nm else 0.0
+        q = q_new
+        if change <= tol * max(np.max(np.abs(q)), 1e-300):
+            return q
+    raise DivergenceError("the deck's static equilibrium under the mean wind did not converge (divergence?)")
+
+
 def initialise(run, frame=None, max_iter: int = 200, tol: float = 1e-12) -> np.ndarray:
     """Bridge and vehicles in static equilibrium under mean wind and the vehicles of ``frame``.
 

@@ -240,6 +240,7 @@ def solver_settings(scenario: Scenario, has_wind: bool, has_traffic: bool = True
         max_iterations=s.max_iterations,
         aero_mode=AeroMode.FULL if has_wind else AeroMode.OFF,
         min_steps_per_period=s.min_steps_per_period,
+        deck_aero_step=s.deck_aero_step,
         **solver_flags(scenario.mechanisms, has_traffic),
     )
 
