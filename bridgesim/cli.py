@@ -572,6 +572,8 @@ def cmd_compare(args) -> int:
             raise ScenarioError(
                 f"{path}: no {args.scenario} run (scenarios there: {', '.join(sorted(set(runs['scenario'])))})"
             )
+    if args.statistics:
+        return _statistics_comparison(args)
     table = E.paired_comparison(args.base, args.other, args.scenario)
     if table.empty:
         raise ScenarioError(f"{args.base} and {args.other} share no (case, realisation) of scenario {args.scenario}")
@@ -581,6 +583,34 @@ def cmd_compare(args) -> int:
         f"{args.scenario} run envelopes at midspan: {args.other} against {args.base}, paired by realisation",
         f"diff: other - base per realisation (mean, standard error); |t| > {_t_critical(int(table['n'].min())):.2f}: "
         f"significant at 5 % for n = {int(table['n'].min())} (two-sided Student's t)",
+    )
+
+
+def _statistics_comparison(args) -> int:
+    """``compare --statistics``: every RMS and extreme of h, p, alpha at midspan and over
+    the span, with the base's standard error across realisations and the shift in it."""
+    from .analysis.comparison import statistics_comparison
+
+    try:
+        table = statistics_comparison(args.base, args.other, (args.scenario,))
+    except ValueError as err:
+        raise ScenarioError(str(err)) from None
+    worst = table.loc[table["shift_se"].abs().idxmax()] if table["shift_se"].notna().any() else None
+    footer = (
+        "shift_se: (other - base) / base_se, base_se the standard error of the base's mean across "
+        "realisations; paired_se: the standard error of the realisations' paired differences"
+    )
+    if worst is None:
+        footer += "\nno standard error: the folders share fewer than two realisations of a case"
+    else:
+        footer += (
+            f"\nlargest shift: {worst['shift_se']:+.3f} standard errors (case {worst['case']}, {worst['statistic']})"
+        )
+    return _print_table(
+        table,
+        args.format,
+        f"{args.scenario} run statistics: {args.other} against {args.base}, paired by realisation",
+        footer,
     )
 
 
@@ -957,6 +987,12 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("other", help="results folder of the other model (same cases and seeds)")
     cp.add_argument("--scenario", choices=("W", "T", "WT"), default="WT", help="scenario to compare")
     cp.add_argument("--format", choices=("table", "json"), default="table", help="output format")
+    cp.add_argument(
+        "--statistics",
+        action="store_true",
+        help="RMS and extremes of h, p, alpha at midspan and over the span, each shift in standard errors "
+        "across realisations (how a change of numerics is judged: docs/multirate.md)",
+    )
     cp.set_defaults(func=cmd_compare)
     at = sub.add_parser(
         "attribute",

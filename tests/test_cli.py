@@ -96,6 +96,7 @@ RESULTS_COMMANDS = {
     "wheels": (["wheels", "{out}"], "wheel loads of every crossing"),
     "safety": (["safety", "{out}"], "safety and comfort of every crossing"),
     "compare": (["compare", "{out}", "{out}"], "paired by realisation"),
+    "compare-statistics": (["compare", "{out}", "{out}", "--statistics"], "no standard error: the folders share fewer"),
     "envelopes-json": (["envelopes", "{out}", "--format", "json"], '"h_max_mid"'),
 }
 SCENARIO_COMMANDS = {

@@ -157,3 +157,58 @@ def test_paired_comparison_of_two_folders_by_realisation(tmp_path):
     assert row["t"] == pytest.approx(shift.mean() / (shift.std(ddof=1) / np.sqrt(6)), rel=1e-9)
     same = table[table["quantity"] == "p_max"].iloc[0]
     assert same["diff_mean"] == 0.0 and same["ratio"] == 1.0
+
+
+def test_statistics_comparison_measures_each_shift_in_standard_errors(tmp_path):
+    """Two synthetic folders: station records whose midspan RMS is known per realisation
+    (sines of given amplitude: RMS = a / sqrt(2)) and envelopes with a known span maximum.
+    The other folder's midspan h is 2 % larger in every realisation: the table's means,
+    standard error across realisations (sample sd / sqrt(n)), shift in it and paired
+    standard error are those numbers to round-off, and a statistic left alone shifts by 0."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from bridgesim import parameters as P
+    from bridgesim.analysis.comparison import statistics_comparison
+
+    amps = np.array([0.10, 0.12, 0.09, 0.11, 0.13, 0.08])
+    t = np.arange(0.0, 100.0, 0.1)
+    x = np.array([0.0, P.MIDSPAN_X_M, P.DECK_LENGTH_M])
+    for folder, scale in (("base", 1.0), ("other", 1.02)):
+        for r, a in enumerate(amps):
+            for table, cols in (
+                (
+                    "stations",
+                    {
+                        "t": np.repeat(t, 3),
+                        "x": np.tile(x, t.size),
+                        "h": np.outer(np.sin(2 * np.pi * 0.1 * t), [0.0, scale * a, 0.5 * a]).ravel(),
+                        "p": np.outer(np.sin(2 * np.pi * 0.05 * t), [0.0, a, 0.0]).ravel(),
+                        "alpha": np.zeros(3 * t.size),
+                    },
+                ),
+                (
+                    "envelopes",
+                    {
+                        "x": x,
+                        **{f"{f}_min": np.full(3, -a) for f in ("h", "p", "alpha")},
+                        **{f"{f}_max": np.array([0.0, a, 2 * a]) for f in ("h", "p", "alpha")},
+                    },
+                ),
+            ):
+                part = tmp_path / folder / f"table={table}" / "case=1" / "scenario=W" / f"realisation={r}"
+                part.mkdir(parents=True)
+                pq.write_table(pa.table(cols), part / "part-0.parquet")
+    tab = statistics_comparison(tmp_path / "base", tmp_path / "other", ("W",)).set_index("statistic")
+    rms = np.sqrt(np.mean(np.sin(2 * np.pi * 0.1 * t) ** 2)) * amps
+    row = tab.loc["h_rms_mid"]
+    assert row["n"] == 6
+    assert row["base_mean"] == pytest.approx(rms.mean(), rel=1e-9)
+    assert row["other_mean"] == pytest.approx(1.02 * rms.mean(), rel=1e-9)
+    assert row["base_se"] == pytest.approx(rms.std(ddof=1) / np.sqrt(6), rel=1e-9)
+    assert row["shift_se"] == pytest.approx(0.02 * rms.mean() / (rms.std(ddof=1) / np.sqrt(6)), rel=1e-9)
+    assert row["paired_se"] == pytest.approx(0.02 * rms.std(ddof=1) / np.sqrt(6), rel=1e-9)
+    assert tab.loc["h_rms_span", "base_mean"] == pytest.approx(rms.mean(), rel=1e-9)  # midspan the largest
+    assert tab.loc["h_max_span", "base_mean"] == pytest.approx(2 * amps.mean(), rel=1e-12)
+    for stat in ("p_rms_mid", "p_max_span", "h_min_mid"):
+        assert tab.loc[stat, "shift_se"] == 0.0
