@@ -839,10 +839,13 @@ COUPLING_MAX_ITERATIONS = 50
 #: turbulence interpolated between its samples; "multirate" evaluates the still deck's
 #: forces (turbulence on the deck held at its mean-wind twist) at the wind's own samples,
 #: interpolates their modal loads between them, and adds the deck motion's part through the
-#: aeroelastic stiffness and damping linearised about that mean state at every pass
-#: (bridgesim.solver.kernel, docs/architecture.md "Numerical scheme"). What "multirate"
-#: drops is second order: turbulence times deck motion.
-DECK_AERO_STEP = "substep"
+#: aeroelastic stiffness and damping linearised about that mean state at every pass, the
+#: turbulence's change of those derivatives and the second-order terms once a substep
+#: (bridgesim.solver.kernel, docs/multirate.md). Default "multirate" since 2026-12-24: on
+#: the default study every RMS and extreme of h, p and alpha at midspan and over the span
+#: moved by at most 0.09 of its standard error across realisations (the lateral extremes
+#: by -0.24 %), and the W step costs 0.56 of the substep one's.
+DECK_AERO_STEP = "multirate"
 #: Structural run-up before t = 0 (not written) [s]. [A] several decay times of the
 #: aerodynamically damped vertical modes (1 / (zeta omega) ~ 25 s at 20 m/s).
 RUN_UP_S = 60.0

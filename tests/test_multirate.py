@@ -147,3 +147,39 @@ def test_multirate_step_converges_at_second_order():
         rates = np.log2(changes[:-1] / changes[1:])
         print(c, "changes", changes, "rates", rates)
         assert np.all((rates > 1.7) & (rates < 2.3)), (c, changes, rates)
+
+
+@pytest.mark.parametrize("linearised", [False, True], ids=["non-linear", "linearised"])
+def test_the_lateral_mean_moves_by_the_variance_that_interpolation_removes(linearised):
+    """Why the lateral mean differs between the schemes (docs/multirate.md): the substep
+    scheme takes the still deck's forces of linearly interpolated turbulence, whose variance
+    between samples is below the record's, and the drag's largest curvature in the
+    turbulence is concave (the lift turned into drag by the inflow angle, -rho B C_L' w^2 / 2),
+    so its mean lateral load between samples exceeds the mean at the samples, which the
+    multi-rate step interpolates. Over 300 s of Case 3's record the most lateral mode's mean
+    load halfway between samples, where linear interpolation removes the most variance, is
+    above the samples' mean by 0.3-1.2 % (measured 0.82 %; averaged over a step's substeps
+    0.64 %, whose static response at midspan, -1.8 mm, is the size of the default study's
+    lateral shift); with linearised forces the two are equal to round-off (1e-12)."""
+    from bridgesim.studies.realisation import build_run, prepare_inputs
+
+    sc = w_scenario(300.0, "multirate", linearised=linearised)
+    run = build_run(prepare_inputs(sc, "W", 0), 1)
+    (Wh, Wp, Wa), wt, w = run.wind_shapes, run.wweights, run._wind
+    mode = int(np.argmax(np.abs(Wp).max(axis=0)))
+
+    def load(u, ww):
+        D, L, M = run.aero.forces(run.U, u, ww, 0 * u, 0 * u, w.alpha_ref, 0 * u)
+        return float(Wh[:, mode] @ (wt * L) + Wp[:, mode] @ (wt * D) + Wa[:, mode] @ (wt * M))
+
+    u, ww = run.wind_u, run.wind_w
+    at_samples, between = [], []
+    for k in range(0, 3000, 3):
+        at_samples.append(0.5 * (load(u[:, k], ww[:, k]) + load(u[:, k + 1], ww[:, k + 1])))
+        between.append(load(0.5 * (u[:, k] + u[:, k + 1]), 0.5 * (ww[:, k] + ww[:, k + 1])))
+    rel = (np.mean(at_samples) - np.mean(between)) / np.mean(between)
+    print("relative difference of the mean lateral load", rel)
+    if linearised:
+        assert abs(rel) <= 1e-12, rel
+    else:
+        assert -0.012 <= rel <= -0.003, rel
