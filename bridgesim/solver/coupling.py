@@ -420,7 +420,7 @@ class CoupledRun:
             if end <= self.wind_first + self.wind_length - 1:
                 break
         # past the record's end the kernel reports the time outside it
-        self._scratch.qs_index[:] = -1  # the multi-rate step's kept samples, from the new window
+        self._deck_scratch.qs_index[:] = -1  # the multi-rate step's kept samples, from the new window
         self._wind_in = self._wind_in._replace(
             u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first
         )
@@ -607,6 +607,7 @@ class CoupledRun:
             hi=np.full((3, self.envelope_x.size), -np.inf),
         )
         self._scratch = K.scratch(m.n_modes, self.wind_x.size, m.x.size, self.envelope_x.size)
+        self._deck_scratch = K.deck_step_scratch(self._scratch, self._wind.multirate)
         self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
         self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
         self._vaero = self._vehicle_aero_bundle()
@@ -846,6 +847,7 @@ class CoupledRun:
             self._wheels,
             self._vaero,
             self._comfort,
+            self._deck_scratch,
         )
         self.iterations_max = max(self.iterations_max, its)
         t_fail = self.t + (sub + 1) * s.dt

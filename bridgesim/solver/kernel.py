@@ -53,7 +53,7 @@ OpenFAST's registry)::
                 slots in the model, their traffic frames)
     state       carried from step to step, updated in place: BridgeState, VehicleState
                 (DOFs, filters, contact, records), Envelopes (running extremes)
-    scratch     work arrays overwritten within a call: Scratch, WheelScratch (the caller
+    scratch     work arrays overwritten within a call: Scratch, WheelScratch, DeckStepScratch (the caller
                 reads the last substep's Scratch.D, L, M and WheelScratch.fy, vrel, psi;
                 the search hints Scratch.lo_w and WheelScratch.wline are kept between
                 calls as first guesses and change no result)
@@ -538,21 +538,50 @@ class Scratch(NamedTuple):
     tD: np.ndarray
     tL: np.ndarray
     tM: np.ndarray
-    # the multi-rate step: the still deck's modal loads at two record samples (their
-    # indices in the record, -1 none; kept between calls: recomputing gives the same
-    # numbers), interpolated to the substep; the vehicles' side loads on the modes; the
-    # trial state's rate and its change from q_ref
+    # the multi-rate step's fixed-point passes: the trial state's rate and its change from q_ref
+    qd_new: np.ndarray
+    dq: np.ndarray
+
+
+class DeckStepScratch(NamedTuple):
+    """Work arrays of the multi-rate deck step (:func:`multirate_still_loads`,
+    :func:`multirate_explicit_loads`): its own, and the wind points' work arrays of
+    :class:`Scratch` (the same arrays: :func:`deck_step_scratch`), under the same names so
+    that the deck's force steps serve both."""
+
+    # the still deck's modal loads at two record samples (their indices in the record, -1
+    # none; kept between calls: recomputing gives the same numbers), interpolated to the
+    # substep; the substep's explicit loads
     Qs: np.ndarray  # (2, modes)
     Js: np.ndarray  # (2, 3, 4, points) the turbulence's change of the motion derivatives there
     J_point: np.ndarray  # (points, 3, 4) motion_jacobian's output, before it is laid out as Js
     F_ext: np.ndarray  # (3, points) the explicit forces D, L, M at the wind points
     qs_index: np.ndarray  # (2,) int64
     Q_still: np.ndarray
-    Q_explicit: np.ndarray  # the substep's explicit loads (turbulence x motion, traffic, vehicles)
-    qd_new: np.ndarray
-    dq: np.ndarray
+    Q_explicit: np.ndarray  # turbulence x motion, second order, traffic, vehicles' side forces
     q_ext: np.ndarray  # the state extrapolated to the substep's end (explicit terms)
     qd_ext: np.ndarray
+    # shared with Scratch
+    uw: np.ndarray
+    ww: np.ndarray
+    hdw: np.ndarray
+    pdw: np.ndarray
+    adw: np.ndarray
+    aw: np.ndarray
+    D: np.ndarray
+    L: np.ndarray
+    M: np.ndarray
+    lo_w: np.ndarray
+    t_w: np.ndarray
+    qB_w: np.ndarray
+    cphi_w: np.ndarray
+    sphi_w: np.ndarray
+    tD: np.ndarray
+    tL: np.ndarray
+    tM: np.ndarray
+    Q_acc: np.ndarray
+    Dv: np.ndarray
+    Mv: np.ndarray
 
 
 class WheelScratch(NamedTuple):
@@ -651,6 +680,17 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
         tD=np.zeros(n_wind),
         tL=np.zeros(n_wind),
         tM=np.zeros(n_wind),
+        qd_new=np.zeros(n_modes),
+        dq=np.zeros(n_modes),
+    )
+
+
+def deck_step_scratch(sc: Scratch, multirate: bool) -> DeckStepScratch:
+    """The multi-rate step's work arrays beside ``sc`` (sharing its wind-point arrays);
+    without the multi-rate step its own arrays are placeholders."""
+    n_modes, n_wind = sc.Q.size, sc.uw.size if multirate else 2
+    shared = {name: getattr(sc, name) for name in DeckStepScratch._fields if name in Scratch._fields}
+    return DeckStepScratch(
         Qs=np.zeros((2, n_modes)),
         Js=np.zeros((2, 3, 4, n_wind)),
         J_point=np.zeros((n_wind, 3, 4)),
@@ -658,10 +698,9 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
         qs_index=np.full(2, -1, dtype=np.int64),
         Q_still=np.zeros(n_modes),
         Q_explicit=np.zeros(n_modes),
-        qd_new=np.zeros(n_modes),
-        dq=np.zeros(n_modes),
         q_ext=np.zeros(n_modes),
         qd_ext=np.zeros(n_modes),
+        **shared,
     )
 
 
@@ -1224,10 +1263,11 @@ def _still_deck_loads_at(wind, wind_in, sc, t):
     i0 = int(np.floor(ft))
     fr = ft - i0
     i1 = i0 + 1 if i0 + 1 < nt else i0
-    s0 = i0 + wind_in.first_sample
-    s1 = i1 + wind_in.first_sample
-    if sc.qs_index[0] != s0:
-        if sc.qs_index[1] == s0:  # the step moved on by one sample
+    for b in range(2):  # the pair of samples around t, kept; one call site (compile time)
+        sample = i0 + wind_in.first_sample if b == 0 else i1 + wind_in.first_sample
+        if sc.qs_index[b] == sample:
+            continue
+        if b == 0 and sc.qs_index[1] == sample:  # the step moved on by one sample
             for j in range(sc.Q_still.size):
                 sc.Qs[0, j] = sc.Qs[1, j]
             if wind.turbulent_jacobian:
@@ -1236,11 +1276,8 @@ def _still_deck_loads_at(wind, wind_in, sc, t):
                         for k in range(sc.uw.size):
                             sc.Js[0, r_, c_, k] = sc.Js[1, r_, c_, k]
         else:
-            _still_deck_at_sample(wind, wind_in, sc, s0, 0)
-        sc.qs_index[0] = s0
-    if sc.qs_index[1] != s1:
-        _still_deck_at_sample(wind, wind_in, sc, s1, 1)
-        sc.qs_index[1] = s1
+            _still_deck_at_sample(wind, wind_in, sc, sample, b)
+        sc.qs_index[b] = sample
     for j in range(sc.Q_still.size):
         sc.Q_still[j] = sc.Qs[0, j] * (1 - fr) + sc.Qs[1, j] * fr
     return fr
@@ -1253,7 +1290,7 @@ def _explicit_deck_loads(wind, wind_in, sc, q, qd, qdd, dt, fr):
     like the step): the turbulence's change of the motion derivatives (interpolated between
     the kept samples with weight fr) and the traffic increments' derivatives weighted by the
     occupancy, times the deck's twist from q_ref and its rates at the wind points."""
-    nm = sc.Q.size
+    nm = sc.Q_explicit.size
     for j in range(nm):
         sc.q_ext[j] = q[j] + dt * qd[j] + 0.5 * dt * dt * qdd[j] - wind.q_ref[j]
         sc.qd_ext[j] = qd[j] + dt * qdd[j]
@@ -1327,18 +1364,42 @@ def _second_order_forces(wind, alpha, p_dot, h_dot, alpha_dot, twist_rate, F):
         F[2, k] += half * B * k_m
 
 
+# The multi-rate step's once-a-substep work is compiled once and called, not inlined into
+# advance: inlined, it made advance's compile 1.8 times as long (41 against 22 s; measured
+# with numba's compile events on this project's machine, docs/performance-log.md).
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def multirate_still_loads(wind, wind_in, ds, t):
+    """The still deck's loads of the substep ending at t into ds.Q_still
+    (:func:`_still_deck_loads_at`); returns the later sample's weight, or -1 outside the
+    record held."""
+    return _still_deck_loads_at(wind, wind_in, ds, t)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr, with_vehicles):
+    """ds.Q_explicit = the substep's explicit loads (:func:`_explicit_deck_loads`) and, with
+    vehicle aerodynamics, the vehicles' side forces at road level (ds.Dv, ds.Mv) projected."""
+    for j in range(ds.Q_explicit.size):
+        ds.Q_explicit[j] = 0.0
+    if wind.turbulent_jacobian or wind.traffic:
+        _explicit_deck_loads(wind, wind_in, ds, q, qd, qdd, dt, fr)
+    if with_vehicles:
+        _accumulate(wind.points.b, wind.points.modes_b, ds.Dv, ds.Q_explicit, ds.Q_acc)
+        _accumulate(wind.points.c, wind.points.modes_c, ds.Mv, ds.Q_explicit, ds.Q_acc)
+
+
 @numba.njit(cache=True, inline="always")
-def _multirate_deck_forces(wind, sc, q, qd, a1):
+def _multirate_deck_forces(wind, sc, ds, q, qd, a1):
     """Q += the deck's aerodynamic loads of the multi-rate step for the trial state
-    sc.q_new: the still deck's loads of the substep (sc.Q_still), the linearised motion
+    sc.q_new: the still deck's loads of the substep (ds.Q_still), the linearised motion
     part C_q q' + K_q (q - q_ref) with the trial rate from Newmark's relation, and the
-    substep's explicit loads (sc.Q_explicit)."""
+    substep's explicit loads (ds.Q_explicit)."""
     nm = sc.Q.size
     for j in range(nm):
         sc.qd_new[j] = a1 * (sc.q_new[j] - q[j]) - qd[j]
         sc.dq[j] = sc.q_new[j] - wind.q_ref[j]
     for j in range(nm):
-        acc = sc.Q_still[j] + sc.Q_explicit[j]
+        acc = ds.Q_still[j] + ds.Q_explicit[j]
         Cj, Kj = wind.C_q[j], wind.K_q[j]
         for l_ in range(nm):
             acc += Cj[l_] * sc.qd_new[l_] + Kj[l_] * sc.dq[l_]
@@ -1722,7 +1783,7 @@ def _envelopes(g, env, q, acc):
 # taken out of a bundle inside the loops, which made the step 3.5 times dearer (measured
 # with benchmarks/bench_solver.py: 348 against 97 us per step with 106 vehicles).
 @numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
-def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf):
+def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf, ds):
     """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
 
     Deck motion under the wheels and tyre loads on the modes both go through the station
@@ -1748,8 +1809,8 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         The vehicles' aerodynamic coefficients (read when ``num.vehicle_aero``).
     cf : Comfort
         The ride-comfort weightings at the structural step.
-    sc, ws : Scratch, WheelScratch
-        Work arrays.
+    sc, ws, ds : Scratch, WheelScratch, DeckStepScratch
+        Work arrays (``ds``: the multi-rate deck step's).
 
     Returns
     -------
@@ -1771,8 +1832,8 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             n_active += 1
     it_max = 0
     if wind.multirate and wind.traffic:  # the occupancy changed: the kept still loads with it
-        sc.qs_index[0] = -1
-        sc.qs_index[1] = -1
+        ds.qs_index[0] = -1
+        ds.qs_index[1] = -1
     # the road under every wheel for the whole traffic step, vehicle by vehicle
     for i in range(nv):
         if veh_in.active[i]:
@@ -1786,7 +1847,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         if wind.mode != 0 and wind.multirate:
             # the still deck's loads of the substep; the wind and the deck's lateral rate
             # at the points only where the vehicles read them
-            fr_wind = _still_deck_loads_at(wind, wind_in, sc, t)
+            fr_wind = multirate_still_loads(wind, wind_in, ds, t)
             if fr_wind < 0.0:
                 return Status.WIND_OUT_OF_RECORD, s, it_max
             if with_vehicle_loads:
@@ -1817,13 +1878,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             if num.vehicle_aero and not veh_st.force_only[i]:
                 _vehicle_aero_loads(veh, wind, va, sc, ws, i, road.deck_length)
         if wind.mode != 0 and wind.multirate:  # the explicit loads, once a substep
-            for j in range(omega.size):
-                sc.Q_explicit[j] = 0.0
-            if wind.turbulent_jacobian or wind.traffic:
-                _explicit_deck_loads(wind, wind_in, sc, q, qd, qdd, dt, fr_wind)
-            if with_vehicle_loads:  # the vehicles' side forces, through their tyres at road level
-                _accumulate(wind.points.b, wind.points.modes_b, sc.Dv, sc.Q_explicit, sc.Q_acc)
-                _accumulate(wind.points.c, wind.points.modes_c, sc.Mv, sc.Q_explicit, sc.Q_acc)
+            multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr_wind, with_vehicle_loads)
         # bridge predictor
         for j in range(omega.size):
             sc.rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
@@ -1835,7 +1890,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             for j in range(omega.size):
                 sc.Q[j] = 0.0
             if wind.mode != 0 and wind.multirate:
-                _multirate_deck_forces(wind, sc, q, qd, a1)
+                _multirate_deck_forces(wind, sc, ds, q, qd, a1)
             elif wind.mode != 0:
                 _deck_aero_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
             if n_active > 0:
