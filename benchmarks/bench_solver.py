@@ -132,11 +132,12 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
         variants["WT+deck"] = ("WT", sc.model_copy(update={"mechanisms": deck}))
         every = sc.mechanisms.model_copy(update=every_mechanism())
         variants["WT+all"] = ("WT", sc.model_copy(update={"mechanisms": every}))
-    if "deck_aero_step" in type(sc.solver).model_fields:  # the multi-rate step beside the substep one
+    if "deck_aero_step" in type(sc.solver).model_fields:  # the other deck step beside the scenario's
+        other = "substep" if sc.solver.deck_aero_step == "multirate" else "multirate"
         for variant, (name, scenario) in list(variants.items()):
             if "W" in variant:
-                solver = scenario.solver.model_copy(update={"deck_aero_step": "multirate"})
-                variants[f"{variant}/mr"] = (name, scenario.model_copy(update={"solver": solver}))
+                solver = scenario.solver.model_copy(update={"deck_aero_step": other})
+                variants[f"{variant}/{other}"] = (name, scenario.model_copy(update={"solver": solver}))
     out = {}
     for name, scenario in variants.values():
         run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms}))
@@ -271,18 +272,23 @@ def main() -> None:
     if "WT+all" in last:
         ratio = last["WT+all"]["us_per_step"] / last["WT"]["us_per_step"]
         print(f"every new mechanism on costs {ratio:.3f}x the WT step")
-    multirate = [v for v in last if v.endswith("/mr")]
-    if multirate:
-        print(
-            "the multi-rate deck step (solver.deck_aero_step = multirate) against the substep one: "
-            + ", ".join(f"{v[:-3]} {last[v[:-3]]['us_per_step'] / last[v]['us_per_step']:.2f}x" for v in multirate)
-        )
+    for scheme in ("substep", "multirate"):
+        others = [v for v in last if v.endswith(f"/{scheme}")]
+        if others:
+            base = [v.rsplit("/", 1)[0] for v in others]
+            print(
+                f"the scenario's deck step against {scheme} (solver.deck_aero_step; above 1: faster than {scheme}): "
+                + ", ".join(f"{b} {last[v]['us_per_step'] / last[b]['us_per_step']:.2f}x" for b, v in zip(base, others))
+            )
     for code, res in results.items():
         if code != "this tree":
             shared = [v for v in res if v in last]
-            same = all(res[v]["q_end"] == last[v]["q_end"][: len(res[v]["q_end"])] for v in shared)
-            verdict = "bit-identical" if same else "DIFFERENT"
-            print(f"end state of {code} and this tree ({', '.join(shared)}): {verdict}")
+            same = [v for v in shared if res[v]["q_end"] == last[v]["q_end"][: len(res[v]["q_end"])]]
+            moved = [v for v in shared if v not in same]
+            print(
+                f"end state of {code} and this tree: bit-identical in {', '.join(same) or 'none'}"
+                + (f"; DIFFERENT in {', '.join(moved)}" if moved else "")
+            )
     wt = results["this tree"]["WT"]
     print(f"RESULT solver_us_per_step_WT {wt['us_per_step']:.1f}")
     if "WT+all" in results["this tree"]:

@@ -552,7 +552,10 @@ class DeckStepScratch(NamedTuple):
     # the still deck's modal loads at two record samples (their indices in the record, -1
     # none; kept between calls: recomputing gives the same numbers), interpolated to the
     # substep; the substep's explicit loads
-    Qs: np.ndarray  # (2, modes)
+    Qs: np.ndarray  # (2, modes) with the call's occupancy (traffic in the deck's wind)
+    Qs_bare: np.ndarray  # (2, modes) the bare deck's
+    F_traffic: np.ndarray  # (2, 2, 3, points) each side's increment forces D, L, M per unit occupancy
+    combined: np.ndarray  # (2,) int64: Qs[b] holds this call's occupancy
     Js: np.ndarray  # (2, 3, 4, points) the turbulence's change of the motion derivatives there
     J_point: np.ndarray  # (points, 3, 4) motion_jacobian's output, before it is laid out as Js
     F_ext: np.ndarray  # (3, points) the explicit forces D, L, M at the wind points
@@ -692,6 +695,9 @@ def deck_step_scratch(sc: Scratch, multirate: bool) -> DeckStepScratch:
     shared = {name: getattr(sc, name) for name in DeckStepScratch._fields if name in Scratch._fields}
     return DeckStepScratch(
         Qs=np.zeros((2, n_modes)),
+        Qs_bare=np.zeros((2, n_modes)),
+        F_traffic=np.zeros((2, 2, 3, n_wind)),
+        combined=np.zeros(2, dtype=np.int64),
         Js=np.zeros((2, 3, 4, n_wind)),
         J_point=np.zeros((n_wind, 3, 4)),
         F_ext=np.zeros((3, n_wind)),
@@ -929,6 +935,29 @@ def _wind_at_points(wind, wind_in, t, uw, ww, vw, with_v):
 
 
 @numba.njit(cache=True, inline="always")
+def _turbulence_at(wind, wind_in, comp, t, k):
+    """One component of the turbulence at wind point k and time t, linear between samples:
+    :func:`_wind_at_points`'s number for that point (t inside the record held)."""
+    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
+    nt = comp.shape[1]
+    i0 = int(np.floor(ft))
+    fr = ft - i0
+    i1 = i0 + 1 if i0 + 1 < nt else i0
+    turbulence = 1.0 if wind.mode == 1 else 0.0
+    return turbulence * (comp[k, i0] * (1 - fr) + comp[k, i1] * fr)
+
+
+@numba.njit(cache=True, inline="always")
+def _point_value(WT, modes, q, k):
+    """Point k of the field W q[modes] (WT stored transposed, as :func:`_project`, and summed
+    in its order: the same number as that point of the whole field)."""
+    acc = 0.0
+    for jj in range(modes.size):
+        acc += WT[jj, k] * q[modes[jj]]
+    return acc
+
+
+@numba.njit(cache=True, inline="always")
 def _hermite_weights(tau, dt_traffic):
     """Cubic Hermite weights at the fraction ``tau`` of a traffic step of ``dt_traffic`` [s]:
     of (x0, dt v0, x1, dt v1) for the position, then of (x0, v0, x1, v1) for the speed."""
@@ -1056,7 +1085,7 @@ def _wind_point_bracket(x, va, n_points):
 
 
 @numba.njit(cache=True, inline="always")
-def _vehicle_aero_loads(veh, wind, va, sc, ws, i, deck_length):
+def _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, deck_length, t, qd):
     """Aerodynamic loads on vehicle i at the substep, from the relative wind at its centre
     of pressure (bridgesim.vehicles.vehicle_aero): lift, rolling and pitching moment enter its
     Newmark predictor (u_pred += A^-1 G loads); the side force goes to the deck at road
@@ -1070,9 +1099,16 @@ def _vehicle_aero_loads(veh, wind, va, sc, ws, i, deck_length):
     k, fr = 0, 0.0
     if wind.mode != 0:
         k, fr = _wind_point_bracket(xc, va, sc.uw.size)
-        crosswind = wind.U + sc.uw[k] * (1 - fr) + sc.uw[k + 1] * fr
-        along = sc.vw[k] * (1 - fr) + sc.vw[k + 1] * fr
-        p_rate = sc.pdw0[k] * (1 - fr) + sc.pdw0[k + 1] * fr
+        if wind.multirate:  # the two points the vehicle reads, formed as the whole fields would be
+            u0, u1 = _turbulence_at(wind, wind_in, wind_in.u, t, k), _turbulence_at(wind, wind_in, wind_in.u, t, k + 1)
+            v0, v1 = _turbulence_at(wind, wind_in, wind_in.v, t, k), _turbulence_at(wind, wind_in, wind_in.v, t, k + 1)
+            P = wind.points
+            p0, p1 = _point_value(P.bT, P.modes_b, qd, k), _point_value(P.bT, P.modes_b, qd, k + 1)
+        else:
+            u0, u1, v0, v1, p0, p1 = sc.uw[k], sc.uw[k + 1], sc.vw[k], sc.vw[k + 1], sc.pdw0[k], sc.pdw0[k + 1]
+        crosswind = wind.U + u0 * (1 - fr) + u1 * fr
+        along = v0 * (1 - fr) + v1 * fr
+        p_rate = p0 * (1 - fr) + p1 * fr
     vr, psi = relative_wind(crosswind, along, p_rate, d, d * ws.vel[i])
     cs, cl, cr, cp = coefficients_at(va.yaw, va.tables[veh.aero_class[i]], psi)
     lane = va.lane_windward if ws.yv[i] < 0.0 else va.lane_leeward
@@ -1143,30 +1179,28 @@ def _bare_deck_forces(wind, sc):
 
 
 @numba.njit(cache=True, inline="always")
+def _side_increment_forces(wind, sc, s_):
+    """sc.tD, tL, tM = the forces of a deck whose coefficients are side s_'s increments per
+    unit occupancy, in the relative wind of the scratch (that of :func:`_bare_deck_forces`'s
+    pass when one reference point serves all three forces)."""
+    if _one_reference_point(wind):
+        forces_from_inflow(
+            sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.dcd[s_], wind.dcl[s_], wind.dcm[s_],
+            sc.tD, sc.tL, sc.tM,
+        )  # fmt: skip
+    else:
+        _section_forces(
+            wind, sc, wind.dc0[s_], wind.dc1[s_], wind.dcd[s_], wind.dcl[s_], wind.dcm[s_], sc.tD, sc.tL, sc.tM
+        )
+
+
+@numba.njit(cache=True, inline="always")
 def _traffic_increment_forces(wind, wind_in, sc):
     """D, L, M += phi_s x (the forces of a deck whose coefficients are side s's increments),
     with the same relative wind (the forces are linear in the coefficients;
     bridgesim.traffic.traffic_aero)."""
-    shared_flow = _one_reference_point(wind)
     for s_ in range(2):
-        if shared_flow:  # the relative flow of _bare_deck_forces in this pass
-            forces_from_inflow(
-                sc.lo_w, sc.t_w, sc.qB_w, sc.cphi_w, sc.sphi_w, wind.B, wind.dcd[s_], wind.dcl[s_], wind.dcm[s_],
-                sc.tD, sc.tL, sc.tM,
-            )  # fmt: skip
-        else:
-            _section_forces(
-                wind,
-                sc,
-                wind.dc0[s_],
-                wind.dc1[s_],
-                wind.dcd[s_],
-                wind.dcl[s_],
-                wind.dcm[s_],
-                sc.tD,
-                sc.tL,
-                sc.tM,
-            )
+        _side_increment_forces(wind, sc, s_)
         phi = wind_in.occupancy[s_]
         for k in range(sc.D.size):
             sc.D[k] += phi[k] * sc.tD[k]
@@ -1232,8 +1266,14 @@ def _still_deck_at_sample(wind, wind_in, sc, sample, b):
                 for k in range(sc.uw.size):
                     row[k] = sc.J_point[k, r_, c_] - mean[k]
     _bare_deck_forces(wind, sc)
-    if wind.traffic:
-        _traffic_increment_forces(wind, wind_in, sc)
+    if wind.traffic:  # each side's increments per unit occupancy, kept (the occupancy changes each call)
+        for s_ in range(2):
+            _side_increment_forces(wind, sc, s_)
+            F = sc.F_traffic[b, s_]
+            for k in range(sc.D.size):
+                F[0, k] = sc.tD[k]
+                F[1, k] = sc.tL[k]
+                F[2, k] = sc.tM[k]
     if wind.mode == 2:  # motion only: the still-deck forces of the untwisted deck removed
         for k in range(sc.D.size):
             sc.D[k] -= wind.D0[k]
@@ -1244,10 +1284,33 @@ def _still_deck_at_sample(wind, wind_in, sc, sample, b):
         sc.L[k] *= wt[k]
         sc.D[k] *= wt[k]
         sc.M[k] *= wt[k]
-    out = sc.Qs[b]
+    out = sc.Qs_bare[b]
     for j in range(out.size):
         out[j] = 0.0
     _lump(wind.points, sc.L, sc.D, sc.M, out, sc.Q_acc)
+    sc.combined[b] = 0
+
+
+@numba.njit(cache=True, inline="always")
+def _combine_occupancy(wind, wind_in, sc, b):
+    """sc.Qs[b] = kept sample b's still loads with this call's occupancy: the bare deck's
+    plus each side's increments times its occupancy, weighted and projected."""
+    for j in range(sc.Q_still.size):
+        sc.Qs[b, j] = sc.Qs_bare[b, j]
+    if wind.traffic:
+        wt = wind.weights
+        for k in range(sc.D.size):
+            d_, l_, m_ = 0.0, 0.0, 0.0
+            for s_ in range(2):
+                phi = wind_in.occupancy[s_, k]
+                d_ += phi * sc.F_traffic[b, s_, 0, k]
+                l_ += phi * sc.F_traffic[b, s_, 1, k]
+                m_ += phi * sc.F_traffic[b, s_, 2, k]
+            sc.D[k] = d_ * wt[k]
+            sc.L[k] = l_ * wt[k]
+            sc.M[k] = m_ * wt[k]
+        _lump(wind.points, sc.L, sc.D, sc.M, sc.Qs[b], sc.Q_acc)
+    sc.combined[b] = 1
 
 
 @numba.njit(cache=True, inline="always")
@@ -1270,14 +1333,24 @@ def _still_deck_loads_at(wind, wind_in, sc, t):
         if b == 0 and sc.qs_index[1] == sample:  # the step moved on by one sample
             for j in range(sc.Q_still.size):
                 sc.Qs[0, j] = sc.Qs[1, j]
+                sc.Qs_bare[0, j] = sc.Qs_bare[1, j]
+            sc.combined[0] = sc.combined[1]
             if wind.turbulent_jacobian:
                 for r_ in range(3):
                     for c_ in range(4):
                         for k in range(sc.uw.size):
                             sc.Js[0, r_, c_, k] = sc.Js[1, r_, c_, k]
+            if wind.traffic:
+                for s_ in range(2):
+                    for r_ in range(3):
+                        for k in range(sc.uw.size):
+                            sc.F_traffic[0, s_, r_, k] = sc.F_traffic[1, s_, r_, k]
         else:
             _still_deck_at_sample(wind, wind_in, sc, sample, b)
         sc.qs_index[b] = sample
+    for b in range(2):
+        if sc.combined[b] == 0:
+            _combine_occupancy(wind, wind_in, sc, b)
     for j in range(sc.Q_still.size):
         sc.Q_still[j] = sc.Qs[0, j] * (1 - fr) + sc.Qs[1, j] * fr
     return fr
@@ -1831,9 +1904,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         if veh_in.active[i]:
             n_active += 1
     it_max = 0
-    if wind.multirate and wind.traffic:  # the occupancy changed: the kept still loads with it
-        ds.qs_index[0] = -1
-        ds.qs_index[1] = -1
+    if wind.multirate and wind.traffic:  # the occupancy changed: the kept samples' loads with it
+        ds.combined[0] = 0
+        ds.combined[1] = 0
     # the road under every wheel for the whole traffic step, vehicle by vehicle
     for i in range(nv):
         if veh_in.active[i]:
@@ -1845,14 +1918,11 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         with_vehicle_loads = num.vehicle_aero and wind.mode != 0 and n_active > 0
         fr_wind = 0.0
         if wind.mode != 0 and wind.multirate:
-            # the still deck's loads of the substep; the wind and the deck's lateral rate
-            # at the points only where the vehicles read them
+            # the still deck's loads of the substep (the vehicles read the wind and the
+            # deck's lateral rate at their own two points: _vehicle_aero_loads)
             fr_wind = multirate_still_loads(wind, wind_in, ds, t)
             if fr_wind < 0.0:
                 return Status.WIND_OUT_OF_RECORD, s, it_max
-            if with_vehicle_loads:
-                _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, True)
-                _project(wind.points.bT, wind.points.modes_b, qd, sc.pdw0)
         elif wind.mode != 0:
             if not _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
@@ -1876,7 +1946,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             _vehicle_kinematics(veh, veh_in, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
             _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
             if num.vehicle_aero and not veh_st.force_only[i]:
-                _vehicle_aero_loads(veh, wind, va, sc, ws, i, road.deck_length)
+                _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, road.deck_length, t, qd)
         if wind.mode != 0 and wind.multirate:  # the explicit loads, once a substep
             multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr_wind, with_vehicle_loads)
         # bridge predictor
