@@ -10,7 +10,9 @@ Measures, each in a fresh process (so peak memory is the run's own):
 3. the same realisation with SUMO stepped in line (``traffic_thread = off``, what each run
    of a study with a worker per core does): its wall time is the run's whole CPU cost;
 4. the W realisation of the same seed (no vehicles): its solve time is the aerodynamic and
-   bridge share of the coupled solve.
+   bridge share of the coupled solve;
+5. the T and WT runs of the realisation together on one SUMO session, in line, as a study
+   runs them (``run_realisations_together``): their CPU against SUMO alone's (target 2).
 
 Every new mechanism is on (``--mechanisms all``, the performance targets' condition:
 vehicle aerodynamics and traffic in the deck's wind); ``--mechanisms scenario`` keeps the
@@ -70,6 +72,13 @@ def child(mode: str, scenario: str, duration: float, out: str, mechanisms: str) 
         session.close()
         wall = time.perf_counter() - t0
         return {"wall_s": wall, "mean_vehicles_in_window": count / n}
+    if mode == "pair":  # the T and WT of the realisation on one SUMO session, in line
+        from bridgesim.studies.realisation import run_realisations_together
+
+        sc = load_scenario(scenario, overrides={**overrides, "solver": {"traffic_thread": "off"}})
+        t0 = time.perf_counter()
+        results = run_realisations_together([(sc, "T", 0), (sc, "WT", 0)], out)
+        return {"wall_s": time.perf_counter() - t0, "runs": len(results)}
     t0 = time.perf_counter()
     res = run_realisation(sc, mode, 0, out)
     wall = time.perf_counter() - t0
@@ -128,6 +137,7 @@ def main() -> None:
         wt = spawn("WT", args, tmp + "/wt")
         inline = spawn("WT-inline", args, tmp + "/wt-inline")
         w = spawn("W", args, tmp + "/w")
+        pair = spawn("pair", args, tmp + "/pair")
     sim = args.duration
     print(
         f"one realisation: {Path(args.scenario).name}, WT, {sim:.0f} s recorded (+ run-up), "
@@ -155,6 +165,10 @@ def main() -> None:
         f"  W alone (aerodynamics + bridge, no vehicles): solve {w['timing']['solve']:.2f} s, "
         f"wall {w['wall_s']:.2f} s, peak {w['peak_rss_mb']:.0f} MB"
     )
+    print(
+        f"  T and WT of the realisation on one SUMO session, in line: {pair['wall_s']:.2f} s, "
+        f"CPU {pair['cpu_s']:.1f} s ({pair['cpu_s'] / sumo['cpu_s']:.2f} x SUMO alone's)"
+    )
     print(f"  largest fixed-point iteration count in a step: {wt['iterations_max']}")
     ratio = wt["wall_s"] / sumo["wall_s"]
     print(
@@ -172,6 +186,7 @@ def main() -> None:
         "cpu_ratio_to_sumo": max(wt["cpu_s"], inline["cpu_s"]) / sumo["cpu_s"],
         "wall_ratio_to_sumo_threaded": ratio,
         "wall_ratio_to_sumo_inline": inline["wall_s"] / sumo["wall_s"],
+        "pair_cpu_ratio_to_sumo": pair["cpu_s"] / sumo["cpu_s"],
     }
     for name, value in figures.items():
         print(target_line(name, value))

@@ -13,6 +13,8 @@ TARGETS = {
     "cpu_ratio_to_sumo": 1.5,  # CPU time, the larger of the threaded and in-line runs'
     "wall_ratio_to_sumo_threaded": 1.2,  # SUMO in its own thread
     "wall_ratio_to_sumo_inline": 1.6,  # SUMO in line (each run of a study)
+    # the T and WT of that realisation on one SUMO session (in line), CPU against SUMO alone's
+    "pair_cpu_ratio_to_sumo": 2.0,
     # the best straight line of solver cost against vehicles present, 20-200 present [%]
     "per_vehicle_cost_line_deviation_pct": 10.0,
     # peak memory of a realisation from 600 to 3600 s simulated ("flat") [%]
