@@ -1209,6 +1209,22 @@ def _traffic_increment_forces(wind, wind_in, sc):
 
 
 @numba.njit(cache=True, inline="always")
+def _motion_only_and_weights(wind, sc):
+    """D, L, M at the wind points: in motion-only mode less the still deck's forces, then
+    times the points' tributary lengths (forces per point)."""
+    if wind.mode == 2:
+        for k in range(sc.D.size):
+            sc.D[k] -= wind.D0[k]
+            sc.L[k] -= wind.L0[k]
+            sc.M[k] -= wind.M0[k]
+    wt = wind.weights
+    for k in range(sc.D.size):
+        sc.L[k] *= wt[k]
+        sc.D[k] *= wt[k]
+        sc.M[k] *= wt[k]
+
+
+@numba.njit(cache=True, inline="always")
 def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
     """Quasi-steady forces at the wind points with the trial deck motion (its rate from
     Newmark's relation), weighted by the tributary lengths and projected: Q += ..."""
@@ -1220,16 +1236,7 @@ def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
     _bare_deck_forces(wind, sc)
     if wind.traffic:  # the coefficients' traffic increments, side by side
         _traffic_increment_forces(wind, wind_in, sc)
-    if wind.mode == 2:  # motion only: the still-deck forces removed
-        for k in range(sc.D.size):
-            sc.D[k] -= wind.D0[k]
-            sc.L[k] -= wind.L0[k]
-            sc.M[k] -= wind.M0[k]
-    wt = wind.weights
-    for k in range(sc.D.size):
-        sc.L[k] *= wt[k]
-        sc.D[k] *= wt[k]
-        sc.M[k] *= wt[k]
+    _motion_only_and_weights(wind, sc)
     if with_vehicles:  # the vehicles' side forces, through their tyres at road level
         for k in range(sc.D.size):
             sc.D[k] += sc.Dv[k]
@@ -1274,16 +1281,7 @@ def _still_deck_at_sample(wind, wind_in, sc, sample, b):
                 F[0, k] = sc.tD[k]
                 F[1, k] = sc.tL[k]
                 F[2, k] = sc.tM[k]
-    if wind.mode == 2:  # motion only: the still-deck forces of the untwisted deck removed
-        for k in range(sc.D.size):
-            sc.D[k] -= wind.D0[k]
-            sc.L[k] -= wind.L0[k]
-            sc.M[k] -= wind.M0[k]
-    wt = wind.weights
-    for k in range(sc.D.size):
-        sc.L[k] *= wt[k]
-        sc.D[k] *= wt[k]
-        sc.M[k] *= wt[k]
+    _motion_only_and_weights(wind, sc)  # (motion only: the untwisted still deck's forces)
     out = sc.Qs_bare[b]
     for j in range(out.size):
         out[j] = 0.0
