@@ -140,7 +140,7 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
                 variants[f"{variant}/{other}"] = (name, scenario.model_copy(update={"solver": solver}))
     out = {}
     for name, scenario in variants.values():
-        run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms}))
+        run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms, "solver": scenario.solver}))
     # round robin over the variants, the fastest replay of each counting: a slow spell of
     # the machine (this one shares its cores) then costs every variant alike
     for _ in range(repeat):

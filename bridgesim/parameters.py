@@ -844,7 +844,7 @@ COUPLING_MAX_ITERATIONS = 50
 #: (bridgesim.solver.kernel, docs/multirate.md). Default "multirate" since 2026-12-24: on
 #: the default study every RMS and extreme of h, p and alpha at midspan and over the span
 #: moved by at most 0.09 of its standard error across realisations (the lateral extremes
-#: by -0.24 %), and the W step costs 0.56 of the substep one's.
+#: by -0.24 %), and the W step costs half the substep one's (20.9 against 41.3 us).
 DECK_AERO_STEP = "multirate"
 #: Structural run-up before t = 0 (not written) [s]. [A] several decay times of the
 #: aerodynamically damped vertical modes (1 / (zeta omega) ~ 25 s at 20 m/s).

@@ -51,8 +51,9 @@ def test_linearised_forces_give_the_substep_scheme_to_round_off():
     """With linearised forces the still deck's forces are linear in the turbulence (so
     interpolating them equals interpolating the turbulence) and the derivatives are the same
     in every flow (nothing is explicit): the two schemes are one set of equations, solved in
-    another order. Agreement within 1e-9 of each record's RMS (measured: 5e-12) also checks
-    the modal aeroelastic matrices and the mean state term by term."""
+    another order. Agreement within 1e-9 of each record's RMS (measured: 5e-12) checks the
+    modal aeroelastic matrices term by term and the still deck's sampling; the mean state
+    cancels from linear forces, so it is checked by the non-linear tests below."""
     a = midspan(w_scenario(20.0, "substep", linearised=True))
     b = midspan(w_scenario(20.0, "multirate", linearised=True))
     for c in a:
@@ -83,7 +84,8 @@ def test_non_linear_forces_stay_close_to_the_substep_scheme():
 def test_the_loads_are_exact_to_first_order_in_the_motion_and_nearly_to_second():
     """At a sample of the record, the multi-rate loads (still deck, mean-wind derivatives
     projected, the turbulence's change of the derivatives and the mean-wind second-order
-    terms, as the kernel forms them) against the full quasi-steady loads of the substep
+    terms of the kernel's own step, in the kernel's formulas; the kernel's wiring of them is
+    the run-level tests') against the full quasi-steady loads of the substep
     scheme (bridgesim.solver.static_start.deck_aero_modal_forces), for the deck's motion
     from the mean state scaled by eps = 1, 1/2, 1/4. The difference falls as eps^2 (fitted
     rates 1.8-2.2; measured 1.96, 1.98): every first-order term is exact (a missing one
@@ -183,3 +185,46 @@ def test_the_lateral_mean_moves_by_the_variance_that_interpolation_removes(linea
         assert abs(rel) <= 1e-12, rel
     else:
         assert -0.012 <= rel <= -0.003, rel
+
+
+def test_every_mechanism_and_offset_reference_points_stay_close_to_the_substep_scheme(tmp_path):
+    """WT over 10 s of Case 3 with every mechanism on (vehicle aerodynamics: the vehicles
+    read the wind at their own two points; traffic in the deck's wind: the kept samples'
+    increments weighted by each call's occupancy, their derivatives explicit) and with
+    drag, lift and moment at three different reference points (the twist rate's
+    derivatives and its projection, off by default): h and alpha within 1 % of their RMS,
+    p within 2 % of its largest value, the vehicles' largest relative wind within 1e-3. A
+    wrong sign, layout or kept sample in any of those paths moves them by far more (the
+    deck's part alone is 10-40 % of the response)."""
+    import sys
+
+    from bridgesim.config import load_scenario
+    from bridgesim.results.tables import read_table
+    from bridgesim.studies.realisation import ModalHistory, run_realisation
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from targets import every_mechanism
+
+    out = {}
+    for step in ("substep", "multirate"):
+        sc = load_scenario(
+            ROOT / "scenarios" / "case3.toml",
+            {
+                "duration_s": 10.0,
+                "scenarios": ["WT"],
+                "mechanisms": every_mechanism(),
+                "aero": {"reference_offsets": [0.05, -0.1, -0.2]},
+                "solver": {"run_up_s": 5.0, "deck_aero_step": step},
+            },
+        )
+        history = ModalHistory(1)
+        res = run_realisation(sc, "WT", 0, tmp_path / step, recorders=[history])
+        res.history = history  # (with a results folder the result keeps no history of its own)
+        vehicles = read_table(tmp_path / step, "vehicle_summary").sort_values("vehicle_id")
+        out[step] = ({c: res.response_at(P.MIDSPAN_X_M, c)[1] for c in ("h", "p", "alpha")}, vehicles)
+    (a, va), (b, vb) = out["substep"], out["multirate"]
+    for c in ("h", "alpha"):
+        assert np.max(np.abs(a[c] - b[c])) <= 0.01 * np.std(a[c]), (c, np.max(np.abs(a[c] - b[c])) / np.std(a[c]))
+    assert np.max(np.abs(a["p"] - b["p"])) <= 0.02 * np.max(np.abs(a["p"]))
+    wa, wb = va["relative_wind_max"].to_numpy(), vb["relative_wind_max"].to_numpy()
+    assert wa.size > 10 and np.allclose(wa, wb, rtol=1e-3)

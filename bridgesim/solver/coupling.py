@@ -489,6 +489,7 @@ class CoupledRun:
             J_mean=np.zeros((3, 4, nw)),
             J_traffic=np.zeros((2, 3, 4, nw)),
             turbulent_jacobian=False,
+            second_order=False,
             c_ref=np.zeros((2, 3, nw)),
         )
 
@@ -521,8 +522,10 @@ class CoupledRun:
             K_q=np.ascontiguousarray(K_q),
             J_mean=np.ascontiguousarray(np.moveaxis(J_mean, 0, -1)),
             J_traffic=np.ascontiguousarray(J_traffic),
-            # linearised forces have the same derivatives in any flow; motion only has no turbulence
+            # linearised forces have the same derivatives in any flow and no second-order
+            # terms; motion only has no turbulence
             turbulent_jacobian=bool(not self.settings.linearised_aero and self.aero_mode == AeroMode.FULL),
+            second_order=not self.settings.linearised_aero,
         )
 
     @staticmethod

@@ -54,7 +54,9 @@ OpenFAST's registry)::
     state       carried from step to step, updated in place: BridgeState, VehicleState
                 (DOFs, filters, contact, records), Envelopes (running extremes)
     scratch     work arrays overwritten within a call: Scratch, WheelScratch, DeckStepScratch (the caller
-                reads the last substep's Scratch.D, L, M and WheelScratch.fy, vrel, psi;
+                reads the last substep's Scratch.D, L, M (the substep scheme's forces at
+                the wind points; the multi-rate step leaves its explicit part there) and
+                WheelScratch.fy, vrel, psi;
                 the search hints Scratch.lo_w and WheelScratch.wline are kept between
                 calls as first guesses and change no result)
 
@@ -353,7 +355,8 @@ class Wind(NamedTuple):
     J_mean: np.ndarray  # (3, 4, points) the forces' motion derivatives in the mean wind
     #   (bridgesim.bridge.aero.motion_jacobian's, points last; C_q and K_q are their projection)
     J_traffic: np.ndarray  # (2, 3, 4, points) each side's increments' per unit occupancy
-    turbulent_jacobian: bool  # the turbulence's change of the derivatives is kept (non-linear forces)
+    turbulent_jacobian: bool  # the turbulence's change of the derivatives is kept (non-linear forces, turbulence)
+    second_order: bool  # the second-order terms in the motion are kept (non-linear forces)
     c_ref: np.ndarray  # (2, 3, points) (C_D, C_L, C_M) and their slopes at the mean state's angles
 
 
@@ -1392,7 +1395,7 @@ def _explicit_deck_loads(wind, wind_in, sc, q, qd, qdd, dt, fr):
                     jt, m = wind.J_traffic[s_, r_, c_], motion[c_]
                     for k in range(f.size):
                         f[k] += phi[k] * jt[k] * m[k]
-    if wind.turbulent_jacobian:  # the non-linear forces' second-order terms
+    if wind.second_order:  # the non-linear forces' second-order terms
         _second_order_forces(wind, sc.aw, sc.pdw, sc.hdw, sc.adw, twist_rate, F)
     wt = wind.weights
     for k in range(wt.size):
@@ -1452,7 +1455,7 @@ def multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr, with_vehicle
     vehicle aerodynamics, the vehicles' side forces at road level (ds.Dv, ds.Mv) projected."""
     for j in range(ds.Q_explicit.size):
         ds.Q_explicit[j] = 0.0
-    if wind.turbulent_jacobian or wind.traffic:
+    if wind.turbulent_jacobian or wind.second_order or wind.traffic:
         _explicit_deck_loads(wind, wind_in, ds, q, qd, qdd, dt, fr)
     if with_vehicles:
         _accumulate(wind.points.b, wind.points.modes_b, ds.Dv, ds.Q_explicit, ds.Q_acc)

@@ -365,6 +365,8 @@ class _DeckForceRecorder(Recorder):
         self.rows = []
 
     def start(self, run, n_steps):
+        if run.settings.deck_aero_step != "substep":
+            raise ValueError("the deck's forces at the wind points are formed by the substep scheme only")
         self.weights = np.where(run.wweights > 0, run.wweights, 1.0)
         self.x = run.wind_x
 
@@ -423,7 +425,9 @@ def force_coherence(
     deck's wind scaled by each of ``scales`` (0: the bare deck), same seed.
 
     The crosswind on the vehicles is switched off in these runs, so the forces recorded are
-    the deck's own (the vehicles' side forces would otherwise be lumped in). Pairs of wind
+    the deck's own (the vehicles' side forces would otherwise be lumped in), and the deck's
+    forces are stepped by the substep scheme (``solver.deck_aero_step = "substep"``), which
+    forms them at every wind point (the multi-rate step forms their modal loads). Pairs of wind
     points ``separation`` apart over the main span; the co-coherence is averaged over the
     pairs' spectra and then over ``band_hz`` (where the deck's leading modes and most of the
     turbulence energy lie).
@@ -445,8 +449,13 @@ def force_coherence(
                 "traffic_deck_aero_scale": float(scale) if scale > 0 else 1.0,
             }
         )
+        # the forces at every wind point of a converged pass exist in the substep scheme; the
+        # multi-rate step forms the still deck's loads on the modes (docs/multirate.md)
+        solver = scenario.solver.model_copy(update={"deck_aero_step": "substep"})
         rec = _DeckForceRecorder()
-        run_realisation(scenario.model_copy(update={"mechanisms": mech}), "WT", realisation, recorders=[rec])
+        run_realisation(
+            scenario.model_copy(update={"mechanisms": mech, "solver": solver}), "WT", realisation, recorders=[rec]
+        )
         forces = np.array(rec.rows)  # (samples, 3, points)
         x = rec.x
         dx = float(np.median(np.diff(x)))

@@ -515,7 +515,10 @@ class RealisationResult:
             Times in the recorded window [s] and the response there.
         """
         if self.history is None:
-            raise ValueError("no history recorded in memory: run with out_dir=None or pass a ModalHistory recorder")
+            raise ValueError(
+                "no history recorded in memory: run with out_dir=None (with a results folder, a "
+                "ModalHistory recorder passed in keeps the modal state; set result.history to it)"
+            )
         base = component.removesuffix("_acc")
         if base not in ("h", "p", "alpha"):
             raise ValueError(f"component {component!r}: use h, p or alpha, optionally with _acc")
