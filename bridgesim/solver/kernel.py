@@ -1250,11 +1250,12 @@ def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
 
 @numba.njit(cache=True, inline="always")
 def _still_deck_at_sample(wind, wind_in, sc, sample, b):
-    """At record sample ``sample``, for slot b of the kept pair: sc.Qs[b] = the generalised
-    loads of the still deck (at its mean twist alpha_ref, no motion) in that sample's
-    turbulence (the non-linear forces, with the traffic increments of this call's
-    occupancy, weighted and projected), and sc.Js[b] = the turbulence's change of the
-    forces' motion derivatives there (when kept)."""
+    """At record sample ``sample``, for slot b of the kept pair: sc.Qs_bare[b] = the
+    generalised loads of the bare still deck (at its mean twist alpha_ref, no motion) in
+    that sample's turbulence (the non-linear forces, weighted and projected); with traffic
+    in the deck's wind sc.F_traffic[b] = each side's increment forces per unit occupancy
+    (weighted by a call's occupancy in :func:`_combine_occupancy`); and sc.Js[b] = the
+    turbulence's change of the forces' motion derivatives there (when kept)."""
     col = sample - wind_in.first_sample
     turbulence = 1.0 if wind.mode == 1 else 0.0
     for k in range(sc.uw.size):
