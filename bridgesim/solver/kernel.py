@@ -915,18 +915,29 @@ def _envelope(ET, modes, q, lo, hi, acc):
 # Steps of one structural step
 # ---------------------------------------------------------------------------------------
 @numba.njit(cache=True, inline="always")
+def _record_bracket(wind, wind_in, t):
+    """(i0, i1, fr): the columns of the held wind arrays around time t and the weight of
+    i1, linear in time (i0 = -1 when t is outside the record held: subtracting the window's
+    first index is exact, so a window gives the same samples and weights as the whole)."""
+    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
+    nt = wind_in.u.shape[1]
+    if ft < 0.0 or ft > nt - 1:
+        return -1, -1, 0.0
+    i0 = int(np.floor(ft))
+    fr = ft - i0
+    i1 = i0 + 1 if i0 + 1 < nt else i0
+    return i0, i1, fr
+
+
+@numba.njit(cache=True, inline="always")
 def _wind_at_points(wind, wind_in, t, uw, ww, vw, with_v):
     """Turbulence at the wind points at time t, linear between samples (zero in
     motion-only mode); the along-span v too when ``with_v``. Returns False when t is
     outside the record (or the window of it the arrays hold: subtracting the window's
     first index is exact, so a window gives the same samples and weights as the whole)."""
-    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
-    nt = wind_in.u.shape[1]
-    if ft < 0.0 or ft > nt - 1:
+    i0, i1, fr = _record_bracket(wind, wind_in, t)
+    if i0 < 0:
         return False
-    i0 = int(np.floor(ft))
-    fr = ft - i0
-    i1 = i0 + 1 if i0 + 1 < nt else i0
     turbulence = 1.0 if wind.mode == 1 else 0.0
     for k in range(uw.size):
         uw[k] = turbulence * (wind_in.u[k, i0] * (1 - fr) + wind_in.u[k, i1] * fr)
@@ -938,14 +949,10 @@ def _wind_at_points(wind, wind_in, t, uw, ww, vw, with_v):
 
 
 @numba.njit(cache=True, inline="always")
-def _turbulence_at(wind, wind_in, comp, t, k):
-    """One component of the turbulence at wind point k and time t, linear between samples:
-    :func:`_wind_at_points`'s number for that point (t inside the record held)."""
-    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
-    nt = comp.shape[1]
-    i0 = int(np.floor(ft))
-    fr = ft - i0
-    i1 = i0 + 1 if i0 + 1 < nt else i0
+def _turbulence_at(wind, comp, bracket, k):
+    """One component of the turbulence at wind point k, linear between the columns of
+    ``bracket`` (:func:`_record_bracket`'s): :func:`_wind_at_points`'s number for that point."""
+    i0, i1, fr = bracket
     turbulence = 1.0 if wind.mode == 1 else 0.0
     return turbulence * (comp[k, i0] * (1 - fr) + comp[k, i1] * fr)
 
@@ -1088,7 +1095,7 @@ def _wind_point_bracket(x, va, n_points):
 
 
 @numba.njit(cache=True, inline="always")
-def _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, deck_length, t, qd):
+def _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, deck_length, bracket, qd):
     """Aerodynamic loads on vehicle i at the substep, from the relative wind at its centre
     of pressure (bridgesim.vehicles.vehicle_aero): lift, rolling and pitching moment enter its
     Newmark predictor (u_pred += A^-1 G loads); the side force goes to the deck at road
@@ -1103,8 +1110,8 @@ def _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, deck_length, t, qd):
     if wind.mode != 0:
         k, fr = _wind_point_bracket(xc, va, sc.uw.size)
         if wind.multirate:  # the two points the vehicle reads, formed as the whole fields would be
-            u0, u1 = _turbulence_at(wind, wind_in, wind_in.u, t, k), _turbulence_at(wind, wind_in, wind_in.u, t, k + 1)
-            v0, v1 = _turbulence_at(wind, wind_in, wind_in.v, t, k), _turbulence_at(wind, wind_in, wind_in.v, t, k + 1)
+            u0, u1 = _turbulence_at(wind, wind_in.u, bracket, k), _turbulence_at(wind, wind_in.u, bracket, k + 1)
+            v0, v1 = _turbulence_at(wind, wind_in.v, bracket, k), _turbulence_at(wind, wind_in.v, bracket, k + 1)
             P = wind.points
             p0, p1 = _point_value(P.bT, P.modes_b, qd, k), _point_value(P.bT, P.modes_b, qd, k + 1)
         else:
@@ -1321,13 +1328,9 @@ def _still_deck_loads_at(wind, wind_in, sc, t):
     samples (each sample's computed once and kept while it brackets a substep). Returns the
     weight of the later sample, or -1 when t is outside the record held (as
     :func:`_wind_at_points`)."""
-    ft = (t - wind.t0) / wind.dt - wind_in.first_sample
-    nt = wind_in.u.shape[1]
-    if ft < 0.0 or ft > nt - 1:
+    i0, i1, fr = _record_bracket(wind, wind_in, t)
+    if i0 < 0:
         return -1.0
-    i0 = int(np.floor(ft))
-    fr = ft - i0
-    i1 = i0 + 1 if i0 + 1 < nt else i0
     for b in range(2):  # the pair of samples around t, kept; one call site (compile time)
         sample = i0 + wind_in.first_sample if b == 0 else i1 + wind_in.first_sample
         if sc.qs_index[b] == sample:
@@ -1936,6 +1939,8 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             if wind.mode != 0:  # the deck's lateral acceleration under the vehicles (comfort)
                 _project(wind.points.bT, wind.points.modes_b, qdd, sc.pddw)
                 _project(wind.points.cT, wind.points.modes_c, qdd, sc.addw)
+        # the wind record's columns around t, read by the vehicles (multi-rate step)
+        wind_bracket = _record_bracket(wind, wind_in, t)
         # 3. vehicles: kinematics at this substep, wheel geometry, Newmark predictor
         hermite = _hermite_weights(tau, dt_traffic)
         if with_vehicle_loads:
@@ -1948,7 +1953,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             _vehicle_kinematics(veh, veh_in, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
             _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
             if num.vehicle_aero and not veh_st.force_only[i]:
-                _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, road.deck_length, t, qd)
+                _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, road.deck_length, wind_bracket, qd)
         if wind.mode != 0 and wind.multirate:  # the explicit loads, once a substep
             multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr_wind, with_vehicle_loads)
         # bridge predictor

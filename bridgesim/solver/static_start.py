@@ -206,13 +206,10 @@ def mean_wind_equilibrium(run, max_iter: int = 200, tol: float = 1e-13) -> np.nd
     if run.aero_mode != AeroMode.FULL:  # motion only, or no wind: the untwisted deck
         return np.zeros(nm)
     omega2 = run.model.omega**2
-    zero = np.zeros(run.wind_x.size)
-    Wh, Wp, Wa = run.wind_shapes
-    wt = run.wweights
-    q = np.zeros(nm)
+    q, zero_q = np.zeros(nm), np.zeros(nm)
     for _ in range(max_iter):
-        D, L, M = run.aero.forces(run.U, zero, zero, zero, zero, Wa @ q, zero)
-        q_new = (Wh.T @ (wt * L) + Wp.T @ (wt * D) + Wa.T @ (wt * M)) / omega2
+        # the run's occupancy is still zero while its bundles are built: the bare deck's forces
+        q_new = deck_aero_modal_forces(run, q, zero_q, turbulence=False) / omega2
         change = np.max(np.abs(q_new - q)) if nm else 0.0
         q = q_new
         if change <= tol * max(np.max(np.abs(q)), 1e-300):
