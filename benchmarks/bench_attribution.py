@@ -23,16 +23,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from targets import target_line
+from targets import study_size_arguments, target_line
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--realisations", type=int, default=6)
-    ap.add_argument("--duration", type=float, default=600.0)
+    study_size_arguments(ap)
     ap.add_argument("--repeat", type=int, default=1, help="turns of the two variants")
     ap.add_argument("--shared-only", action="store_true", help="time only the default (one SUMO run per seed)")
     args = ap.parse_args()

@@ -26,16 +26,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from targets import every_mechanism, target_line
+from targets import every_mechanism, study_size_arguments, target_line
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--realisations", type=int, default=6)
-    ap.add_argument("--duration", type=float, default=600.0)
+    study_size_arguments(ap)
     ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
     ap.add_argument("--separate", action="store_true", help="also run with a SUMO session per run, in turns")
     ap.add_argument("--repeat", type=int, default=1, help="turns of the variants (with --separate)")

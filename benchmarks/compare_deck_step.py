@@ -26,15 +26,15 @@ import tempfile
 import time
 from pathlib import Path
 
+from targets import study_size_arguments
+
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMES = ("substep", "multirate")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--realisations", type=int, default=6)
-    ap.add_argument("--duration", type=float, default=600.0)
+    study_size_arguments(ap)
     ap.add_argument("--out", help="keep the two results folders here (default: a temporary folder)")
     ap.add_argument("--csv", help="write the whole comparison table here")
     args = ap.parse_args()

@@ -28,6 +28,14 @@ TARGETS = {
 }
 
 
+def study_size_arguments(ap) -> None:
+    """The default study's size as options of a benchmark's parser: ``--workers`` (2),
+    ``--realisations`` (6) and ``--duration`` (600 s recorded)."""
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--realisations", type=int, default=6)
+    ap.add_argument("--duration", type=float, default=600.0)
+
+
 def every_mechanism() -> dict:
     """``[mechanisms]`` overrides that switch every mechanism on (each boolean key true)."""
     from bridgesim.config import MechanismsConfig
