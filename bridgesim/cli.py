@@ -771,6 +771,43 @@ def cmd_envelopes(args) -> int:
     return 0
 
 
+def cmd_superposition(args) -> int:
+    """WT beside W+T in its three definitions (bridgesim.analysis.superposition)."""
+    from .analysis import superposition as S
+
+    runs = _complete_runs(args.dir)
+    scenarios = set(runs["scenario"].astype(str))
+    missing = [s for s in ("W", "T", "WT") if s not in scenarios]
+    if missing:
+        raise ScenarioError(
+            f"{args.dir}: no {', '.join(missing)} runs (scenarios there: {', '.join(sorted(scenarios))}); "
+            "the definitions need W, T and WT of the same realisations"
+        )
+    cases = sorted(int(c) for c in runs.loc[runs["scenario"].astype(str) == "WT", "case"].unique())
+    if args.case is not None and args.case not in cases:
+        raise ScenarioError(f"--case {args.case}: no WT runs of case {args.case} in {args.dir} (cases: {cases})")
+    try:
+        table = S.superposition_table(args.dir, cases=None if args.case is None else [args.case])
+    except FileNotFoundError as err:
+        raise ScenarioError(f"{args.dir}: incomplete results folder ({err})") from None
+    if args.location != "all":
+        table = table[table["location"] == args.location]
+    if args.format == "json":
+        return _print_table(table, "json", "", "")
+    legend = "\n".join(f"  {k}: {v}" for k, v in S.DEFINITIONS.items())
+    return _print_table(
+        table,
+        args.format,
+        f"WT against W+T in every definition, {args.dir} (the governing side of each WT extreme)",
+        "value, WT: mean extreme over realisations (m, rad) with its standard error; ratio: WT / W+T (ratio of "
+        "means, jackknife SE); ratio_low, ratio_high: one "
+        "realisation's smallest and largest\n"
+        "peak_estimate (midspan): E[extreme of W + T] / (E[extreme W] + E[extreme T]) for "
+        "independent Gaussian W and T from their moments (Davenport); simulated_coincidence: mean synchronous / mean "
+        "envelopes, its simulated counterpart\n" + legend,
+    )
+
+
 def cmd_check(args) -> int:
     """Check every complete run of a results folder against its manifest; optionally repair."""
     from .results.integrity import check_folder
@@ -945,6 +982,16 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--format", choices=("table", "json"), default="table", help="output format")
     en.add_argument("--png", metavar="DIR", help="also write PNG figures to DIR (created)")
     en.set_defaults(func=cmd_envelopes)
+    sp = sub.add_parser(
+        "superposition",
+        help="WT beside W+T in three definitions (synchronous, sum of envelopes, independent realisations)",
+        **fmt,
+    )
+    sp.add_argument("dir", help="results folder with W, T and WT runs of the same realisations")
+    sp.add_argument("--case", type=_count(0, 99), help="only this case (0-99; default: every case in the folder)")
+    sp.add_argument("--location", choices=("midspan", "span", "all"), default="all", help="where")
+    sp.add_argument("--format", choices=("table", "json"), default="table", help="output format")
+    sp.set_defaults(func=cmd_superposition)
     wh = sub.add_parser(
         "wheels", help="lift-offs and dynamic load coefficients of the crossings in a results folder", **fmt
     )

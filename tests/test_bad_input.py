@@ -257,6 +257,9 @@ BAD = [
     (["crosswind", "{tmp}/odd_coefficients.toml"], "class 'van': C_S and C_R must be 0 at yaw 0"),
     (["safety", "{tmp}/results"], "no T or WT run (safety statistics need traffic)"),
     (["safety", "{tmp}/results", "--by", "lane"], "--by lane: unknown key 'lane'"),
+    (["superposition", "{tmp}/nowhere"], "nowhere: no such results folder"),
+    (["superposition", "{tmp}/results"], "no T, WT runs (scenarios there: W); the definitions need W, T and WT"),
+    (["superposition", "{tmp}/results", "--location", "edge"], "--location: invalid choice: 'edge'"),
     (["compare", "{tmp}/nowhere", "{tmp}/results"], "nowhere: no such results folder"),
     (["compare", "{tmp}/results", "{tmp}/results"], "results: no WT run (scenarios there: W)"),
     # extremes

@@ -98,6 +98,7 @@ RESULTS_COMMANDS = {
     "compare": (["compare", "{out}", "{out}"], "paired by realisation"),
     "compare-statistics": (["compare", "{out}", "{out}", "--statistics"], "no standard error: the folders share fewer"),
     "envelopes-json": (["envelopes", "{out}", "--format", "json"], '"h_max_mid"'),
+    "superposition": (["superposition", "{out}"], "WT against W+T in every definition"),
 }
 SCENARIO_COMMANDS = {
     "dlc": (["dlc", "{tiny}", "--speeds", "80", "--road-classes", "B"], "dynamic load coefficient per axle"),
