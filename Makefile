@@ -7,7 +7,7 @@ STAMP   := $(VENV)/.installed
 OUT     ?= results
 WORKERS ?= 2
 
-.PHONY: help setup network demo lint test verify smoke case1 case2 case3 study attribution attribution-smoke worst worst-smoke notebooks report bench \
+.PHONY: help setup network demo lint test verify smoke case1 case2 case3 study attribution bounds attribution-smoke worst worst-smoke notebooks report bench \
         bench-traffic bench-wind bench-solver bench-realisation bench-compile bench-scaling bench-study bench-dask wheel-check clean
 
 help:
@@ -91,6 +91,11 @@ study: $(STAMP)
 attribution: $(STAMP)
 	$(BRIDGESIM) attribute scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml \
 	    --out $(OUT)/attribution/study --workers $(WORKERS) --location all --csv $(OUT)/attribution/study.csv
+
+# WT / (W+T) with every mechanism on, at both ends of each assumed input's band (bridgesim.studies.bounds)
+bounds: $(STAMP)
+	$(BRIDGESIM) bounds scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml \
+	    --out $(OUT)/bounds/study --workers $(WORKERS) --location all --csv $(OUT)/bounds/study.csv
 
 $(OUT)/attribution/smoke/.complete: | $(STAMP)
 	$(BRIDGESIM) attribute scenarios/smoke.toml --duration 10 --out $(OUT)/attribution/smoke --workers $(WORKERS) --quiet

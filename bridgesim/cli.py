@@ -500,7 +500,7 @@ def cmd_crosswind(args) -> int:
     if args.png:
         _output_path(args.png, "--png", (".png",))
     models = {name: build(name, scenario.vehicles.parameters(name)) for name in P.VEHICLE_CLASSES}
-    tables = VA.coefficient_tables(scenario.vehicles.aero_coefficients_file)
+    tables = VA.scenario_tables(scenario.vehicles)
     mu = P.FRICTION_COEFFICIENTS[args.road_surface or scenario.vehicles.road_surface]
     table = VA.critical_wind_table(models, speeds, mu, tables)
     caps = {name: t["max_speed_kmh"] for name, t in scenario.vehicles.sumo_types().items()}
@@ -664,6 +664,51 @@ def cmd_attribute(args) -> int:
         "'difference' at each step, 'added' by its mechanism",
         f"units: h, p [m], alpha [rad]; added_rel: over mean |W+T| of the last step; |t| > {_t_critical(n):.2f}: "
         f"significant at 5 % for n = {n} (two-sided Student's t)",
+    )
+
+
+def cmd_bounds(args) -> int:
+    """The WT / (W+T) answer over the bands of its assumed inputs (bridgesim.studies.bounds)."""
+    from .studies import bounds as B
+
+    if not str(args.out).strip():
+        raise ScenarioError("--out '': give a bounds folder (created if missing)")
+    names = None
+    if args.bands:
+        names = [b.strip() for b in args.bands.split(",") if b.strip()]
+        try:
+            B.bands(names)
+        except ValueError as err:
+            raise ScenarioError(f"--bands {args.bands!r}: {err}") from None
+    if args.location not in ("midspan", "span", "all"):
+        raise ScenarioError(f"--location {args.location!r}: allowed midspan, span, all")
+    table = _run_then_tabulate(
+        args,
+        "bounds",
+        "give the scenario files to run, one per case (or --analyse-only to read a folder)",
+        lambda scenarios, reals, **kw: B.run_bounds(scenarios, args.out, reals, names, **kw),
+        lambda out: B.bounds_table(out, names),
+    )
+    if args.csv:
+        table.to_csv(args.csv, index=False)
+    summary = B.conclusions(table)
+    if args.location != "all":
+        table = table[table["location"] == args.location]
+        summary = summary[summary["location"] == args.location]
+    if args.format == "json":
+        return _print_table(table, "json", "", "")
+    _print_table(
+        table,
+        "table",
+        f"WT / (W+T) (time-synchronous) of {args.out}: every mechanism on, at each end of each band",
+        f"verdict: above / below when WT / (W+T) - 1 is beyond {B.VERDICT_SE:g} standard errors, else within",
+    )
+    print()
+    return _print_table(
+        summary,
+        "table",
+        "conclusions over the bands",
+        "holds: every band end gives the base's verdict; changed_by: the band ends that do not",
     )
 
 
@@ -1049,6 +1094,15 @@ def build_parser() -> argparse.ArgumentParser:
     _study_of_studies_arguments(at, "results/attribution", "attribution folder (one results folder per step)")
     at.add_argument("--location", default="midspan", help="midspan, span (the deck's extreme) or all")
     at.set_defaults(func=cmd_attribute)
+    bo = sub.add_parser(
+        "bounds",
+        help="WT / (W+T), every mechanism on, at both ends of each assumed input's band (parameters.ASSUMPTION_BANDS)",
+        **fmt,
+    )
+    _study_of_studies_arguments(bo, "results/bounds", "bounds folder (a results folder per band end)")
+    bo.add_argument("--bands", help="comma-separated bands (default: every band of parameters.ASSUMPTION_BANDS)")
+    bo.add_argument("--location", default="midspan", help="midspan, span or all")
+    bo.set_defaults(func=cmd_bounds)
     wc = sub.add_parser(
         "worst",
         help="the governing combination of wind and traffic: every case under every traffic state, ranked",

@@ -520,6 +520,19 @@ class VehiclesConfig(_Section):
     #: measured aerodynamic coefficient curves (CSV: class, yaw_deg, C_S, C_L, C_R, C_P);
     #: classes it does not hold keep the assumed curves of parameters.VEHICLE_AERO
     aero_coefficients_file: str | None = None
+    #: the assumed coefficient curves' form over the yaw angle: "sine" or "plateau"
+    #: (parameters.VEHICLE_AERO_YAW_CURVE), and the plateau's yaw angle [deg]
+    aero_yaw_curve: Literal["sine", "plateau"] = P.VEHICLE_AERO_YAW_CURVE
+    aero_plateau_yaw_deg: Annotated[float, Field(ge=10.0, le=80.0)] = P.VEHICLE_AERO_PLATEAU_YAW_DEG
+    #: factors on the side force, lift and rolling moment coefficients, assumed or measured [-]
+    #: (uncertainty bands: parameters.ASSUMPTION_BANDS; 1 the tables as they are)
+    aero_side_force_scale: Annotated[float, Field(ge=0.0, le=3.0)] = 1.0
+    aero_lift_scale: Annotated[float, Field(ge=0.0, le=3.0)] = 1.0
+    aero_rolling_moment_scale: Annotated[float, Field(ge=0.0, le=3.0)] = 1.0
+    #: factors on the vehicles' aerodynamic loads in the windward and leeward lanes [-]
+    #: (parameters.VEHICLE_AERO_LANE_FACTORS)
+    aero_lane_factor_windward: Annotated[float, Field(ge=0.0, le=2.0)] = P.VEHICLE_AERO_LANE_FACTORS["windward"]
+    aero_lane_factor_leeward: Annotated[float, Field(ge=0.0, le=2.0)] = P.VEHICLE_AERO_LANE_FACTORS["leeward"]
     #: road surface for the side-slip index: friction of parameters.FRICTION_COEFFICIENTS
     road_surface: Literal["dry", "wet"] = "dry"
     suspension_rel_sd: Annotated[float, Field(ge=0.0, le=0.2)] = 0.0
@@ -609,6 +622,11 @@ class BridgeConfig(_Section):
     structure: Literal["cable_dofs", "deflection_theory"] = P.BRIDGE_STRUCTURE
     #: vertical (and so torsional) bearings of the deck at the pylons (cable_dofs only)
     pylon_vertical_bearing: bool = P.PYLON_VERTICAL_BEARING
+    #: longitudinal stiffness of a pylon top against the cable saddles [N/m] (cable_dofs only;
+    #: parameters.PYLON_LONGITUDINAL_STIFFNESS_N_PER_M)
+    pylon_longitudinal_stiffness_n_per_m: Annotated[float, Field(gt=0.0, le=1e12)] = (
+        P.PYLON_LONGITUDINAL_STIFFNESS_N_PER_M
+    )
     #: the deck's longitudinal buffers at the anchor blocks under dynamic loads (cable_dofs only)
     longitudinal_buffers: Literal["locked", "free"] = P.LONGITUDINAL_BUFFERS
 
@@ -896,7 +914,11 @@ def scenario_from_dict(data: dict, source: str = "scenario") -> Scenario:
 #: ``wind.speed_range_ms`` are refused together by :class:`WindConfig` itself.
 REPLACING_KEYS = (
     ("traffic", "hourly_flow_veh_h", ("daily_volume", "profile", "hour", "eastbound_share")),
-    ("bridge", "modal_file", ("structure", "pylon_vertical_bearing", "longitudinal_buffers")),
+    (
+        "bridge",
+        "modal_file",
+        ("structure", "pylon_vertical_bearing", "pylon_longitudinal_stiffness_n_per_m", "longitudinal_buffers"),
+    ),
 )
 
 

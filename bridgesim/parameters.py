@@ -750,6 +750,17 @@ VEHICLE_AERO_YAW_GRID_DEG = tuple(float(a) for a in range(0, 91, 5))
 #: 2012: the deck lowers the side force and raises the rolling moment, by lane) but its
 #: values could not be read here.
 VEHICLE_AERO_LANE_FACTORS = {"windward": 1.0, "leeward": 1.0}
+#: Form of the assumed coefficient curves over the yaw angle: "sine" (C_S = C_S90 sin psi,
+#: the curves above) or "plateau" (the same curves on the mapped angle 90 deg min(psi /
+#: psi_p, 1): they rise steeply and reach their 90-degree values at psi_p). [A] "sine":
+#: the simplest odd curve with the right ends; measured curves of high-sided vehicles are
+#: reported to rise nearly linearly to 30-40 deg and then flatten (Baker's wind-tunnel
+#: and full-scale work, as summarised in the abstracts reachable here; no table read), which
+#: is the "plateau" form; both bound the answer (ASSUMPTION_BANDS).
+VEHICLE_AERO_YAW_CURVE = "sine"
+#: Yaw angle at which the "plateau" curves reach their 90-degree values [deg]. [A] 35, the
+#: middle of the 30-40 deg the abstracts give.
+VEHICLE_AERO_PLATEAU_YAW_DEG = 35.0
 # ---------------------------------------------------------------------------
 # Traffic in the deck's wind (bridgesim.traffic.traffic_aero)
 # ---------------------------------------------------------------------------
@@ -896,3 +907,74 @@ def kmh_to_ms(speed_kmh: float) -> float:
 
 
 __all__ = [name for name in dir() if name.isupper()] + ["air_spring_rate", "kmh_to_ms"]
+# ---------------------------------------------------------------------------
+# Bands of the assumed inputs the WT / (W+T) answer rests on (bridgesim.studies.bounds)
+# ---------------------------------------------------------------------------
+#: For each assumed input that the attribution's terms depend on: the scenario key that
+#: moves it, its value at the low and the high end of the band, and the reasoning; grade
+#: [A] for every band (no source gives the inputs; the bands are argued, not measured).
+#: ``bridgesim bounds`` runs every end on the attribution's last configuration (every
+#: mechanism on) and tells which conclusions hold over all of them.
+ASSUMPTION_BANDS = {
+    "vehicle_side_force": dict(
+        key="vehicles.aero_side_force_scale",
+        low=0.7,
+        high=1.3,
+        reasoning="C_S90 of box-like road vehicles near the ground lies about 0.8-1.1 per side area in the "
+        "reachable summaries and rounded shapes lower; the assumed values (trucks 1.0, buses 0.85, cars 0.55) "
+        "times 0.7-1.3 cover that range for every class",
+    ),
+    "vehicle_lift": dict(
+        key="vehicles.aero_lift_scale",
+        low=0.0,
+        high=2.0,
+        reasoning="no lift coefficient of a road vehicle in a crosswind could be read; from none to twice the "
+        "assumed 0.05-0.6",
+    ),
+    "vehicle_rolling_moment": dict(
+        key="vehicles.aero_rolling_moment_scale",
+        low=0.7,
+        high=1.5,
+        reasoning="C_R = C_S cp_height / height puts the side force at the middle of the side elevation; on a "
+        "deck the rolling moment is reported higher than on the ground (Zhu, Li, Xu & Zhu 2012, abstract), "
+        "so up to +50 %; a lower centre of pressure -30 %",
+    ),
+    "vehicle_yaw_curve": dict(
+        key="vehicles.aero_yaw_curve",
+        low="sine",
+        high="plateau",
+        reasoning="C_S = C_S90 sin(psi) against curves that rise nearly linearly to 30-40 deg and flatten "
+        "(VEHICLE_AERO_YAW_CURVE; plateau at VEHICLE_AERO_PLATEAU_YAW_DEG): at the yaw angles of moving "
+        "vehicles (34-49 deg at 80 km/h in a 15-25 m/s crosswind) the plateau form carries 1.3-1.8 times the "
+        "side force",
+    ),
+    "leeward_lane_factor": dict(
+        key="vehicles.aero_lane_factor_leeward",
+        low=0.5,
+        high=1.0,
+        reasoning="the windward traffic and the deck's edge shelter the leeward lanes (the lane dependence on "
+        "a deck is measured, Zhu et al. 2012, its values not read): from half the load to none sheltered",
+    ),
+    "deck_increments": dict(
+        key="mechanisms.traffic_deck_aero_scale",
+        low=0.0,
+        high=3.0,
+        reasoning="the deck's drag increments with traffic calibrated to the EN 1991-1-4 traffic band (1); "
+        "0 the bare deck; 3 three times that (the lift and moment increments are assumed 0 throughout)",
+    ),
+    "pylon_vertical_bearing": dict(
+        key="bridge.pylon_vertical_bearing",
+        low=False,
+        high=True,
+        reasoning="the deck free vertically and in torsion at the pylons (the sources describe it continuous "
+        "between the anchor blocks) against bearings there: first antisymmetric torsional mode 0.336 or "
+        "0.408 Hz",
+    ),
+    "pylon_longitudinal_stiffness": dict(
+        key="bridge.pylon_longitudinal_stiffness_n_per_m",
+        low=0.5 * PYLON_LONGITUDINAL_STIFFNESS_N_PER_M,
+        high=2.0 * PYLON_LONGITUDINAL_STIFFNESS_N_PER_M,
+        reasoning="a cantilever estimate from an assumed leg section (PYLON_LONGITUDINAL_STIFFNESS_N_PER_M); "
+        "a factor of 2 either way on its second moment of area; the model is recalibrated at each end",
+    ),
+}

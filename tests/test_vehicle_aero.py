@@ -248,3 +248,76 @@ def test_whole_vehicle_ltr_reaches_one_at_the_closed_form_critical_wind(name):
         f"{name}: whole-vehicle LTR = 1 at U = {u_at:.2f} m/s; closed form {u_over:.2f} m/s (slides at {u_slide:.2f})"
     )
     assert u_at == pytest.approx(u_over, rel=0.02)
+
+
+def test_plateau_curve_reaches_its_90_degree_values_at_the_plateau_yaw():
+    """The "plateau" form: sin of the mapped angle 90 deg psi / psi_p, so at psi_p / 2 the
+    side force is C_S90 sin 45 deg, from psi_p on it is C_S90 (the "sine" form's 90-degree
+    value), and the lift the same mapping of the sine-squared curve; C_R follows C_S."""
+    p = P.VEHICLE_AERO["truck_unloaded"]
+    t = VA.assumed_coefficients("truck_unloaded", curve="plateau", plateau_yaw_deg=30.0, yaw_deg=[0, 15, 30, 60, 90])
+    c_s, c_l, c_r, _ = t.values
+    assert c_s == pytest.approx(p["C_S90"] * np.array([0.0, np.sin(np.pi / 4), 1.0, 1.0, 1.0]), abs=1e-15)
+    assert c_l[2:] == pytest.approx(np.full(3, p["C_L90"]), rel=1e-15)
+    assert c_r == pytest.approx(c_s * p["cp_height_m"] / p["height_m"], rel=1e-15)
+    sine = VA.assumed_coefficients("truck_unloaded")
+    assert np.array_equal(sine.values, VA.assumed_coefficients("truck_unloaded", curve="sine").values)
+    with pytest.raises(VA.VehicleAeroError, match="allowed 'sine' or 'plateau'"):
+        VA.assumed_coefficients("car", curve="cosine")
+
+
+def test_coefficient_scales_move_each_curve_alone():
+    """Each factor multiplies its own coefficient in every class (assumed or measured), and
+    factors of 1 leave the tables as they are, bit for bit."""
+    base = VA.coefficient_tables()
+    same = VA.coefficient_tables(scales={"C_S": 1.0, "C_L": 1.0, "C_R": 1.0})
+    scaled = VA.coefficient_tables(scales={"C_S": 1.3, "C_L": 0.0, "C_R": 0.5})
+    for name in P.VEHICLE_CLASSES:
+        assert np.array_equal(same[name].values, base[name].values)
+        assert np.array_equal(scaled[name].values[0], 1.3 * base[name].values[0])
+        assert np.array_equal(scaled[name].values[1], 0.0 * base[name].values[1])
+        assert np.array_equal(scaled[name].values[2], 0.5 * base[name].values[2])
+        assert np.array_equal(scaled[name].values[3], base[name].values[3])
+
+
+def test_scenario_keys_reach_the_solver_setup(monkeypatch):
+    """``[vehicles]`` aerodynamic keys reach the solver's setup (tables, lane factors), and
+    ``bridge.pylon_longitudinal_stiffness_n_per_m`` the structural model's builder; a value
+    outside its range is refused naming the key."""
+    from bridgesim.config import ScenarioError, scenario_from_dict
+    from bridgesim.studies import inputs
+
+    sc = scenario_from_dict(
+        {
+            "mechanisms": {"vehicle_aerodynamics": True},
+            "vehicles": {
+                "aero_yaw_curve": "plateau",
+                "aero_side_force_scale": 1.3,
+                "aero_lane_factor_leeward": 0.5,
+            },
+            "bridge": {"pylon_longitudinal_stiffness_n_per_m": 1.5e8},
+        }
+    )
+    setup = inputs.vehicle_aero_setup(sc)
+    want = 1.3 * VA.assumed_coefficients("van", curve="plateau").values[0]
+    assert np.array_equal(setup.tables["van"].values[0], want)
+    assert setup.lane_factors == {"windward": 1.0, "leeward": 0.5}
+    seen = {}
+
+    def builder(n_modes, structure, **support):
+        seen.update(support)
+        raise _Stop()
+
+    monkeypatch.setattr(inputs, "_default_bridge", builder)
+    with pytest.raises(_Stop):
+        inputs.bridge_model(sc)
+    assert seen["pylon_longitudinal_stiffness_n_per_m"] == 1.5e8
+    with pytest.raises(ScenarioError, match="aero_side_force_scale"):
+        scenario_from_dict({"vehicles": {"aero_side_force_scale": 5.0}})
+
+
+class _Stop(Exception):
+    """Raised in place of building a model: the test only needs the builder's arguments."""
+
+    def __init__(self):
+        super().__init__("stop")

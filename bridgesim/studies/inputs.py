@@ -185,6 +185,7 @@ def bridge_model(scenario: Scenario):
             b.n_modes,
             b.structure,
             pylon_vertical_bearing=b.pylon_vertical_bearing,
+            pylon_longitudinal_stiffness_n_per_m=b.pylon_longitudinal_stiffness_n_per_m,
             longitudinal_buffers=b.longitudinal_buffers,
         )
     if b.damping_ratio is not None:  # set in the scenario: over the model's own
@@ -258,13 +259,16 @@ def vehicle_aero_setup(scenario: Scenario):
     """The vehicles' aerodynamic coefficients and constants of a scenario, or None when off."""
     if not scenario.mechanisms.vehicle_aerodynamics:
         return None
-    from ..vehicles.vehicle_aero import VehicleAeroSetup
+    from ..vehicles.vehicle_aero import VehicleAeroSetup, scenario_tables
 
-    return VehicleAeroSetup.default(
-        scenario.vehicles.aero_coefficients_file,
+    v = scenario.vehicles
+    return VehicleAeroSetup(
+        scenario_tables(v),
+        {k: dict(p) for k, p in P.VEHICLE_AERO.items()},
         rho=scenario.aero.air_density,
-        mu=P.FRICTION_COEFFICIENTS[scenario.vehicles.road_surface],
+        mu=P.FRICTION_COEFFICIENTS[v.road_surface],
         road_height=scenario.bridge.road_above_shear_centre_m,
+        lane_factors={"windward": v.aero_lane_factor_windward, "leeward": v.aero_lane_factor_leeward},
     )
 
 

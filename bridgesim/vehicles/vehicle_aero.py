@@ -84,11 +84,20 @@ class CoefficientTable:
         return out
 
 
-def assumed_coefficients(name: str, params: dict | None = None, yaw_deg=P.VEHICLE_AERO_YAW_GRID_DEG):
+def assumed_coefficients(
+    name: str,
+    params: dict | None = None,
+    yaw_deg=P.VEHICLE_AERO_YAW_GRID_DEG,
+    curve: str = P.VEHICLE_AERO_YAW_CURVE,
+    plateau_yaw_deg: float = P.VEHICLE_AERO_PLATEAU_YAW_DEG,
+):
     """The assumed curves of class ``name`` (parameters.VEHICLE_AERO; grade [A]).
 
-    ``C_S = C_S90 sin(psi)``, ``C_L = C_L0 + (C_L90 - C_L0) sin^2(psi)``,
-    ``C_R = C_S cp_height / height``, ``C_P = 0``.
+    ``C_S = C_S90 sin(phi)``, ``C_L = C_L0 + (C_L90 - C_L0) sin^2(phi)``,
+    ``C_R = C_S cp_height / height``, ``C_P = 0``, with ``phi = psi`` for ``curve``
+    "sine" and ``phi = 90 deg min(psi / psi_p, 1)`` for "plateau": the curves reach their
+    90-degree values at ``plateau_yaw_deg`` (psi_p) [deg] and stay there, the form that
+    rises steeply at small yaw and flattens (parameters.VEHICLE_AERO_YAW_CURVE).
 
     Returns
     -------
@@ -102,7 +111,12 @@ def assumed_coefficients(name: str, params: dict | None = None, yaw_deg=P.VEHICL
     """
     p = P.VEHICLE_AERO[name] if params is None else params
     psi = np.radians(np.asarray(yaw_deg, dtype=float))
-    s = np.sin(psi)
+    if curve == "sine":
+        s = np.sin(psi)
+    elif curve == "plateau":
+        s = np.sin(0.5 * np.pi * np.minimum(psi / np.radians(plateau_yaw_deg), 1.0))
+    else:
+        raise VehicleAeroError(f"yaw curve {curve!r}: allowed 'sine' or 'plateau'")
     cs = p["C_S90"] * s
     cl = p["C_L0"] + (p["C_L90"] - p["C_L0"]) * s**2
     cr = cs * p["cp_height_m"] / p["height_m"]
@@ -159,12 +173,48 @@ def read_coefficients(path) -> dict:
     return tables
 
 
-def coefficient_tables(coefficients_file=None) -> dict:
-    """Every class's table: measured ones from the file where given, else assumed."""
-    tables = {name: assumed_coefficients(name) for name in P.VEHICLE_CLASSES}
+def coefficient_tables(
+    coefficients_file=None,
+    curve: str = P.VEHICLE_AERO_YAW_CURVE,
+    plateau_yaw_deg: float = P.VEHICLE_AERO_PLATEAU_YAW_DEG,
+    scales: dict | None = None,
+) -> dict:
+    """Every class's table: measured ones from the file where given, else assumed (of the
+    yaw ``curve``, :func:`assumed_coefficients`); then each coefficient times its factor
+    in ``scales`` ({"C_S": .., "C_L": .., "C_R": ..}, default 1: the tables as they are).
+
+    The factors are the uncertainty bands' handles (parameters.ASSUMPTION_BANDS): each
+    scales its own curve, assumed or measured, so C_R's factor moves the rolling moment
+    alone, not the side force it was formed from.
+    """
+    tables = {
+        name: assumed_coefficients(name, curve=curve, plateau_yaw_deg=plateau_yaw_deg) for name in P.VEHICLE_CLASSES
+    }
     if coefficients_file:
         tables.update(read_coefficients(coefficients_file))
+    factors = np.ones(len(COEFFICIENTS))
+    for key, factor in (scales or {}).items():
+        factors[COEFFICIENTS.index(key)] = float(factor)
+    if np.any(factors != 1.0):  # the tables untouched otherwise: the same numbers, bit for bit
+        tables = {
+            name: CoefficientTable(t.yaw_rad, t.values * factors[:, None], f"{t.source}, scaled {factors[:3].tolist()}")
+            for name, t in tables.items()
+        }
     return tables
+
+
+def scenario_tables(vehicles) -> dict:
+    """:func:`coefficient_tables` of a scenario's ``[vehicles]`` section."""
+    return coefficient_tables(
+        vehicles.aero_coefficients_file,
+        vehicles.aero_yaw_curve,
+        vehicles.aero_plateau_yaw_deg,
+        {
+            "C_S": vehicles.aero_side_force_scale,
+            "C_L": vehicles.aero_lift_scale,
+            "C_R": vehicles.aero_rolling_moment_scale,
+        },
+    )
 
 
 @numba.njit(cache=True)

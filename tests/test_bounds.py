@@ -1,0 +1,96 @@
+"""The answer over the assumed inputs' bands (bridgesim.studies.bounds): what each band end
+reruns, the verdicts, and a short run of one band on the smoke scenario."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bridgesim import parameters as P
+from bridgesim.config import Scenario, load_scenario
+from bridgesim.studies import bounds as B
+from bridgesim.studies.attribution import MECHANISMS
+
+from conftest import SMOKE
+
+
+def test_every_band_moves_a_scenario_key_within_its_range():
+    """Each band's key exists and both ends validate (a typo in parameters.ASSUMPTION_BANDS
+    would fail here, not in a study), and the base has every mechanism on."""
+    base = B.base_scenario(Scenario())
+    assert all(getattr(base.mechanisms, m) for m in MECHANISMS)
+    for name, spec in P.ASSUMPTION_BANDS.items():
+        assert spec["reasoning"], name
+        section, field = spec["key"].split(".")
+        assert section in B.RUNS_CHANGED, name
+        for end in ("low", "high"):
+            v = B.with_value(base, spec["key"], spec[end])
+            assert getattr(getattr(v, section), field) == spec[end]
+
+
+def test_plan_reruns_only_what_an_input_changes():
+    """vehicles keys rerun T and WT, the deck increments WT, bridge keys all three; an end
+    at the base's own value is the base and runs nothing."""
+    entries = {(e["band"], e["end"]): e for e in B.plan([Scenario()])}
+    assert entries[("vehicle_side_force", "low")]["runs"] == ("T", "WT")
+    assert entries[("vehicle_side_force", "low")]["w_folder"] == B.BASE
+    assert entries[("deck_increments", "high")]["runs"] == ("WT",)
+    assert entries[("deck_increments", "high")]["t_folder"] == B.BASE
+    assert entries[("pylon_longitudinal_stiffness", "low")]["runs"] == ("W", "T", "WT")
+    assert entries[("vehicle_yaw_curve", "low")]["folder"] == B.BASE  # "sine" is the default
+    assert entries[("vehicle_yaw_curve", "low")]["runs"] == ()
+    assert entries[("pylon_vertical_bearing", "low")]["runs"] == ()
+    with pytest.raises(ValueError, match="unknown band 'nope'; known: vehicle_side_force"):
+        B.bands(["nope"])
+
+
+def test_conclusions_name_the_band_that_changes_a_verdict():
+    """A verdict that one band end flips does not hold, and the table names that end; one
+    that every end keeps holds; the range spans the base and the ends."""
+    rows = []
+    for band, end, ratio in (("base", "", 1.10), ("a", "low", 1.08), ("a", "high", 1.12), ("b", "low", 1.01)):
+        for comp, shift in (("p", 0.0), ("h", -0.2)):
+            rows.append(
+                {
+                    "band": band,
+                    "end": end,
+                    "case": 3,
+                    "location": "midspan",
+                    "component": comp,
+                    "side": "max",
+                    "ratio": ratio + shift if band != "b" or comp == "p" else 0.9,
+                    "ratio_se": 0.02,
+                }
+            )
+    table = pd.DataFrame(rows)
+    table["verdict"] = B.verdict(table["ratio"], table["ratio_se"])
+    c = B.conclusions(table).set_index("component")
+    assert c.loc["p", "verdict"] == "above" and not c.loc["p", "holds"] and c.loc["p", "changed_by"] == "b low"
+    assert c.loc["h", "verdict"] == "below" and c.loc["h", "holds"]
+    assert c.loc["p", "low"] == pytest.approx(1.01) and c.loc["p", "high_band"] == "a high"
+
+
+@pytest.mark.verify
+def test_a_band_reruns_only_its_runs_on_the_base_traffic(tmp_path):
+    """One band (the deck increments: WT only) on the smoke scenario, 10 s: the base holds
+    W, T and WT, each end only WT, and the table has the base and both ends. The band
+    moves what it should: the increments are drag only, so the deck's downwind extreme p
+    grows from scale 0 through the base's 1 to 3."""
+    sc = load_scenario(SMOKE, overrides={"duration_s": 10.0})
+    B.run_bounds([sc], tmp_path, [0], ["deck_increments"], progress=False)
+    from bridgesim.results.tables import read_table
+
+    base_runs = set(read_table(tmp_path / B.BASE, "runs")["scenario"].astype(str))
+    assert base_runs == {"W", "T", "WT"}
+    for end in ("low", "high"):
+        runs = set(read_table(tmp_path / B.end_folder("deck_increments", end), "runs")["scenario"].astype(str))
+        assert runs == {"WT"}
+    assert not (tmp_path / B.FRAMES_FOLDER).exists()  # the recordings are removed at the end
+    table = B.bounds_table(tmp_path, ["deck_increments"])
+    assert set(zip(table["band"], table["end"])) == {
+        ("base", ""),
+        ("deck_increments", "low"),
+        ("deck_increments", "high"),
+    }
+    p = table[(table["component"] == "p") & (table["location"] == "midspan")].set_index("end")["WT"]
+    assert p["low"] < p[""] < p["high"]
+    assert np.all(table["verdict"] == "no SE")  # one realisation
