@@ -614,6 +614,10 @@ def _statistics_comparison(args) -> int:
     )
 
 
+#: what ``bounds`` and ``worst`` say when run without scenario files
+_FILES_PER_CASE = "give the scenario files to run, one per case (or --analyse-only to read a folder)"
+
+
 def _run_then_tabulate(args, what: str, no_files: str, run, tabulate):
     """What ``attribute`` and ``worst`` share: run the scenario files' studies into ``--out``
     (unless ``--analyse-only``, which needs the folder), then the table of the folder."""
@@ -685,7 +689,7 @@ def cmd_bounds(args) -> int:
     table = _run_then_tabulate(
         args,
         "bounds",
-        "give the scenario files to run, one per case (or --analyse-only to read a folder)",
+        _FILES_PER_CASE,
         lambda scenarios, reals, **kw: B.run_bounds(scenarios, args.out, reals, names, **kw),
         lambda out: B.bounds_table(out, names),
     )
@@ -725,7 +729,7 @@ def cmd_worst(args) -> int:
     table = _run_then_tabulate(
         args,
         "search",
-        "give the scenario files to run, one per case (or --analyse-only to read a folder)",
+        _FILES_PER_CASE,
         lambda scenarios, reals, **kw: WC.run_search(scenarios, args.out, states, reals, **kw),
         WC.combination_table,
     )

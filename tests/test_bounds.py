@@ -44,8 +44,8 @@ def test_plan_reruns_only_what_an_input_changes():
 
 
 def test_conclusions_name_the_band_that_changes_a_verdict():
-    """A verdict that one band end flips does not hold, and the table names that end; one
-    that every end keeps holds; the range spans the base and the ends."""
+    """A verdict that one band end flips does not hold, and the table names that end with
+    its shift; one that every end keeps holds; the range spans the base and the ends."""
     rows = []
     for band, end, ratio in (("base", "", 1.10), ("a", "low", 1.08), ("a", "high", 1.12), ("b", "low", 1.01)):
         for comp, shift in (("p", 0.0), ("h", -0.2)):
@@ -62,9 +62,15 @@ def test_conclusions_name_the_band_that_changes_a_verdict():
                 }
             )
     table = pd.DataFrame(rows)
+    base = table[table["band"] == "base"].set_index("component")["ratio"]
+    table["shift"] = table["ratio"] - table["component"].map(base)
+    table["shift_se"] = 0.004
     table["verdict"] = B.verdict(table["ratio"], table["ratio_se"])
     c = B.conclusions(table).set_index("component")
-    assert c.loc["p", "verdict"] == "above" and not c.loc["p", "holds"] and c.loc["p", "changed_by"] == "b low"
+    assert c.loc["p", "verdict"] == "above" and not c.loc["p", "holds"]
+    assert c.loc["p", "changed_by"] == "b low (-0.090 +- 0.004)"
+    # a shift under MIN_SHIFT is not named as moving the answer, whatever its error
+    assert c.loc["p", "moved_by"] == "a low (-0.020 +- 0.004), a high (+0.020 +- 0.004), b low (-0.090 +- 0.004)"
     assert c.loc["h", "verdict"] == "below" and c.loc["h", "holds"]
     assert c.loc["p", "low"] == pytest.approx(1.01) and c.loc["p", "high_band"] == "a high"
 

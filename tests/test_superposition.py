@@ -120,5 +120,10 @@ def test_folder_table_agrees_with_history_envelopes(smoke_study):
             at.loc["W", f"{comp}_{side}"] + at.loc["T", f"{comp}_{side}"], rel=1e-9
         )
     assert "independent" not in table["definition"].values  # one realisation has no partner
-    # 30 s records: too short for the peak statistics of the slow components (NaN, no error)
-    assert "peak_estimate" in table and (mid["simulated_coincidence"] <= 1.0 + 1e-12).all()
+    # the sum's extreme never exceeds the sum of the extremes
+    assert (mid["simulated_coincidence"] <= 1.0 + 1e-12).all()
+    # 30 s records are too short for the slow components' peak statistics (NaN, no error);
+    # where there is an estimate, the traffic's lateral response (no wind on the vehicles
+    # here) is too small to miss the wind's peaks: the estimate is 1
+    p_estimate = mid.loc[("p", "synchronous"), "peak_estimate"]
+    assert np.isnan(p_estimate) or p_estimate == pytest.approx(1.0, abs=0.02)

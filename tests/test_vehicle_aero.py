@@ -321,3 +321,18 @@ class _Stop(Exception):
 
     def __init__(self):
         super().__init__("stop")
+
+
+def test_the_scenario_path_at_defaults_is_the_default_setup():
+    """With every new key at its default, the setup a study builds (the bounds' base path)
+    holds the same tables, number for number, and lane factors as the default setup."""
+    from bridgesim.config import scenario_from_dict
+    from bridgesim.studies import inputs
+
+    sc = scenario_from_dict({"mechanisms": {"vehicle_aerodynamics": True}})
+    setup = inputs.vehicle_aero_setup(sc)
+    default = VA.VehicleAeroSetup.default()
+    assert setup.lane_factors == default.lane_factors
+    for name in P.VEHICLE_CLASSES:
+        assert np.array_equal(setup.tables[name].values, default.tables[name].values)
+        assert np.array_equal(setup.tables[name].yaw_rad, default.tables[name].yaw_rad)

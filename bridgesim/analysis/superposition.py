@@ -149,27 +149,34 @@ def peak_coincidence_ratio(w: dict, t: dict, duration_s: float, side: str = "max
     >>> round(peak_coincidence_ratio(one, one, 600.0), 3)
     0.707
     """
+    both, each = _expected_sum_and_parts(w, t, duration_s, side)
+    return both / each
+
+
+def _expected_sum_and_parts(w: dict, t: dict, duration_s: float, side: str) -> tuple[float, float]:
+    """(E[extreme of W + T], E[extreme W] + E[extreme T]) of two independent Gaussian
+    processes (a constant one, sigma 0, counts its mean)."""
     total = {
         "mean": w["mean"] + t["mean"],
         "sigma": np.hypot(w["sigma"], t["sigma"]),
         "sigma_rate": np.hypot(w["sigma_rate"], t["sigma_rate"]),
     }
-    parts = [w, t]
     each = sum(
         float(expected_extreme(p["mean"], p["sigma"], p["sigma_rate"], duration_s, side))
         if p["sigma"] > 0
         else float(p["mean"])
-        for p in parts
+        for p in (w, t)
     )
     both = float(expected_extreme(total["mean"], total["sigma"], total["sigma_rate"], duration_s, side))
-    return both / each
+    return both, each
 
 
 # ---------------------------------------------------------------------------------------
 # the definitions on arrays of per-realisation extremes (pure functions)
 # ---------------------------------------------------------------------------------------
-def _side_extreme(values: np.ndarray, side: str) -> np.ndarray:
-    """The extreme over the last axis (positions) on ``side``."""
+def side_extreme(values: np.ndarray, side: str) -> np.ndarray:
+    """The extreme over the last axis (positions) on ``side``: the largest maximum or the
+    smallest minimum."""
     return values.max(axis=-1) if side == "max" else values.min(axis=-1)
 
 
@@ -202,12 +209,28 @@ def definitions(wt, w, t, synchronous, side: str) -> dict:
     across_w = w.max(axis=0) if side == "max" else w.min(axis=0)
     across_t = t.max(axis=0) if side == "max" else t.min(axis=0)
     return {
-        "WT": _side_extreme(wt, side),
-        "synchronous": _side_extreme(sy, side),
-        "envelopes": _side_extreme(w + t, side),
-        "envelopes_across": _side_extreme(across_w + across_t, side),
-        "independent": _side_extreme(w + np.roll(t, -1, axis=0), side),
+        "WT": side_extreme(wt, side),
+        "synchronous": side_extreme(sy, side),
+        "envelopes": side_extreme(w + t, side),
+        "envelopes_across": side_extreme(across_w + across_t, side),
+        "independent": side_extreme(w + np.roll(t, -1, axis=0), side),
     }
+
+
+def paired_ratio_se(wt, sp) -> float:
+    """Standard error of WT / (W+T) from the realisations' paired differences:
+    SD(WT_r - (W+T)_r) / sqrt(n) / |mean (W+T)_r| (NaN for one realisation), the error
+    bridgesim.studies.attribution gives its ratios.
+
+    Examples
+    --------
+    >>> round(paired_ratio_se([1.1, 1.3, 1.2], [1.0, 1.0, 1.0]), 4)
+    0.0577
+    """
+    wt, sp = np.asarray(wt, dtype=float), np.asarray(sp, dtype=float)
+    if wt.size < 2:
+        return float("nan")
+    return float(np.std(wt - sp, ddof=1) / np.sqrt(wt.size) / abs(np.mean(sp)))
 
 
 def jackknife(statistic, n: int) -> tuple[float, float]:
@@ -229,9 +252,13 @@ def definition_table(wt, w, t, synchronous, side: str) -> pd.DataFrame:
     """Each W+T definition beside WT: its mean over realisations, SE, and WT / it.
 
     Arguments as :func:`definitions`. The ratio is of the means (mean WT extreme over the
-    mean W+T extreme), with its jackknife SE; for ``independent`` the leave-one-out pairs
-    are re-formed without the left-out realisation, so every estimate pairs independent
-    runs.
+    mean W+T extreme); its SE is that of the realisations' paired differences
+    WT_r - (W+T)_r over the mean W+T, the attribution's (bridgesim.studies.attribution), so
+    both read the same verdicts. The values' SEs are jackknife errors of their means; for
+    ``independent`` the leave-one-out pairs are re-formed without the left-out
+    realisation, so every estimate pairs independent runs. ``envelopes_across`` is one
+    value formed over the realisations: a maximum, whose jackknife error is not reliable,
+    so it has no SE.
 
     Returns
     -------
@@ -252,7 +279,12 @@ def definition_table(wt, w, t, synchronous, side: str) -> pd.DataFrame:
         if key == "independent" and n < 2:
             continue  # one realisation has no independent partner
         mean, se = jackknife(lambda ix, key=key: np.mean(values(ix, key)), n)
-        ratio, ratio_se = jackknife(lambda ix, key=key: np.mean(values(ix, "WT")) / np.mean(values(ix, key)), n)
+        every = values(np.arange(n), key)
+        ratio = float(np.mean(values(np.arange(n), "WT")) / np.mean(every))
+        if key == "envelopes_across":
+            se = ratio_se = float("nan")
+        else:
+            ratio_se = paired_ratio_se(values(np.arange(n), "WT"), every)
         if key == "independent" and n < 3:  # a left-out subset of one would pair a run with itself
             se = ratio_se = float("nan")
         # what a study of one realisation could have reported: the realisations' own ratios
@@ -315,7 +347,8 @@ def realisation_extremes(out_dir, case: int, x=None, w_dir=None, t_dir=None) -> 
     FileNotFoundError
         A case without W, T and WT runs of the same realisations.
     ValueError
-        W and T histories on different time grids.
+        W and T histories on different time grids, or W, T and WT runs of different modal
+        models.
     """
     folders = {"W": Path(w_dir or out_dir), "T": Path(t_dir or out_dir), "WT": Path(out_dir)}
     real = sorted(set.intersection(*(set(_folder_runs(f, case, s)) for s, f in folders.items())))
@@ -323,6 +356,15 @@ def realisation_extremes(out_dir, case: int, x=None, w_dir=None, t_dir=None) -> 
         raise FileNotFoundError(f"{out_dir}: case {case} has no realisation with W, T and WT runs")
     runs = read_table(folders["WT"], "runs", case=case, realisation=real[0])
     model = load_model(folders["WT"], runs.iloc[0])
+    stored = Path(str(runs.iloc[0]["modal_model"])).name  # content-named: equal names, equal models
+    for s, f in folders.items():
+        other = read_table(f, "runs", case=case, realisation=real[0])
+        name = Path(str(other.loc[other["scenario"].astype(str) == s, "modal_model"].iloc[0])).name
+        if name != stored:
+            raise ValueError(
+                f"case {case}: the {s} runs in {f} used another modal model ({name}) than the WT runs in "
+                f"{folders['WT']} ({stored}); their histories cannot be added"
+            )
     main0, main = P.SPANS_M[0], P.SPANS_M[1]
     if x is None:
         x = deck_grid(P.ENVELOPE_SPACING_M, main0, main0 + main)
@@ -370,9 +412,28 @@ def realisation_extremes(out_dir, case: int, x=None, w_dir=None, t_dir=None) -> 
 
 
 def governing_side(wt_extremes: dict) -> str:
-    """The side of the larger mean absolute WT extreme ("max" or "min") of (realisations,
-    positions) arrays: the extreme a designer checks."""
-    return "max" if abs(np.mean(wt_extremes["max"])) >= abs(np.mean(wt_extremes["min"])) else "min"
+    """The side ("max" or "min") of the larger mean absolute WT extreme, of (realisations,
+    positions) arrays reduced over the positions as the table reduces them (the largest
+    maximum, the smallest minimum): the extreme a designer checks."""
+    top = np.mean(side_extreme(wt_extremes["max"], "max"))
+    bottom = np.mean(side_extreme(wt_extremes["min"], "min"))
+    return "max" if abs(top) >= abs(bottom) else "min"
+
+
+def _peak_estimate(moments: dict, component: str, duration_s: float, side: str) -> float:
+    """:func:`peak_coincidence_ratio` as a ratio of means over the realisations (each
+    realisation's expected extremes from its own moments, as the simulated ratio is
+    formed); NaN where a record is too short for peak statistics."""
+    w, t = moments["W"][component], moments["T"][component]
+    pairs = []
+    try:
+        for r in range(w["mean"].size):
+            parts = [{k: float(m[k][r]) for k in ("mean", "sigma", "sigma_rate")} for m in (w, t)]
+            pairs.append(_expected_sum_and_parts(parts[0], parts[1], duration_s, side))
+    except ValueError:  # fewer than one up-crossing in the record
+        return float("nan")
+    both, each = np.array(pairs).T
+    return float(np.mean(both) / np.mean(each))
 
 
 def superposition_table(out_dir, cases=None, x=None, w_dir=None, t_dir=None) -> pd.DataFrame:
@@ -400,7 +461,7 @@ def superposition_table(out_dir, cases=None, x=None, w_dir=None, t_dir=None) -> 
         (WT over the definition's W+T), ratio_se, ratio_low, ratio_high (one realisation's
         smallest and largest), n; and at midspan ``peak_estimate``: the
         Gaussian peak-factor estimate of E[extreme of W + T] / (E[extreme W] + E[extreme T])
-        from the W and T runs' mean moments (on the synchronous and envelopes rows, the
+        from each W and T run's moments, a ratio of means (on the synchronous and envelopes rows, the
         ratio those two definitions' means should have: column ``simulated_coincidence``
         holds the simulated one, mean synchronous over mean envelopes); NaN where a record
         is too short for peak statistics (fewer than one up-crossing).
@@ -430,17 +491,7 @@ def superposition_table(out_dir, cases=None, x=None, w_dir=None, t_dir=None) -> 
                 table["peak_estimate"] = np.nan
                 table["simulated_coincidence"] = np.nan
                 if location == "midspan":
-                    mom = {
-                        s: {
-                            k: float(np.mean(v)) if k == "mean" else float(np.sqrt(np.mean(v**2)))
-                            for k, v in data["moments"][s][c].items()
-                        }
-                        for s in ("W", "T")
-                    }
-                    try:
-                        estimate = peak_coincidence_ratio(mom["W"], mom["T"], data["duration_s"], side)
-                    except ValueError:  # a record too short for peak statistics (fewer than one up-crossing)
-                        estimate = np.nan
+                    estimate = _peak_estimate(data["moments"], c, data["duration_s"], side)
                     simulated = float(
                         table.loc[table["definition"] == "synchronous", "value"].iloc[0]
                         / table.loc[table["definition"] == "envelopes", "value"].iloc[0]

@@ -30,7 +30,15 @@ import numpy as np
 import pandas as pd
 
 from .. import parameters as P
-from ..analysis.superposition import superposition_table
+from ..analysis.envelopes import COMPONENTS
+from ..analysis.superposition import (
+    LOCATIONS,
+    governing_side,
+    jackknife,
+    paired_ratio_se,
+    realisation_extremes,
+    side_extreme,
+)
 from ..config import Scenario
 from ..results.tables import read_table
 from .attribution import MECHANISMS
@@ -41,8 +49,11 @@ BASE = "base"
 FRAMES_FOLDER = ".frames"
 #: the runs each section's keys change (W has no vehicles, T no wind)
 RUNS_CHANGED = {"vehicles": ("T", "WT"), "mechanisms": ("WT",), "bridge": ("W", "T", "WT")}
-#: how many standard errors tell WT from W+T
+#: how many standard errors tell WT from W+T, and a band end's shift from the base
 VERDICT_SE = 2.0
+#: the smallest shift of WT / (W+T) a band end must make to be named as moving it [-]:
+#: half a per cent, below the precision the answer is read to
+MIN_SHIFT = 0.005
 
 
 def bands(names=None) -> dict:
@@ -160,10 +171,125 @@ def run_bounds(scenarios: list[Scenario], out_dir, realisations=None, names=None
     return entries
 
 
-def _ratios(out: Path, folder: str, w_folder: str, t_folder: str) -> pd.DataFrame:
-    table = superposition_table(out / folder, w_dir=out / w_folder, t_dir=out / t_folder)
-    keep = ["case", "location", "component", "side", "WT", "ratio", "ratio_se", "n"]
-    return table.loc[table["definition"] == "synchronous", keep].reset_index(drop=True)
+def _extremes(out: Path, folder: str, w_folder: str, t_folder: str, cases) -> dict:
+    """{(case, location, component): {side: (WT_r, (W+T)_r)}}: each realisation's WT and
+    time-synchronous W+T extremes on both sides (bridgesim.analysis.superposition)."""
+    out_extremes = {}
+    for case in cases:
+        data = realisation_extremes(out / folder, case, w_dir=out / w_folder, t_dir=out / t_folder)
+        mid = data["midspan_index"]
+        for c in COMPONENTS:
+            for location in LOCATIONS:
+                where = slice(mid, mid + 1) if location == "midspan" else slice(None)
+                ex = data["extremes"]
+                out_extremes[(case, location, c)] = {
+                    side: (
+                        side_extreme(ex["WT"][c][side][:, where], side),
+                        side_extreme(ex["W+T"][c][side][:, where], side),
+                    )
+                    for side in ("max", "min")
+                } | {"realisations": tuple(data["realisations"])}
+    return out_extremes
+
+
+def _ratio_of_means(wt, sp, index) -> float:
+    return float(np.mean(wt[index]) / np.mean(sp[index]))
+
+
+def bounds_table(out_dir, names=None) -> pd.DataFrame:
+    """WT / (W+T) (time-synchronous) at the base and at every band end, and each end's
+    shift from the base, paired by realisation.
+
+    Every quantity is taken on the side the base's WT governs (bridgesim.analysis.
+    superposition.governing_side). ``ratio_se`` is the standard error of the paired
+    differences WT_r - (W+T)_r over the mean W+T (the attribution's); ``shift_se`` the
+    jackknife error of the shift of the ratio from the base's over the same realisations,
+    which the shared seeds make much smaller than either ratio's own error.
+
+    Returns
+    -------
+    pandas.DataFrame
+        band ("base" for the base), end, value, case, location, component, side, WT (m,
+        rad), ratio, ratio_se, shift, shift_se, n, verdict.
+
+    Raises
+    ------
+    FileNotFoundError
+        No base folder with runs, or a band end that was not run (or not to the end),
+        named: a partial folder would read as an answer.
+    """
+    out = Path(out_dir)
+    if not (out / BASE).is_dir() or read_table(out / BASE, "runs").empty:
+        raise FileNotFoundError(f"{out_dir}: no base folder with runs (run `bridgesim bounds` first)")
+    runs = read_table(out / BASE, "runs")
+    cases = sorted(int(c) for c in runs["case"].unique())
+    base = _extremes(out, BASE, BASE, BASE, cases)
+    ends = [("base", "", "", BASE, BASE, BASE)]
+    missing = []
+    for band, spec in bands(names).items():
+        runs_changed = RUNS_CHANGED[spec["key"].split(".")[0]]
+        for end in ("low", "high"):
+            folder = end_folder(band, end)
+            if spec[end] == _base_value(out, spec["key"]):
+                continue  # the base itself
+            if not (out / folder).is_dir():
+                missing.append(folder)
+                continue
+            w = folder if "W" in runs_changed else BASE
+            t = folder if "T" in runs_changed else BASE
+            ends.append((band, end, str(spec[end]), folder, w, t))
+    rows = []
+    for band, end, value, folder, w, t in ends:
+        data = base if folder == BASE else _extremes(out, folder, w, t, cases)
+        for key, at_base in base.items():
+            got = data.get(key)
+            if got is None or got["realisations"] != at_base["realisations"]:
+                missing.append(f"{folder} (case {key[0]}: realisations {got and got['realisations']})")
+                continue
+            side = governing_side({sd: at_base[sd][0][:, None] for sd in ("max", "min")})
+            wt, sp = got[side]
+            wt0, sp0 = at_base[side]
+            n = wt.size
+            ratio = _ratio_of_means(wt, sp, np.arange(n))
+            ratio_se = paired_ratio_se(wt, sp)
+            shift, shift_se = jackknife(
+                lambda ix, a=wt, b=sp, a0=wt0, b0=sp0: _ratio_of_means(a, b, ix) - _ratio_of_means(a0, b0, ix), n
+            )
+            rows.append(
+                {
+                    "band": band,
+                    "end": end,
+                    "value": value,
+                    "case": key[0],
+                    "location": key[1],
+                    "component": key[2],
+                    "side": side,
+                    "WT": float(np.mean(wt)),
+                    "ratio": ratio,
+                    "ratio_se": ratio_se,
+                    "shift": shift,
+                    "shift_se": shift_se,
+                    "n": n,
+                }
+            )
+    if missing:
+        raise FileNotFoundError(
+            f"{out_dir}: band ends not run or incomplete: {', '.join(sorted(set(missing)))}; "
+            "run `bridgesim bounds` with the same files to complete them"
+        )
+    table = pd.DataFrame(rows)
+    table["verdict"] = verdict(table["ratio"], table["ratio_se"])
+    return table
+
+
+def _base_value(out: Path, key: str):
+    """The value of ``key`` in the base's scenario (its runs table's resolved scenario)."""
+    import json
+
+    runs = read_table(out / BASE, "runs")
+    scenario = json.loads(runs["scenario_json"].iloc[0])
+    section, field = key.split(".")
+    return scenario[section][field]
 
 
 def verdict(ratio, se) -> np.ndarray:
@@ -180,52 +306,30 @@ def verdict(ratio, se) -> np.ndarray:
     return np.where(np.isfinite(se), told, "no SE")
 
 
-def bounds_table(out_dir, names=None) -> pd.DataFrame:
-    """WT / (W+T) (time-synchronous) at the base and every band end that has its runs.
+def conclusions(table: pd.DataFrame) -> pd.DataFrame:
+    """Per case, location and component: the base's ratio and verdict, the range over the
+    band ends, whether the verdict holds at every end, and what moves it.
+
+    ``table`` is :func:`bounds_table`'s. ``changed_by`` names the ends whose verdict
+    differs from the base's, each with its shift from the base; a flip whose shift is
+    within ``VERDICT_SE`` of its paired error is a ratio on the line between two verdicts,
+    not a band that moves the answer. ``moved_by`` names the ends whose shift exceeds
+    ``VERDICT_SE`` paired errors and ``MIN_SHIFT``, whatever their verdict.
 
     Returns
     -------
     pandas.DataFrame
-        band ("base" for the base), end, value, case, location, component, side, WT (m,
-        rad), ratio, ratio_se, n, verdict.
-
-    Raises
-    ------
-    FileNotFoundError
-        No base folder with runs.
+        case, location, component, side, base_ratio, base_se, verdict, low (smallest
+        ratio), low_band, high, high_band, holds (bool), changed_by, moved_by.
     """
-    out = Path(out_dir)
-    if not (out / BASE).is_dir() or read_table(out / BASE, "runs").empty:
-        raise FileNotFoundError(f"{out_dir}: no base folder with runs (run `bridgesim bounds` first)")
-    frames = [_ratios(out, BASE, BASE, BASE).assign(band="base", end="", value="")]
-    for band, spec in bands(names).items():
-        for end in ("low", "high"):
-            folder = end_folder(band, end)
-            section = spec["key"].split(".")[0]
-            runs = RUNS_CHANGED[section]
-            if (out / folder).is_dir():
-                w = folder if "W" in runs else BASE
-                t = folder if "T" in runs else BASE
-                frames.append(_ratios(out, folder, w, t).assign(band=band, end=end, value=str(spec[end])))
-    table = pd.concat(frames, ignore_index=True)
-    table["verdict"] = verdict(table["ratio"], table["ratio_se"])
-    front = ["band", "end", "value"]
-    return table[front + [c for c in table.columns if c not in front]]
 
+    def named(r) -> str:
+        return f"{r.band} {r.end} ({r.shift:+.3f} +- {r.shift_se:.3f})"
 
-def conclusions(table: pd.DataFrame) -> pd.DataFrame:
-    """Per case, location and component: the base's ratio and verdict, the range over the
-    band ends, and whether the verdict holds over every band (else the bands that change it).
-
-    ``table`` is :func:`bounds_table`'s; returns case, location, component, side,
-    base_ratio, base_se, verdict, low (smallest ratio), low_band, high, high_band, holds
-    (bool), changed_by.
-    """
     rows = []
     for key, g in table.groupby(["case", "location", "component"], sort=False):
         base = g[g["band"] == "base"].iloc[0]
-        ends = g[g["band"] != "base"]
-        changed = sorted({f"{r.band} {r.end}" for r in ends.itertuples() if r.verdict != base["verdict"]})
+        ends = list(g[g["band"] != "base"].itertuples())
         lo = g.loc[g["ratio"].idxmin()]
         hi = g.loc[g["ratio"].idxmax()]
         rows.append(
@@ -241,8 +345,9 @@ def conclusions(table: pd.DataFrame) -> pd.DataFrame:
                 "low_band": f"{lo['band']} {lo['end']}".strip(),
                 "high": hi["ratio"],
                 "high_band": f"{hi['band']} {hi['end']}".strip(),
-                "holds": not changed,
-                "changed_by": ", ".join(changed),
+                "holds": all(r.verdict == base["verdict"] for r in ends),
+                "changed_by": ", ".join(named(r) for r in ends if r.verdict != base["verdict"]),
+                "moved_by": ", ".join(named(r) for r in ends if abs(r.shift) > max(VERDICT_SE * r.shift_se, MIN_SHIFT)),
             }
         )
     return pd.DataFrame(rows)
