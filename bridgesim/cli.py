@@ -509,12 +509,22 @@ def cmd_crosswind(args) -> int:
         gust_factor=args.gust_factor,
         caps_kmh=caps,
     )
+    unit_rules = VA.rule_protection(
+        VA.units_governing(
+            VA.critical_wind_table(models, sorted(set(speeds) | {70.0, 80.0, 90.0, 100.0, 110.0}), mu, tables)
+        ),
+        gust_factor=args.gust_factor,
+        caps_kmh=caps,
+    )
+    articulated = [n for n, m in models.items() if len(m.params.get("bodies", ())) == 2]
+    unit_rules = unit_rules[unit_rules["class"].isin(articulated)]
     if args.format == "json":
         import json
 
         records = {
             "critical_winds": json.loads(table.to_json(orient="records")),
             "rules": json.loads(rules.to_json(orient="records")),
+            "rules_fifth_wheel_free_in_roll": json.loads(unit_rules.to_json(orient="records")),
         }
         print(json.dumps(records, indent=1))
     else:
@@ -524,6 +534,17 @@ def cmd_crosswind(args) -> int:
         print(wide.to_string(float_format=lambda v: f"{v:.1f}"))
         print("\nspeed-limit rule against the critical wind (gust = G x the band's upper mean wind)")
         print(rules.to_string(index=False, float_format=lambda v: f"{v:.2f}"))
+        if articulated:
+            part = table[table["class"].isin(articulated)]
+            print(
+                "\narticulated vehicles unit by unit, the fifth wheel free in roll (the rows above hold it rigid, "
+                f"as the solver does; coupling {P.FIFTH_WHEEL_HEIGHT_M:g} m above the road): semitrailer, tractor"
+            )
+            for unit in ("semitrailer", "tractor"):
+                wide = part.pivot(index="class", columns="speed_kmh", values=f"U_overturn_{unit}")
+                print(wide.rename(index=lambda c, u=unit: f"{c} {u}").to_string(float_format=lambda v: f"{v:.1f}"))
+            print("\nthe same rule against the units' critical winds")
+            print(unit_rules.to_string(index=False, float_format=lambda v: f"{v:.2f}"))
     if args.png:
         VA.plot_critical_winds(table, rules, args.png)
         print(f"figure written to {args.png}", file=sys.stderr)

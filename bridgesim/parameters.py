@@ -739,6 +739,12 @@ VEHICLE_AERO = {
     "truck_unloaded": _ARTICULATED_AERO,
     "truck_loaded": _ARTICULATED_AERO,
 }
+#: Height of the fifth wheel (the coupling of tractor and semitrailer) above the road [m]:
+#: the lever of the side force the kingpin passes between the units, in the units' own
+#: static roll balances (bridgesim.vehicles.vehicle_aero.unit_overturning_margins). [A]
+#: 1.2, the middle of the 1.1-1.3 m of standard 4 m semitrailer combinations (no coupling
+#: standard was read here).
+FIFTH_WHEEL_HEIGHT_M = 1.2
 #: Centre of pressure of each body of the articulated trucks behind the front bumper [m].
 #: [A] the tractor cab's middle, the semitrailer box's middle (13.6 m box from 2.9 m).
 ARTICULATED_BODY_CP_BEHIND_FRONT_M = (1.2, 9.7)

@@ -336,3 +336,51 @@ def test_the_scenario_path_at_defaults_is_the_default_setup():
     for name in P.VEHICLE_CLASSES:
         assert np.array_equal(setup.tables[name].values, default.tables[name].values)
         assert np.array_equal(setup.tables[name].yaw_rad, default.tables[name].yaw_rad)
+
+
+def test_semitrailer_overturns_at_its_own_closed_form_roll_balance():
+    """A parked empty truck (yaw 90 deg, loads in U^2): the semitrailer unit, free in roll
+    at the fifth wheel, tips where its own axles' restoring moment equals its share of the
+    rolling moment less the kingpin's side force at the coupling's height,
+    N_t b / 2 = q A [s_1 h C_R + s_1 C_L lever b / 2 - s_1 C_S (x_t - x_p) / (x_t - x_k) h_5]
+    with q = rho U^2 / 2, solved here by hand from the parameters: the root-finder's
+    speed within 1e-8."""
+    model = build("truck_unloaded")
+    name = "truck_unloaded"
+    p = P.VEHICLE_AERO[name]
+    table = VA.assumed_coefficients(name)
+    c_s, c_l, c_r, _ = table.at(np.pi / 2)[:, 0]
+    s1 = p["body_shares"][1]
+    axles = model.params["axles"]
+    trailer = [a for a in axles if a.get("body", 0) == 1]
+    x_t = np.mean([a["x"] for a in trailer])
+    x_k, x_p, h5 = model.params["kingpin"], P.ARTICULATED_BODY_CP_BEHIND_FRONT_M[1], P.FIFTH_WHEEL_HEIGHT_M
+    b = trailer[0]["track"]
+    n_t = P.GRAVITY * model.static_axle_loads()[[a.get("body", 0) == 1 for a in axles]].sum()
+    lever = (x_p - x_k) / (x_t - x_k)
+    per_q = p["side_area_m2"] * s1 * (p["height_m"] * c_r + c_l * lever * b / 2 - c_s * (x_t - x_p) / (x_t - x_k) * h5)
+    u_hand = np.sqrt(n_t * b / 2 / per_q / (0.5 * P.AIR_DENSITY))
+    u = VA.unit_critical_wind_speeds(model, table, p, 0.0)
+    assert u["semitrailer"] == pytest.approx(u_hand, rel=1e-8)
+    # the empty semitrailer goes first, before the whole vehicle (the fifth wheel rigid in roll)
+    whole, _ = VA.critical_wind_speeds(model, table, p, 0.0, mu=P.FRICTION_COEFFICIENTS["dry"])
+    assert u["semitrailer"] < whole < u["tractor"]
+
+
+@pytest.mark.parametrize("name", ["truck_unloaded", "truck_loaded"])
+def test_unit_margins_add_up_to_the_whole_vehicle_balance(name):
+    """With equal tracks the units' roll margins add up to the whole vehicle's,
+    (W - F_L) b / 2 - M_R, at any wind and speed: the kingpin's forces are internal (to
+    1e-9 of the restoring moment)."""
+    model = build(name)
+    p = P.VEHICLE_AERO[name]
+    table = VA.assumed_coefficients(name)
+    weight = model.mass_kg * P.GRAVITY
+    b = 2.0 * float(np.max(model.wheel_left_offset))
+    for speed, wind in ((0.0, 20.0), (22.0, 25.0), (30.0, 40.0)):
+        f = VA.vehicle_loads(table, p, np.hypot(speed, wind), np.arctan2(wind, speed))
+        units = VA.unit_overturning_margins(model, p, f)
+        whole = (weight - f["lift"][0]) * b / 2 - f["rolling_moment"][0]
+        assert units["tractor"] + units["semitrailer"] == pytest.approx(whole, abs=1e-9 * weight * b)
+    with pytest.raises(VA.VehicleAeroError, match="needs two bodies"):
+        VA.unit_overturning_margins(build("bus"), P.VEHICLE_AERO["bus"], f)

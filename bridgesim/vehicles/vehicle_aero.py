@@ -399,6 +399,99 @@ def critical_wind_speeds(
     return tuple(out)
 
 
+def unit_overturning_margins(model, params: dict, loads: dict, fifth_wheel_height_m: float = P.FIFTH_WHEEL_HEIGHT_M):
+    """Each unit's static roll margin of an articulated vehicle with the fifth wheel free
+    in roll [N m]: positive while the unit stands, zero when its windward wheels unload.
+
+    The semitrailer (body 1) stands on its own axles and the kingpin; a fifth wheel free in
+    roll passes no rolling moment, so the semitrailer's share of the loads must be carried
+    by its own axles. The kingpin takes the part of the semitrailer's side force that the
+    yaw balance gives it, ``H_k = s_1 F_S (x_t - x_p) / (x_t - x_k)`` (x_p the
+    semitrailer's centre of pressure, x_k the kingpin, x_t the mean of its axles, all
+    behind the front), at the fifth wheel's height h_5, and its lift by the same levers.
+    About the road-level centreline (Baker's static balance, unit by unit)::
+
+        semitrailer:  s_1 M_R - H_k h_5 = (N_t - L_t) b_t / 2
+        tractor:      s_0 M_R + H_k h_5 = (N_0 - L_0) b_0 / 2
+
+    with s_b the bodies' load shares (``params["body_shares"]``), N the units' static axle
+    loads (the kingpin's static load is on the tractor's axles), L the lift on each unit's
+    axles and b its mean track. With equal tracks the two add up to the whole vehicle's
+    ``M_R = (W - F_L) b / 2``, so the whole-vehicle criterion is the fifth wheel rigid in
+    roll and this one the fifth wheel free: the two bounds of a real coupling.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        A two-body (articulated) model.
+    params : dict
+        Its aerodynamic parameter set (parameters.VEHICLE_AERO).
+    loads : dict
+        :func:`vehicle_loads` of the whole vehicle (``side_force``, ``lift``,
+        ``rolling_moment``, first entry used) [N, N m].
+    fifth_wheel_height_m : float
+        Height of the coupling above the road [m] (parameters.FIFTH_WHEEL_HEIGHT_M).
+
+    Returns
+    -------
+    dict
+        {"tractor": margin, "semitrailer": margin} [N m].
+    """
+    bodies, axles = model.params["bodies"], model.params["axles"]
+    if len(bodies) != 2:
+        raise VehicleAeroError(f"vehicle {model.name!r}: unit by unit needs two bodies, it has {len(bodies)}")
+    s0, s1 = params["body_shares"]
+    x_p = P.ARTICULATED_BODY_CP_BEHIND_FRONT_M[1]
+    x_k = model.params["kingpin"]
+    body_of = np.array([a.get("body", 0) for a in axles])
+    x_t = float(np.mean([a["x"] for a in axles if a.get("body", 0) == 1]))
+    static = model.static_axle_loads() * P.GRAVITY  # [N] per axle
+    track = np.array([a["track"] for a in axles])
+    side, lift, roll = (float(loads[k][0]) for k in ("side_force", "lift", "rolling_moment"))
+    lever = (x_p - x_k) / (x_t - x_k)  # the semitrailer's share on its own axles
+    h_k = s1 * side * (x_t - x_p) / (x_t - x_k)
+    lift_t = s1 * lift * lever
+    lift_0 = s0 * lift + s1 * lift * (1.0 - lever)
+    b_0, b_t = float(np.mean(track[body_of == 0])), float(np.mean(track[body_of == 1]))
+    n_0, n_t = float(static[body_of == 0].sum()), float(static[body_of == 1].sum())
+    sign = 1.0 if roll >= 0.0 else -1.0  # the margins of the leeward side, whichever it is
+    return {
+        "tractor": (n_0 - lift_0) * b_0 / 2 - sign * (s0 * roll + h_k * fifth_wheel_height_m),
+        "semitrailer": (n_t - lift_t) * b_t / 2 - sign * (s1 * roll - h_k * fifth_wheel_height_m),
+    }
+
+
+def unit_critical_wind_speeds(
+    model,
+    table: CoefficientTable,
+    params: dict,
+    speed_ms: float,
+    rho: float = P.AIR_DENSITY,
+    factor: float = 1.0,
+    fifth_wheel_height_m: float = P.FIFTH_WHEEL_HEIGHT_M,
+) -> dict:
+    """Mean crosswind [m/s] at which each unit of an articulated vehicle at ``speed_ms``
+    overturns with the fifth wheel free in roll (:func:`unit_overturning_margins`), as
+    :func:`critical_wind_speeds` does for the whole vehicle; inf where not reached below
+    150 m/s.
+
+    Returns
+    -------
+    dict
+        {"tractor": U, "semitrailer": U} [m/s].
+    """
+    from scipy.optimize import brentq
+
+    def margin(U, unit):
+        f = vehicle_loads(table, params, np.hypot(speed_ms, U), np.arctan2(U, speed_ms), rho, factor)
+        return unit_overturning_margins(model, params, f, fifth_wheel_height_m)[unit]
+
+    return {
+        unit: (brentq(lambda U, u=unit: margin(U, u), 0.0, 150.0, xtol=1e-10) if margin(150.0, unit) < 0 else np.inf)
+        for unit in ("tractor", "semitrailer")
+    }
+
+
 def critical_wind_table(
     models=None, speeds_kmh=tuple(range(0, 111, 10)), mu: float = P.FRICTION_COEFFICIENTS["dry"], tables=None
 ):
@@ -408,7 +501,11 @@ def critical_wind_table(
     -------
     pandas.DataFrame
         ``class``, ``speed_kmh``, ``U_overturn``, ``U_slide``, ``U_critical`` (the smaller)
-        [m/s], ``mode`` ("overturn" or "slide").
+        [m/s], ``mode`` ("overturn" or "slide"), and for an articulated vehicle
+        ``U_overturn_tractor``, ``U_overturn_semitrailer``: each unit's with the fifth wheel
+        free in roll (:func:`unit_critical_wind_speeds`; NaN for one-body classes).
+        ``U_critical`` stays the whole vehicle's, the fifth wheel rigid in roll, as the
+        solver models it.
     """
     import pandas as pd
 
@@ -420,6 +517,9 @@ def critical_wind_table(
     for name, model in models.items():
         for v in speeds_kmh:
             uo, us = critical_wind_speeds(model, tables[name], P.VEHICLE_AERO[name], P.kmh_to_ms(v), mu)
+            units = {"tractor": np.nan, "semitrailer": np.nan}
+            if len(model.params.get("bodies", ())) == 2:
+                units = unit_critical_wind_speeds(model, tables[name], P.VEHICLE_AERO[name], P.kmh_to_ms(v))
             rows.append(
                 {
                     "class": name,
@@ -428,9 +528,31 @@ def critical_wind_table(
                     "U_slide": us,
                     "U_critical": min(uo, us),
                     "mode": "overturn" if uo <= us else "slide",
+                    "U_overturn_tractor": units["tractor"],
+                    "U_overturn_semitrailer": units["semitrailer"],
                 }
             )
     return pd.DataFrame(rows)
+
+
+def units_governing(table):
+    """:func:`critical_wind_table` with each articulated vehicle's ``U_critical`` the
+    smallest of the whole vehicle's and its units' (the fifth wheel free in roll) and
+    ``mode`` naming the unit that goes; one-body classes as they are.
+
+    Examples
+    --------
+    >>> t = units_governing(critical_wind_table(speeds_kmh=[80.0]))
+    >>> t.set_index("class").loc["truck_unloaded", "mode"]
+    'overturn (semitrailer)'
+    """
+    out = table.copy()
+    for unit in ("tractor", "semitrailer"):
+        column = out[f"U_overturn_{unit}"]
+        lower = column.notna() & (column < out["U_critical"])
+        out.loc[lower, "U_critical"] = column[lower]
+        out.loc[lower, "mode"] = f"overturn ({unit})"
+    return out
 
 
 def rule_protection(table, rules=P.WIND_SPEED_RULES, gust_factor: float | None = None, caps_kmh=None):
@@ -484,13 +606,19 @@ def rule_protection(table, rules=P.WIND_SPEED_RULES, gust_factor: float | None =
 
 def plot_critical_winds(table, rules, path=None):
     """A figure of the critical-wind curves of every class (mean crosswind at which it
-    overturns or slides, against its speed) with the rule's bands: at each limit, the gust
+    overturns or slides, against its speed; an articulated vehicle's semitrailer alone,
+    the fifth wheel free in roll, dotted) with the rule's bands: at each limit, the gust
     of the band's upper mean wind. Written to ``path`` (PNG) and closed, or returned."""
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, ax = plt.subplots(figsize=(10.5, 4.5))
     for name, part in table.groupby("class", sort=False):
-        ax.plot(part["speed_kmh"], part["U_critical"], marker="o", ms=3, label=name)
+        (line,) = ax.plot(part["speed_kmh"], part["U_critical"], marker="o", ms=3, label=name)
+        if "U_overturn_semitrailer" in part and part["U_overturn_semitrailer"].notna().any():
+            ax.plot(
+                part["speed_kmh"], part["U_overturn_semitrailer"], color=line.get_color(), ls=":",
+                label=f"{name}, semitrailer alone (fifth wheel free in roll)",
+            )  # fmt: skip
     bands = rules.drop_duplicates(["U_low", "U_high", "limit_kmh"])
     for b in bands.itertuples():
         ax.plot([0, b.limit_kmh], [b.gust_at_U_high] * 2, color="k", lw=1, ls="--")
@@ -498,7 +626,7 @@ def plot_critical_winds(table, rules, path=None):
     ax.set_xlabel("vehicle speed [km/h]")
     ax.set_ylabel("critical mean crosswind [m/s]")
     ax.set_title("Critical crosswind (static balance) and the speed-limit rule's gusts")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     fig.tight_layout()
     if path is None:
         return fig
