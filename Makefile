@@ -18,7 +18,7 @@ help:
 	@echo "make smoke    - W, T, WT smoke study (30 s) into OUT=$(OUT)"
 	@echo "make case1|case2|case3|study - the study cases (W, T, WT x 6 realisations x 600 s)"
 	@echo "make attribution - WT - (W+T) of the study cases split by mechanism (every step, same seeds, one SUMO run per seed; 7.5 min on 2026-12-24)"
-	@echo "make bounds   - WT / (W+T) with every mechanism on at both ends of each assumed input's band (540 runs, 34 min on 2026-12-24)"
+	@echo "make bounds   - WT / (W+T) with every mechanism on at both ends of each assumed input's band (450 runs; 540 took 34 min on 2026-12-24)"
 	@echo "make worst    - the worst combination: every case under every traffic state, 3 realisations (7.8 min on 2026-12-24)"
 	@echo "make notebooks / report - execute the notebooks on smoke results / export them to HTML"
 	@echo "make wheel-check - build the wheel, install it in a fresh venv, run 10 s of WT from an empty folder"

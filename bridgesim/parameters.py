@@ -917,12 +917,14 @@ __all__ = [name for name in dir() if name.isupper()] + ["air_spring_rate", "kmh_
 # Bands of the assumed inputs the WT / (W+T) answer rests on (bridgesim.studies.bounds)
 # ---------------------------------------------------------------------------
 #: For each assumed input that the attribution's terms depend on: the scenario key that
-#: moves it, its value at the low and the high end of the band, and the reasoning; grade
+#: moves it, its value at the low and the high end of the band, the runs it can change
+#: where fewer than its section's (``runs``), and the reasoning; grade
 #: [A] for every band (no source gives the inputs; the bands are argued, not measured).
 #: ``bridgesim bounds`` runs every end on the attribution's last configuration (every
 #: mechanism on) and tells which conclusions hold over all of them.
 ASSUMPTION_BANDS = {
     "vehicle_side_force": dict(
+        runs=("WT",),  # in still air (T) a vehicle meets zero yaw: C_S, C_R vanish, both forms agree
         key="vehicles.aero_side_force_scale",
         low=0.7,
         high=1.3,
@@ -938,6 +940,7 @@ ASSUMPTION_BANDS = {
         "assumed 0.05-0.6",
     ),
     "vehicle_rolling_moment": dict(
+        runs=("WT",),  # in still air (T) a vehicle meets zero yaw: C_S, C_R vanish, both forms agree
         key="vehicles.aero_rolling_moment_scale",
         low=0.7,
         high=1.5,
@@ -946,6 +949,7 @@ ASSUMPTION_BANDS = {
         "so up to +50 %; a lower centre of pressure -30 %",
     ),
     "vehicle_yaw_curve": dict(
+        runs=("WT",),  # in still air (T) a vehicle meets zero yaw: C_S, C_R vanish, both forms agree
         key="vehicles.aero_yaw_curve",
         low="sine",
         high="plateau",

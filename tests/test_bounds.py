@@ -28,11 +28,13 @@ def test_every_band_moves_a_scenario_key_within_its_range():
 
 
 def test_plan_reruns_only_what_an_input_changes():
-    """vehicles keys rerun T and WT, the deck increments WT, bridge keys all three; an end
-    at the base's own value is the base and runs nothing."""
+    """vehicles keys rerun T and WT (WT alone where the band says so), the deck increments
+    WT, bridge keys all three; an end at the base's own value is the base and runs nothing."""
     entries = {(e["band"], e["end"]): e for e in B.plan([Scenario()])}
-    assert entries[("vehicle_side_force", "low")]["runs"] == ("T", "WT")
-    assert entries[("vehicle_side_force", "low")]["w_folder"] == B.BASE
+    assert entries[("vehicle_lift", "low")]["runs"] == ("T", "WT")
+    assert entries[("vehicle_lift", "low")]["w_folder"] == B.BASE
+    assert entries[("vehicle_side_force", "low")]["runs"] == ("WT",)  # T: zero yaw (the test below)
+    assert entries[("vehicle_side_force", "low")]["t_folder"] == B.BASE
     assert entries[("deck_increments", "high")]["runs"] == ("WT",)
     assert entries[("deck_increments", "high")]["t_folder"] == B.BASE
     assert entries[("pylon_longitudinal_stiffness", "low")]["runs"] == ("W", "T", "WT")
@@ -100,3 +102,25 @@ def test_a_band_reruns_only_its_runs_on_the_base_traffic(tmp_path):
     p = table[(table["component"] == "p") & (table["location"] == "midspan")].set_index("end")["WT"]
     assert p["low"] < p[""] < p["high"]
     assert np.all(table["verdict"] == "no SE")  # one realisation
+
+
+@pytest.mark.verify
+def test_t_runs_do_not_see_the_bands_that_rerun_wt_alone(tmp_path):
+    """The bands that rerun WT alone claim their input cannot reach a T run: in still air
+    a vehicle meets its own headwind at zero yaw, where C_S and C_R vanish and both curve
+    forms give C_L0. Their high ends' T runs (smoke scenario, 10 s, every mechanism on)
+    are the base's, bit for bit."""
+    from bridgesim.analysis.envelopes import modal_histories
+    from bridgesim.studies.study import run_study
+
+    sc = B.base_scenario(load_scenario(SMOKE, overrides={"duration_s": 10.0}))
+    folders = {"base": sc}
+    for name, spec in P.ASSUMPTION_BANDS.items():
+        if tuple(spec.get("runs", ())) == ("WT",):
+            folders[name] = B.with_value(sc, spec["key"], spec["high"])
+    assert len(folders) == 4
+    for name, variant in folders.items():
+        run_study([variant], ["T"], [0], tmp_path / name, progress=False)
+    base = modal_histories(tmp_path / "base", 3, "T", 0)
+    for name in folders:
+        assert modal_histories(tmp_path / name, 3, "T", 0).equals(base), name

@@ -9,8 +9,10 @@ vertical bearing and longitudinal stiffness. Each has a band with its reasoning
 conclusions hold over every band and which move with one.
 
 A band end reruns only what its input changes: the ``vehicles`` keys the T and WT runs
-(W has no vehicles), the deck increments WT only (T has no wind), the ``bridge`` keys
-every run; the others are read from the base folder. Every run replays the base's
+(W has no vehicles), or WT alone for the side force, the rolling moment and the curves'
+form (a vehicle in still air meets its own headwind at zero yaw, where those vanish or
+agree: a test shows the T runs bit-identical), the deck increments WT only (T has no
+wind), the ``bridge`` keys every run; the others are read from the base folder. Every run replays the base's
 recorded traffic frames (none of the inputs is read by SUMO), so the traffic is the same
 in every folder.
 
@@ -47,8 +49,16 @@ from .attribution import MECHANISMS
 BASE = "base"
 #: the recorded traffic frames the band ends share, while they run
 FRAMES_FOLDER = ".frames"
-#: the runs each section's keys change (W has no vehicles, T no wind)
+#: the runs each section's keys change (W has no vehicles, T no wind); a band may name
+#: fewer (``runs`` in parameters.ASSUMPTION_BANDS) where its input cannot reach a run
 RUNS_CHANGED = {"vehicles": ("T", "WT"), "mechanisms": ("WT",), "bridge": ("W", "T", "WT")}
+
+
+def runs_changed(spec: dict) -> tuple:
+    """The runs a band's key changes: the band's own ``runs``, else its section's."""
+    return tuple(spec.get("runs", RUNS_CHANGED[spec["key"].split(".")[0]]))
+
+
 #: how many standard errors tell WT from W+T, and a band end's shift from the base
 VERDICT_SE = 2.0
 #: the smallest shift of WT / (W+T) a band end must make to be named as moving it [-]:
@@ -105,8 +115,7 @@ def plan(scenarios: list[Scenario], names=None) -> list[dict]:
     base = [base_scenario(s) for s in scenarios]
     out = []
     for band, spec in bands(names).items():
-        section = spec["key"].split(".")[0]
-        runs = RUNS_CHANGED[section]
+        runs = runs_changed(spec)
         for end in ("low", "high"):
             value = spec[end]
             folder = end_folder(band, end)
@@ -227,7 +236,7 @@ def bounds_table(out_dir, names=None) -> pd.DataFrame:
     ends = [("base", "", "", BASE, BASE, BASE)]
     missing = []
     for band, spec in bands(names).items():
-        runs_changed = RUNS_CHANGED[spec["key"].split(".")[0]]
+        changed = runs_changed(spec)
         for end in ("low", "high"):
             folder = end_folder(band, end)
             if spec[end] == _base_value(out, spec["key"]):
@@ -235,8 +244,8 @@ def bounds_table(out_dir, names=None) -> pd.DataFrame:
             if not (out / folder).is_dir():
                 missing.append(folder)
                 continue
-            w = folder if "W" in runs_changed else BASE
-            t = folder if "T" in runs_changed else BASE
+            w = folder if "W" in changed else BASE
+            t = folder if "T" in changed else BASE
             ends.append((band, end, str(spec[end]), folder, w, t))
     rows = []
     for band, end, value, folder, w, t in ends:
