@@ -407,7 +407,17 @@ VehicleClass = Literal[P.VEHICLE_CLASSES]  # the class names, in parameters.VEHI
 
 #: Keys of an override that the dynamic model reads (bridgesim.vehicles.models.build): top level,
 #: per body and per axle. ``length`` is also SUMO's vType length.
-MODEL_KEYS = ("length", "bodies", "axles", "kingpin", "front_share", "tractor_cg", "trailer_cg", "tridem_target_kg")
+MODEL_KEYS = (
+    "length",
+    "bodies",
+    "axles",
+    "kingpin",
+    "front_share",
+    "tractor_cg",
+    "trailer_cg",
+    "tridem_target_kg",
+    "fifth_wheel_roll_stiffness",
+)
 BODY_KEYS = ("mass", "I_pitch", "I_roll", "cg")
 AXLE_KEYS = ("x", "k_s", "c_s", "m_u", "k_t", "c_t", "track", "body", "group")
 #: Keys of an override that go to SUMO's vType only (parameters.VEHICLE_TYPES).

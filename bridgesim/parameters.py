@@ -745,6 +745,15 @@ VEHICLE_AERO = {
 #: 1.2, the middle of the 1.1-1.3 m of standard 4 m semitrailer combinations (no coupling
 #: standard was read here).
 FIFTH_WHEEL_HEIGHT_M = 1.2
+#: Roll stiffness of the fifth wheel between tractor and semitrailer [N m/rad]: None, the
+#: coupling rigid in roll (the semitrailer rolls with the tractor, 14 DOF); a number makes
+#: the semitrailer's roll a DOF of its own joined by that spring (0: free in roll; set per
+#: class as ``[vehicles.overrides.<class>] fifth_wheel_roll_stiffness``). [A] rigid: a
+#: plate coupling holds the semitrailer's roll until it lifts off the plate's edge and the
+#: semitrailer's frame twists, so the real coupling lies between the two bounds; no
+#: stiffness was read. The critical winds unit by unit (vehicle_aero.unit_critical_wind_speeds)
+#: are the free bound's.
+FIFTH_WHEEL_ROLL_STIFFNESS_NM_PER_RAD = None
 #: Centre of pressure of each body of the articulated trucks behind the front bumper [m].
 #: [A] the tractor cab's middle, the semitrailer box's middle (13.6 m box from 2.9 m).
 ARTICULATED_BODY_CP_BEHIND_FRONT_M = (1.2, 9.7)

@@ -384,3 +384,80 @@ def test_unit_margins_add_up_to_the_whole_vehicle_balance(name):
         assert units["tractor"] + units["semitrailer"] == pytest.approx(whole, abs=1e-9 * weight * b)
     with pytest.raises(VA.VehicleAeroError, match="needs two bodies"):
         VA.unit_overturning_margins(build("bus"), P.VEHICLE_AERO["bus"], f)
+
+
+def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance():
+    """The empty truck with the fifth wheel free in roll (``fifth_wheel_roll_stiffness``
+    0) at 15 m/s on a stiff deck while the crosswind grows at 0.5 m/s per second: the first
+    step at which an axle's windward wheel leaves the road (the kernel's largest axle LTR
+    reaching 1, unilateral contact) is the semitrailer's, at the closed-form unit balance of
+    vehicle_aero.unit_critical_wind_speeds within 1 %. The solver's vehicles carry their
+    side force to the deck at the tyres (lateral equilibrium is quasi-static), so the
+    kingpin passes no side force at the coupling's height: the balance with h_5 = 0. With
+    the fifth wheel rigid the same truck stands up to the whole-vehicle wind, 9 m/s more.
+    Tolerance: the lag of the 1.6 Hz roll mode behind the ramp is about 0.01 m/s; the lift's
+    split between kingpin and tridem follows the suspension here and the levers there."""
+    import copy
+
+    name = "truck_unloaded"
+    params = copy.deepcopy(P.VEHICLE_MODELS[name])
+    params["fifth_wheel_roll_stiffness"] = 0.0
+    m = build(name, params)
+    assert m.n_dof == build(name).n_dof + 1
+    table = VA.assumed_coefficients(name)
+    speed = 15.0
+    unit = VA.unit_critical_wind_speeds(m, table, P.VEHICLE_AERO[name], speed, fifth_wheel_height_m=0.0)
+    whole, _ = VA.critical_wind_speeds(m, table, P.VEHICLE_AERO[name], speed, P.FRICTION_COEFFICIENTS["dry"])
+    assert whole - unit["semitrailer"] > 9.0
+    rate, u0 = 0.5, 0.85 * unit["semitrailer"]
+    t_end = (1.1 * unit["semitrailer"] - u0) / rate
+    L = speed * t_end + 200.0
+    deck = beam_model(L, None, 1e4, 3, n_stations=201, f_hz=[40.0, 80.0, 120.0])
+    wind = _steady_wind(np.linspace(0.0, L, 101), u0, t_end + 1.0)
+    wind.u[:] = rate * (np.arange(wind.u.shape[1]) * wind.dt)[None, :]
+    run = Cp.CoupledRun(
+        deck,
+        Cp.SolverSettings(vehicle_aero=True, unilateral_contact=True),
+        0.1,
+        [m],
+        RoadSurface.flat(-100.0, L + 50.0),
+        wind=wind,
+        aero=DeckAerodynamics(),
+        wind_t0=0.0,
+        n_ids=1,
+        deck_length=L,
+        vehicle_aero=VA.VehicleAeroSetup.default(),
+    )
+    one = np.zeros(1, dtype=int)
+    lane = np.array([P.LANE_CENTRE_Y_M[0][0]])
+    frames = [
+        Cp.Frame(k * 0.1, one, one, one, one, lane, np.array([50.0 + speed * k * 0.1]), np.array([speed]))
+        for k in range(int(round(t_end / 0.1)) + 1)
+    ]
+    static_start.initialise(run, frames[0])
+    for a, b in zip(frames[:-1], frames[1:]):
+        run.sync(a, b)
+        run.advance()
+    rec = run.fleet.records[run.fleet.slot_of_id[0]]
+    assert rec[K.R_LTR_MAX] == pytest.approx(1.0, abs=1e-12), "no wheel left the road"
+    assert np.isnan(rec[K.R_T_OVERTURN])  # the whole vehicle still stands
+    u_at = u0 + rate * rec[K.R_T_LTR_MAX]
+    print(f"semitrailer wheels lift at U = {u_at:.2f} m/s; unit closed form {unit['semitrailer']:.2f} m/s")
+    assert u_at == pytest.approx(unit["semitrailer"], rel=0.01)
+
+
+def test_fifth_wheel_roll_stiffness_is_checked_when_the_scenario_is_read():
+    """The override names the key, the value and what is allowed; a one-body class has no
+    fifth wheel. A very stiff spring gives the rigid coupling's roll mode (within 0.1 %)."""
+    import copy
+
+    from bridgesim.config import ScenarioError, scenario_from_dict
+
+    for cls, value in (("truck_unloaded", -1.0), ("car", 1e6)):
+        with pytest.raises(ScenarioError, match=r"fifth_wheel_roll_stiffness = .*allowed a number >= 0"):
+            scenario_from_dict({"vehicles": {"overrides": {cls: {"fifth_wheel_roll_stiffness": value}}}})
+    params = copy.deepcopy(P.VEHICLE_MODELS["truck_unloaded"])
+    params["fifth_wheel_roll_stiffness"] = 1e10
+    stiff = [r for r in build("truck_unloaded", params).mode_table() if r["kind"] == "roll"][0]["f_hz"]
+    rigid = [r for r in build("truck_unloaded").mode_table() if r["kind"] == "roll"][0]["f_hz"]
+    assert stiff == pytest.approx(rigid, rel=1e-3)

@@ -102,8 +102,10 @@ from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, m
 from ..vehicles.roughness import road_bracket, road_point_bracketed
 from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 
-#: padding of the vehicle pool: the largest vehicle's DOFs and wheels
-NDOF_MAX = 14
+#: padding of the vehicle pool: the largest vehicle's DOFs and wheels (15: an articulated
+#: truck whose fifth wheel is not rigid in roll; each vehicle's arrays are packed at its
+#: own size, so the padding changes no number)
+NDOF_MAX = 15
 NWHEEL_MAX = 10
 
 

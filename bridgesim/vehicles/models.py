@@ -8,7 +8,9 @@ of the body's centre of mass and ``eta`` to the left of its centreline moves ver
 damper (``k_s``, ``c_s``); between wheel and road the tyre (``k_t``, ``c_t``). Car, van and
 bus: one body, two axles, 7 DOF. Articulated truck: tractor and semitrailer joined at the
 kingpin with vertical and roll continuity (``z_2`` and ``phi_2`` eliminated), five axles:
-4 body DOF + 10 wheel DOF = 14 DOF.
+4 body DOF + 10 wheel DOF = 14 DOF. With ``fifth_wheel_roll_stiffness`` [N m/rad] given
+(a scenario override of the class), the semitrailer's roll ``phi_2`` is a DOF of its own,
+joined to the tractor's by that roll spring (0: the fifth wheel free in roll), 15 DOF.
 
 Equations (displacements from the unstretched springs, absolute)::
 
@@ -287,6 +289,11 @@ def _check(name: str, params: dict) -> None:
             )
         if axle.get("body", 0) >= len(bodies):
             raise VehicleError(f"{where}: axle {a} refers to body {axle.get('body')} that does not exist")
+    k5 = params.get("fifth_wheel_roll_stiffness", P.FIFTH_WHEEL_ROLL_STIFFNESS_NM_PER_RAD)
+    if k5 is not None and (len(bodies) != 2 or not k5 >= 0):
+        raise VehicleError(
+            f"{where}: fifth_wheel_roll_stiffness = {k5!r}: allowed a number >= 0 [N m/rad] on a two-body vehicle"
+        )
     if len(bodies) == 2:
         k = params.get("kingpin")
         if k is None or not 0 < k < length:
@@ -337,15 +344,23 @@ def _assemble(params: dict):
     T = np.eye(n_full)
     keep = list(range(n_full))
     if nb == 2:
-        # z2 = z1 + xi_k1 theta1 - xi_k2 theta2 ; phi2 = phi1  (kingpin continuity)
+        # z2 = z1 + xi_k1 theta1 - xi_k2 theta2 (kingpin continuity); phi2 = phi1 with the
+        # fifth wheel rigid in roll (the default), else phi2 a DOF of its own and a roll
+        # spring k5 between the bodies (0: free in roll, each unit on its own axles)
         xk1 = bodies[0]["cg"] - params["kingpin"]
         xk2 = bodies[1]["cg"] - params["kingpin"]
-        keep = [0, 1, 2, 4] + list(range(6, n_full))
+        k5 = params.get("fifth_wheel_roll_stiffness", P.FIFTH_WHEEL_ROLL_STIFFNESS_NM_PER_RAD)
+        keep = [0, 1, 2, 4] + ([] if k5 is None else [5]) + list(range(6, n_full))
         T = np.zeros((n_full, len(keep)))
         for col, dof in enumerate(keep):
             T[dof, col] = 1.0
         T[3, 0], T[3, 1], T[3, 3] = 1.0, xk1, -xk2
-        T[5, 2] = 1.0
+        if k5 is None:
+            T[5, 2] = 1.0
+        else:
+            spring = np.zeros(n_full)
+            spring[2], spring[5] = 1.0, -1.0
+            K += float(k5) * np.outer(spring, spring)
     g_full = -P.GRAVITY * mass * np.array([k in ("z", "wheel") for k in kinds])
     Mr = T.T @ np.diag(mass) @ T
     wheel_red = np.array([keep.index(w) for w in wheel_dof])  # wheels are never constrained
