@@ -190,6 +190,39 @@ def test_parked_vehicles_in_a_steady_crosswind_balance_and_stay_at_rest():
     assert np.max(np.abs(run.q - q_on)) < 1e-9 * np.max(np.abs(q_on))
 
 
+def _crosswind_ramp(model, speed, u0, rate, t_end, **settings):
+    """One vehicle at ``speed`` [m/s] on a stiff deck while a uniform crosswind grows from
+    ``u0`` at ``rate`` [m/s per s] for ``t_end`` [s]; returns its kernel records."""
+    L = speed * t_end + 200.0
+    deck = beam_model(L, None, 1e4, 3, n_stations=201, f_hz=[40.0, 80.0, 120.0])
+    wind = _steady_wind(np.linspace(0.0, L, 101), u0, t_end + 1.0)
+    wind.u[:] = rate * (np.arange(wind.u.shape[1]) * wind.dt)[None, :]
+    run = Cp.CoupledRun(
+        deck,
+        Cp.SolverSettings(vehicle_aero=True, **settings),
+        0.1,
+        [model],
+        RoadSurface.flat(-100.0, L + 50.0),
+        wind=wind,
+        aero=DeckAerodynamics(),
+        wind_t0=0.0,
+        n_ids=1,
+        deck_length=L,
+        vehicle_aero=VA.VehicleAeroSetup.default(),
+    )
+    one = np.zeros(1, dtype=int)
+    lane = np.array([P.LANE_CENTRE_Y_M[0][0]])
+    frames = [
+        Cp.Frame(k * 0.1, one, one, one, one, lane, np.array([50.0 + speed * k * 0.1]), np.array([speed]))
+        for k in range(int(round(t_end / 0.1)) + 1)
+    ]
+    static_start.initialise(run, frames[0])
+    for a, b in zip(frames[:-1], frames[1:]):
+        run.sync(a, b)
+        run.advance()
+    return run.fleet.records[run.fleet.slot_of_id[0]].copy()
+
+
 @pytest.mark.parametrize("name", ["car", "bus", "truck_unloaded"])
 def test_whole_vehicle_ltr_reaches_one_at_the_closed_form_critical_wind(name):
     """A vehicle at 15 m/s on a stiff deck while the crosswind grows at 0.5 m/s per second
@@ -203,45 +236,8 @@ def test_whole_vehicle_ltr_reaches_one_at_the_closed_form_critical_wind(name):
     u_over, u_slide = VA.critical_wind_speeds(m, table, P.VEHICLE_AERO[name], speed, P.FRICTION_COEFFICIENTS["dry"])
     rate, u0 = 0.5, 0.85 * u_over
     t_end = (1.15 * u_over - u0) / rate
-    L = speed * t_end + 200.0
-    deck = beam_model(L, None, 1e4, 3, n_stations=201, f_hz=[40.0, 80.0, 120.0])
-    x_wind = np.linspace(0.0, L, 101)
-    wind = _steady_wind(x_wind, u0, t_end + 1.0)
-    wind.u[:] = rate * (np.arange(wind.u.shape[1]) * wind.dt)[None, :]
-    settings = Cp.SolverSettings(vehicle_aero=True)
-    run = Cp.CoupledRun(
-        deck,
-        settings,
-        0.1,
-        [m],
-        RoadSurface.flat(-100.0, L + 50.0),
-        wind=wind,
-        aero=DeckAerodynamics(),
-        wind_t0=0.0,
-        n_ids=1,
-        deck_length=L,
-        vehicle_aero=VA.VehicleAeroSetup.default(),
-    )
-    frames = []
-    one = np.zeros(1, dtype=int)
-    for k in range(int(round(t_end / 0.1)) + 1):
-        frames.append(
-            Cp.Frame(
-                k * 0.1,
-                one,
-                one,
-                one,
-                one,
-                np.array([P.LANE_CENTRE_Y_M[0][0]]),
-                np.array([50.0 + speed * k * 0.1]),
-                np.array([speed]),
-            )
-        )
-    static_start.initialise(run, frames[0])
-    for a, b in zip(frames[:-1], frames[1:]):
-        run.sync(a, b)
-        run.advance()
-    t_over = run.fleet.records[run.fleet.slot_of_id[0], K.R_T_OVERTURN]
+    rec = _crosswind_ramp(m, speed, u0, rate, t_end)
+    t_over = rec[K.R_T_OVERTURN]
     assert np.isfinite(t_over), "the vehicle did not overturn"
     u_at = u0 + rate * t_over
     print(
@@ -411,34 +407,7 @@ def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance():
     assert whole - unit["semitrailer"] > 9.0
     rate, u0 = 0.5, 0.85 * unit["semitrailer"]
     t_end = (1.1 * unit["semitrailer"] - u0) / rate
-    L = speed * t_end + 200.0
-    deck = beam_model(L, None, 1e4, 3, n_stations=201, f_hz=[40.0, 80.0, 120.0])
-    wind = _steady_wind(np.linspace(0.0, L, 101), u0, t_end + 1.0)
-    wind.u[:] = rate * (np.arange(wind.u.shape[1]) * wind.dt)[None, :]
-    run = Cp.CoupledRun(
-        deck,
-        Cp.SolverSettings(vehicle_aero=True, unilateral_contact=True),
-        0.1,
-        [m],
-        RoadSurface.flat(-100.0, L + 50.0),
-        wind=wind,
-        aero=DeckAerodynamics(),
-        wind_t0=0.0,
-        n_ids=1,
-        deck_length=L,
-        vehicle_aero=VA.VehicleAeroSetup.default(),
-    )
-    one = np.zeros(1, dtype=int)
-    lane = np.array([P.LANE_CENTRE_Y_M[0][0]])
-    frames = [
-        Cp.Frame(k * 0.1, one, one, one, one, lane, np.array([50.0 + speed * k * 0.1]), np.array([speed]))
-        for k in range(int(round(t_end / 0.1)) + 1)
-    ]
-    static_start.initialise(run, frames[0])
-    for a, b in zip(frames[:-1], frames[1:]):
-        run.sync(a, b)
-        run.advance()
-    rec = run.fleet.records[run.fleet.slot_of_id[0]]
+    rec = _crosswind_ramp(m, speed, u0, rate, t_end, unilateral_contact=True)
     assert rec[K.R_LTR_MAX] == pytest.approx(1.0, abs=1e-12), "no wheel left the road"
     assert np.isnan(rec[K.R_T_OVERTURN])  # the whole vehicle still stands
     u_at = u0 + rate * rec[K.R_T_LTR_MAX]
