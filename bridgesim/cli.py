@@ -504,18 +504,10 @@ def cmd_crosswind(args) -> int:
     mu = P.FRICTION_COEFFICIENTS[args.road_surface or scenario.vehicles.road_surface]
     table = VA.critical_wind_table(models, speeds, mu, tables)
     caps = {name: t["max_speed_kmh"] for name, t in scenario.vehicles.sumo_types().items()}
-    rules = VA.rule_protection(
-        VA.critical_wind_table(models, sorted(set(speeds) | {70.0, 80.0, 90.0, 100.0, 110.0}), mu, tables),
-        gust_factor=args.gust_factor,
-        caps_kmh=caps,
-    )
-    unit_rules = VA.rule_protection(
-        VA.units_governing(
-            VA.critical_wind_table(models, sorted(set(speeds) | {70.0, 80.0, 90.0, 100.0, 110.0}), mu, tables)
-        ),
-        gust_factor=args.gust_factor,
-        caps_kmh=caps,
-    )
+    # the rules' speeds too: each class is judged at the speed it may drive in each band
+    at_rule_speeds = VA.critical_wind_table(models, sorted(set(speeds) | {70.0, 80.0, 90.0, 100.0, 110.0}), mu, tables)
+    rules = VA.rule_protection(at_rule_speeds, gust_factor=args.gust_factor, caps_kmh=caps)
+    unit_rules = VA.rule_protection(VA.units_governing(at_rule_speeds), gust_factor=args.gust_factor, caps_kmh=caps)
     articulated = [n for n, m in models.items() if len(m.params.get("bodies", ())) == 2]
     unit_rules = unit_rules[unit_rules["class"].isin(articulated)]
     if args.format == "json":

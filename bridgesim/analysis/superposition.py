@@ -411,6 +411,16 @@ def realisation_extremes(out_dir, case: int, x=None, w_dir=None, t_dir=None) -> 
     }
 
 
+def located(data: dict, component: str, location: str) -> dict:
+    """{scenario: {side: (realisations, positions)}} of :func:`realisation_extremes`'s
+    ``data`` for one component, at midspan (one position) or over the whole grid ("span")."""
+    mid = data["midspan_index"]
+    where = slice(mid, mid + 1) if location == "midspan" else slice(None)
+    return {
+        s: {side: data["extremes"][s][component][side][:, where] for side in ("max", "min")} for s in data["extremes"]
+    }
+
+
 def governing_side(wt_extremes: dict) -> str:
     """The side ("max" or "min") of the larger mean absolute WT extreme, of (realisations,
     positions) arrays reduced over the positions as the table reduces them (the largest
@@ -474,14 +484,9 @@ def superposition_table(out_dir, cases=None, x=None, w_dir=None, t_dir=None) -> 
     frames = []
     for case in cases:
         data = realisation_extremes(out_dir, case, x, w_dir, t_dir)
-        mid = data["midspan_index"]
         for c in COMPONENTS:
             for location in LOCATIONS:
-                where = slice(mid, mid + 1) if location == "midspan" else slice(None)
-                ex = {
-                    s: {side: data["extremes"][s][c][side][:, where] for side in ("max", "min")}
-                    for s in data["extremes"]
-                }
+                ex = located(data, c, location)
                 side = governing_side(ex["WT"])
                 table = definition_table(ex["WT"][side], ex["W"][side], ex["T"][side], ex["W+T"][side], side)
                 table.insert(0, "side", side)

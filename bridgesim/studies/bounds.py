@@ -37,6 +37,7 @@ from ..analysis.superposition import (
     LOCATIONS,
     governing_side,
     jackknife,
+    located,
     paired_ratio_se,
     realisation_extremes,
     side_extreme,
@@ -103,6 +104,12 @@ def _current(scenario: Scenario, key: str):
     return getattr(getattr(scenario, section), field)
 
 
+def paired_folders(folder: str, runs: tuple) -> tuple[str, str]:
+    """(W folder, T folder) a band end's WT runs pair with: its own where it reruns them,
+    else the base's."""
+    return (folder if "W" in runs else BASE, folder if "T" in runs else BASE)
+
+
 def end_folder(band: str, end: str) -> str:
     """The results folder of a band's end, under the bounds folder."""
     return f"{band}-{end}"
@@ -130,8 +137,8 @@ def plan(scenarios: list[Scenario], names=None) -> list[dict]:
                     "value": value,
                     "folder": folder,
                     "runs": runs_here,
-                    "w_folder": folder if "W" in runs_here else BASE,
-                    "t_folder": folder if "T" in runs_here else BASE,
+                    "w_folder": paired_folders(folder, runs_here)[0],
+                    "t_folder": paired_folders(folder, runs_here)[1],
                     "scenarios": [with_value(s, spec["key"], value) for s in base],
                 }
             )
@@ -186,16 +193,11 @@ def _extremes(out: Path, folder: str, w_folder: str, t_folder: str, cases) -> di
     out_extremes = {}
     for case in cases:
         data = realisation_extremes(out / folder, case, w_dir=out / w_folder, t_dir=out / t_folder)
-        mid = data["midspan_index"]
         for c in COMPONENTS:
             for location in LOCATIONS:
-                where = slice(mid, mid + 1) if location == "midspan" else slice(None)
-                ex = data["extremes"]
+                ex = located(data, c, location)
                 out_extremes[(case, location, c)] = {
-                    side: (
-                        side_extreme(ex["WT"][c][side][:, where], side),
-                        side_extreme(ex["W+T"][c][side][:, where], side),
-                    )
+                    side: (side_extreme(ex["WT"][side], side), side_extreme(ex["W+T"][side], side))
                     for side in ("max", "min")
                 } | {"realisations": tuple(data["realisations"])}
     return out_extremes
@@ -227,11 +229,14 @@ def bounds_table(out_dir, names=None) -> pd.DataFrame:
         No base folder with runs, or a band end that was not run (or not to the end),
         named: a partial folder would read as an answer.
     """
+    import json
+
     out = Path(out_dir)
-    if not (out / BASE).is_dir() or read_table(out / BASE, "runs").empty:
+    runs = read_table(out / BASE, "runs") if (out / BASE).is_dir() else pd.DataFrame()
+    if runs.empty:
         raise FileNotFoundError(f"{out_dir}: no base folder with runs (run `bridgesim bounds` first)")
-    runs = read_table(out / BASE, "runs")
     cases = sorted(int(c) for c in runs["case"].unique())
+    base_scenario_data = json.loads(runs["scenario_json"].iloc[0])  # the base's resolved scenario
     base = _extremes(out, BASE, BASE, BASE, cases)
     ends = [("base", "", "", BASE, BASE, BASE)]
     missing = []
@@ -239,14 +244,13 @@ def bounds_table(out_dir, names=None) -> pd.DataFrame:
         changed = runs_changed(spec)
         for end in ("low", "high"):
             folder = end_folder(band, end)
-            if spec[end] == _base_value(out, spec["key"]):
+            section, field = spec["key"].split(".")
+            if spec[end] == base_scenario_data[section][field]:
                 continue  # the base itself
             if not (out / folder).is_dir():
                 missing.append(folder)
                 continue
-            w = folder if "W" in changed else BASE
-            t = folder if "T" in changed else BASE
-            ends.append((band, end, str(spec[end]), folder, w, t))
+            ends.append((band, end, str(spec[end]), folder, *paired_folders(folder, changed)))
     rows = []
     for band, end, value, folder, w, t in ends:
         data = base if folder == BASE else _extremes(out, folder, w, t, cases)
@@ -289,16 +293,6 @@ def bounds_table(out_dir, names=None) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     table["verdict"] = verdict(table["ratio"], table["ratio_se"])
     return table
-
-
-def _base_value(out: Path, key: str):
-    """The value of ``key`` in the base's scenario (its runs table's resolved scenario)."""
-    import json
-
-    runs = read_table(out / BASE, "runs")
-    scenario = json.loads(runs["scenario_json"].iloc[0])
-    section, field = key.split(".")
-    return scenario[section][field]
 
 
 def verdict(ratio, se) -> np.ndarray:

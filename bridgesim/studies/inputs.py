@@ -262,9 +262,8 @@ def vehicle_aero_setup(scenario: Scenario):
     from ..vehicles.vehicle_aero import VehicleAeroSetup, scenario_tables
 
     v = scenario.vehicles
-    return VehicleAeroSetup(
-        scenario_tables(v),
-        {k: dict(p) for k, p in P.VEHICLE_AERO.items()},
+    return VehicleAeroSetup.default(
+        tables=scenario_tables(v),
         rho=scenario.aero.air_density,
         mu=P.FRICTION_COEFFICIENTS[v.road_surface],
         road_height=scenario.bridge.road_above_shear_centre_m,

@@ -312,9 +312,11 @@ class VehicleAeroSetup:
             object.__setattr__(self, "lane_factors", dict(P.VEHICLE_AERO_LANE_FACTORS))
 
     @classmethod
-    def default(cls, coefficients_file=None, **kw) -> VehicleAeroSetup:
-        """Tables from ``coefficients_file`` where it has them, else assumed; parameters.VEHICLE_AERO."""
-        return cls(coefficient_tables(coefficients_file), {k: dict(v) for k, v in P.VEHICLE_AERO.items()}, **kw)
+    def default(cls, coefficients_file=None, tables=None, **kw) -> VehicleAeroSetup:
+        """``tables`` (default: from ``coefficients_file`` where it has them, else assumed)
+        with the parameters of parameters.VEHICLE_AERO."""
+        tables = coefficient_tables(coefficients_file) if tables is None else tables
+        return cls(tables, {k: dict(v) for k, v in P.VEHICLE_AERO.items()}, **kw)
 
     def stacked(self, names):
         """(yaw [rad], tables (len(names), 4, angles)) on the union of the classes' angles."""
