@@ -397,3 +397,30 @@ def test_a_wt_that_fails_beside_its_t_leaves_the_t_complete(tmp_path, monkeypatc
     assert started == ["T", "T", "WT"]  # the pair, then each apart
     assert run_complete(tmp_path, 3, "T", 0) and not run_complete(tmp_path, 3, "WT", 0)
     assert not list(tmp_path.rglob("*scenario=WT*/*.parquet")) and not list(tmp_path.rglob("*.tmp"))
+
+
+def test_unit_load_transfer_lies_between_the_whole_vehicle_and_its_axles(smoke_out):
+    """Per-unit records of every crossing: a unit's LTR is a weighted mean of its axles'
+    (|sum (L - R)| / sum (L + R) <= the largest axle's) and the whole vehicle's of its
+    units', at every step and so for the maxima over a crossing. A one-body vehicle's
+    one unit is the vehicle itself (the same sums: equal to the bit) and has no second;
+    wheel_summary names each wheel's unit (an articulated truck's wheels 5-10 are under
+    the semitrailer)."""
+    from bridgesim.results.tables import read_table
+
+    out, _ = smoke_out
+    veh = read_table(out, "vehicle_summary")
+    articulated = veh["class"].str.startswith("truck")
+    assert articulated.any() and (~articulated).any()
+    one = veh[~articulated]
+    np.testing.assert_array_equal(one["ltr_unit1_max"], one["ltr_vehicle_max"])
+    assert one["ltr_unit2_max"].isna().all()
+    two = veh[articulated]
+    assert two["ltr_unit2_max"].notna().all()
+    units = np.maximum(two["ltr_unit1_max"], two["ltr_unit2_max"])
+    assert (two["ltr_vehicle_max"] <= units + 1e-12).all()
+    assert (units <= two["ltr_max"] + 1e-12).all()
+    wheels = read_table(out, "wheel_summary")
+    trucks = wheels[wheels["class"].str.startswith("truck")]
+    np.testing.assert_array_equal(trucks["unit"], np.where(trucks["wheel"] > 4, 2, 1))
+    assert (wheels.loc[~wheels["class"].str.startswith("truck"), "unit"] == 1).all()

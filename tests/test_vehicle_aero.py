@@ -411,8 +411,16 @@ def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance():
     assert rec[K.R_LTR_MAX] == pytest.approx(1.0, abs=1e-12), "no wheel left the road"
     assert np.isnan(rec[K.R_T_OVERTURN])  # the whole vehicle still stands
     u_at = u0 + rate * rec[K.R_T_LTR_MAX]
-    print(f"semitrailer wheels lift at U = {u_at:.2f} m/s; unit closed form {unit['semitrailer']:.2f} m/s")
+    # the unit's record: every windward wheel of the semitrailer off, the tractor's on
+    u_unit = u0 + rate * rec[K.R_T_UNIT2_OVER]
+    print(
+        f"semitrailer: first wheel lifts at U = {u_at:.2f} m/s, all its windward wheels at {u_unit:.2f}; "
+        f"unit closed form {unit['semitrailer']:.2f} m/s"
+    )
     assert u_at == pytest.approx(unit["semitrailer"], rel=0.01)
+    assert u_unit == pytest.approx(unit["semitrailer"], rel=0.01)
+    assert rec[K.R_LTR_UNIT2_MAX] == pytest.approx(1.0, abs=1e-9)
+    assert np.isnan(rec[K.R_T_UNIT1_OVER]) and rec[K.R_LTR_UNIT1_MAX] < 1.0
 
 
 def test_fifth_wheel_roll_stiffness_is_checked_when_the_scenario_is_read():

@@ -105,6 +105,7 @@ def _wheel_summary_columns() -> dict:
         "vehicle_id": Column("int64", "1", "vehicle id (row of the demand)"),
         "class": Column("string", "1", "vehicle class"),
         "wheel": Column("int8", "1", "wheel station, 1 the front left; odd left, even right"),
+        "unit": Column("int8", "1", "unit the wheel is under: 1 the first body (tractor), 2 the semitrailer"),
         "static_load": Column("float64", "N", "static tyre force on a flat road"),
         "load_mean": Column("float64", "N", "mean tyre force on the deck"),
         "dlc": Column(

@@ -112,6 +112,8 @@ class Fleet:
         self.kt = np.zeros((c, NWHEEL_MAX))
         self.ct = np.zeros((c, NWHEEL_MAX))
         self.fstat = np.ones((c, NWHEEL_MAX))
+        self.wunit = np.zeros((c, NWHEEL_MAX), dtype=np.int64)
+        self.units_free = np.zeros(c, dtype=np.bool_)
         self.dsign = np.ones(c)
         self.x0, self.v0, self.x1, self.v1 = (np.zeros(c) for _ in range(4))
         self.y0, self.y1 = np.zeros(c), np.zeros(c)
@@ -759,6 +761,9 @@ class CoupledRun:
         f.kt[slot, :nw], f.ct[slot, :nw] = m.k_t, m.c_t
         f.fstat[slot] = 1.0
         f.fstat[slot, :nw] = fstat
+        f.wunit[slot] = 0
+        f.wunit[slot, :nw] = m.unit_of_wheel
+        f.units_free[slot] = m.units_free_in_roll
         f.dsign[slot] = 1.0 if direction == 0 else -1.0
         f.slot_of_id[vid] = slot
         f.records[slot] = RECORD_INITIAL
@@ -782,6 +787,7 @@ class CoupledRun:
         for k, rec in enumerate(VEHICLE_RECORDS):  # raw records, by name (counts stay counts)
             summary[rec.name] = f.records[slots, k].copy()
         summary["n_wheels"] = f.nw[slots].copy()
+        summary["wheel_unit"] = f.wunit[slots].copy()
         summary["static_force"] = f.fstat[slots].copy()
         summary["wheel_records"] = f.wheel_records[slots].copy()
         self.retired.append(summary)

@@ -191,6 +191,34 @@ VEHICLE_RECORDS = (
     VehicleRecord(
         "t_overturn", np.nan, "t_overturn", "s", "first time the whole vehicle's |LTR| reached 1 (overturning)"
     ),
+    VehicleRecord(
+        "ltr_unit1_max",
+        0.0,
+        "ltr_unit1_max",
+        "1",
+        "largest |load-transfer ratio| of the first unit's axles together (the tractor; a one-body vehicle's all)",
+    ),
+    VehicleRecord(
+        "ltr_unit2_max",
+        0.0,
+        "ltr_unit2_max",
+        "1",
+        "largest |load-transfer ratio| of the semitrailer's axles together (NaN for a one-body vehicle)",
+    ),
+    VehicleRecord(
+        "t_unit1_over",
+        np.nan,
+        "t_unit1_over",
+        "s",
+        "first time the first unit's |LTR| reached 1: its windward wheels all off",
+    ),
+    VehicleRecord(
+        "t_unit2_over",
+        np.nan,
+        "t_unit2_over",
+        "s",
+        "first time the semitrailer's |LTR| reached 1: its windward wheels all off",
+    ),
     VehicleRecord("ssi_max", 0.0, "side_slip_index_max", "1", "largest side force over the available friction force"),
     VehicleRecord("t_ssi_max", np.nan, "t_side_slip_index_max", "s", "when it occurred"),
     VehicleRecord("x_ssi_max", np.nan, "x_side_slip_index_max", "m", "front bumper x then"),
@@ -220,6 +248,10 @@ VEHICLE_RECORDS = (
     R_X_LTR_MAX,
     R_LTR_VEHICLE_MAX,
     R_T_OVERTURN,
+    R_LTR_UNIT1_MAX,
+    R_LTR_UNIT2_MAX,
+    R_T_UNIT1_OVER,
+    R_T_UNIT2_OVER,
     R_SSI_MAX,
     R_T_SSI_MAX,
     R_X_SSI_MAX,
@@ -391,6 +423,8 @@ class Vehicles(NamedTuple):
     kt: np.ndarray  # tyre stiffness [N/m]
     ct: np.ndarray  # tyre damping [N s/m]
     fstat: np.ndarray  # static tyre forces on a flat road [N]
+    wunit: np.ndarray  # unit of each wheel: 0 the first body (tractor), 1 the semitrailer
+    units_free: np.ndarray  # the units are free in roll at the fifth wheel (each tips on its own axles)
     dsign: np.ndarray  # +1 eastbound, -1 westbound
     aero_class: np.ndarray  # row of the coefficient tables
     aero_area: np.ndarray  # reference (side) area [m^2]
@@ -1790,13 +1824,27 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
     the time and the front bumper's x of each maximum. A vehicle whose |LTR| reaches 1
     has overturned (only wind can do that here, so it is looked for with vehicle
     aerodynamics on): the time is recorded and, with unilateral contact (where nothing
-    would hold it), it is carried on as its static loads."""
+    would hold it), it is carried on as its static loads.
+
+    Unit by unit (an articulated vehicle's tractor, unit 1, and semitrailer, unit 2): the
+    LTR of each unit's axles together, and the first time it reaches 1 (the unit's
+    windward wheels all off the road). With the fifth wheel free in roll
+    (``units_free``) nothing holds a unit whose LTR reaches 1: it has overturned, and
+    with unilateral contact the vehicle is carried on as its static loads too; with the
+    fifth wheel rigid the coupling holds it (the whole vehicle's balance decides)."""
     total, left, right = 0.0, 0.0, 0.0
+    left1, right1, left2, right2 = 0.0, 0.0, 0.0, 0.0
     for a in range(veh.nw[i] // 2):
         fl = ws.fc[i, 2 * a]
         fr_ = ws.fc[i, 2 * a + 1]
         left += fl
         right += fr_
+        if veh.wunit[i, 2 * a] == 0:
+            left1 += fl
+            right1 += fr_
+        else:
+            left2 += fl
+            right2 += fr_
         axle = fl + fr_
         if axle > 0.0:
             ltr = abs(fl - fr_) / axle
@@ -1813,6 +1861,8 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
             rec[R_T_OVERTURN] = t
             if unilateral:
                 veh_st.force_only[i] = True
+        _unit_record(veh, veh_st, i, rec, t, left1, right1, R_LTR_UNIT1_MAX, R_T_UNIT1_OVER, unilateral, aerodynamic)
+        _unit_record(veh, veh_st, i, rec, t, left2, right2, R_LTR_UNIT2_MAX, R_T_UNIT2_OVER, unilateral, aerodynamic)
         ssi = abs(ws.fy[i]) / (mu * total)
         if ssi > rec[R_SSI_MAX]:
             rec[R_SSI_MAX] = ssi
@@ -1820,6 +1870,21 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
             rec[R_X_SSI_MAX] = ws.xf[i]
     if ws.vrel[i] > rec[R_V_REL_MAX]:
         rec[R_V_REL_MAX] = ws.vrel[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _unit_record(veh, veh_st, i, rec, t, left, right, r_ltr, r_over, unilateral, aerodynamic):
+    """One unit's LTR from its axles' left and right tyre forces, its maximum, and the
+    first time it reaches 1 (see :func:`_safety_records`)."""
+    unit_total = left + right
+    if unit_total > 0.0:
+        ltr_u = abs(left - right) / unit_total
+        if ltr_u > rec[r_ltr]:
+            rec[r_ltr] = ltr_u
+        if aerodynamic and ltr_u >= 1.0 - 1e-9 and np.isnan(rec[r_over]):
+            rec[r_over] = t
+            if unilateral and veh.units_free[i]:
+                veh_st.force_only[i] = True
 
 
 @numba.njit(cache=True, inline="always")

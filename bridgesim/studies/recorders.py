@@ -406,11 +406,14 @@ def crossing_tables(retired, dt: float) -> tuple[dict, dict]:
                 "vdv_y": (r["awy_4_sum"][seen] * dt) ** 0.25,
             }
             dlc_max = np.nanmax(np.where(present, dlc, -np.inf), axis=1)
+        unit = r["wheel_unit"][seen] if "wheel_unit" in r else np.zeros(wrec.shape[:2], dtype=np.int64)
+        one_unit = ~np.any(present & (unit == 1), axis=1)
         block = {
             "vehicle_id": r["vehicle_id"][seen],
             "class": classes[r["vclass"][seen]],
             "lane": r["lane"][seen],
             **{rec.column: r[rec.name][seen] * (dt if rec.times_dt else 1.0) for rec in VEHICLE_RECORDS if rec.column},
+            "ltr_unit2_max": np.where(one_unit, np.nan, r["ltr_unit2_max"][seen]),  # a one-body vehicle has none
             "speed_mean": speed_mean,
             "dlc_max": np.where(np.isfinite(dlc_max), dlc_max, np.nan),  # NaN: fewer than two steps on the deck
             "lift_off_count": np.where(present, wrec[..., W_LIFT_OFFS], 0.0).sum(axis=1).astype(np.int64),
@@ -424,6 +427,7 @@ def crossing_tables(retired, dt: float) -> tuple[dict, dict]:
             "vehicle_id": r["vehicle_id"][seen][vi],
             "class": classes[r["vclass"][seen]][vi],
             "wheel": (wi + 1).astype(np.int8),
+            "unit": (unit[vi, wi] + 1).astype(np.int8),
             "static_load": fstat[vi, wi],
             "load_mean": mean[vi, wi],
             "dlc": dlc[vi, wi],

@@ -108,6 +108,26 @@ class VehicleModel:
         return self.wheel_dof.size
 
     @property
+    def unit_of_wheel(self) -> np.ndarray:
+        """(nw,) unit of each wheel station: 0 under the first body (the tractor, or the
+        only body), 1 under the semitrailer.
+
+        Examples
+        --------
+        >>> build("truck_unloaded").unit_of_wheel.tolist()
+        [0, 0, 0, 0, 1, 1, 1, 1, 1, 1]
+        """
+        axles = self.params.get("axles", [])
+        return np.array([axles[a].get("body", 0) for a in self.axle_of_wheel], dtype=np.int64)
+
+    @property
+    def units_free_in_roll(self) -> bool:
+        """Whether the fifth wheel is free in roll (``fifth_wheel_roll_stiffness`` 0): each
+        unit then stands on its own axles only."""
+        k5 = self.params.get("fifth_wheel_roll_stiffness", P.FIFTH_WHEEL_ROLL_STIFFNESS_NM_PER_RAD)
+        return k5 is not None and float(k5) == 0.0
+
+    @property
     def mass_kg(self) -> float:
         """Total mass, sprung and unsprung [kg].
 
