@@ -564,7 +564,9 @@ def cmd_safety(args) -> int:
         args.format,
         f"safety and comfort of every crossing in {args.dir} ({', '.join(with_traffic)} runs)",
         "ltr: each crossing's largest axle |load-transfer ratio| (1: a wheel off the road); overturns: the whole "
-        "vehicle's |LTR| reached 1; ssi: side force / available friction; aw: ISO 2631-1 weighted RMS at the seat",
+        "vehicle's |LTR| reached 1; semitrailer_ltr: its axles together; unit_off: crossings with every windward "
+        "wheel of a unit off (with the fifth wheel free: that unit overturned); ssi: side force / available friction; "
+        "aw: ISO 2631-1 weighted RMS at the seat",
         digits=3,
     )
 
@@ -690,15 +692,18 @@ def cmd_bounds(args) -> int:
 
     if not str(args.out).strip():
         raise ScenarioError("--out '': give a bounds folder (created if missing)")
+    kind = "safety" if args.safety else "attribution"
     names = None
     if args.bands:
         names = [b.strip() for b in args.bands.split(",") if b.strip()]
         try:
-            B.bands(names)
+            B.bands(names, kind)
         except ValueError as err:
             raise ScenarioError(f"--bands {args.bands!r}: {err}") from None
     if args.location not in ("midspan", "span", "all"):
         raise ScenarioError(f"--location {args.location!r}: allowed midspan, span, all")
+    if args.safety:
+        return _safety_bounds(args, B, names)
     table = _run_then_tabulate(
         args,
         "bounds",
@@ -726,6 +731,32 @@ def cmd_bounds(args) -> int:
         "table",
         "conclusions over the bands",
         "holds: every band end gives the base's verdict; changed_by: the band ends that do not",
+    )
+
+
+def _safety_bounds(args, B, names) -> int:
+    """``bounds --safety``: the vehicle-safety tail counts over parameters.SAFETY_BANDS."""
+    table = _run_then_tabulate(
+        args,
+        "bounds",
+        _FILES_PER_CASE,
+        lambda scenarios, reals, **kw: B.run_bounds(scenarios, args.out, reals, names, kind="safety", **kw),
+        lambda out: B.safety_table(out, names),
+    )
+    if args.csv:
+        table.to_csv(args.csv, index=False)
+    shown = table
+    if args.format == "table":  # the classes with a tail to count (every class in --csv and json)
+        events = table.groupby("class")[["lift_off_share", "unit_off", "overturns"]].max().sum(axis=1)
+        shown = table[table["class"].isin([c for c, e in events.items() if e > 0] + ["truck_unloaded"])]
+    return _print_table(
+        shown,
+        args.format,
+        f"vehicle-safety tail counts of {args.out}: every mechanism on, at each end of each safety band",
+        "lift_off_share: crossings with a wheel off the road (error: runs as clusters); shift: from the base, "
+        "paired by vehicle; tail_depth: 1 / median DLC, the wheel force's standard deviations to lift-off; "
+        "unit_off: crossings with every windward wheel of a unit off",
+        digits=3,
     )
 
 
@@ -1118,6 +1149,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _study_of_studies_arguments(bo, "results/bounds", "bounds folder (a results folder per band end)")
     bo.add_argument("--bands", help="comma-separated bands (default: every band of parameters.ASSUMPTION_BANDS)")
+    bo.add_argument(
+        "--safety",
+        action="store_true",
+        help="the vehicle-safety tail counts over parameters.SAFETY_BANDS instead (T and WT at each end)",
+    )
     bo.add_argument("--location", default="midspan", help="midspan, span or all")
     bo.set_defaults(func=cmd_bounds)
     wc = sub.add_parser(

@@ -389,6 +389,9 @@ class RoadConfig(_Section):
 
     enabled: bool = True
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = P.ROAD_CLASS
+    #: G_d(n0) [m^3] at n0 = parameters.ROAD_N0 instead of the class's geometric mean
+    #: (parameters.ROAD_CLASS_LEVELS), e.g. a class's boundary (parameters.SAFETY_BANDS)
+    roughness_level_m3: Annotated[float, Field(gt=0.0, le=0.1)] | None = None
     band_cycles_per_m: tuple[PositiveFloat, PositiveFloat] = P.ROAD_BAND
     dx_m: Annotated[float, Field(gt=0.0, le=0.5)] = P.ROAD_DX_M
     contact_length_m: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0

@@ -997,3 +997,45 @@ ASSUMPTION_BANDS = {
         "a factor of 2 either way on its second moment of area; the model is recalibrated at each end",
     ),
 }
+#: Bands of the inputs the vehicle-safety tail counts hang on (bridgesim.studies.bounds with
+#: ``kind="safety"``; ``bridgesim bounds --safety``). A wheel of an empty truck leaves the
+#: road when its tyre force falls 1 / DLC standard deviations below its mean (about 3.8 on
+#: the default class B road), so the share of crossings with a lift-off is a tail count: it
+#: moves by a large factor with a small change of the road or of the axle. Each band reruns
+#: the T and WT runs; a key ``vehicles.overrides.<class>.axles.<field>`` is a factor on that
+#: field of every axle of the class (1 the parameter set as it is).
+SAFETY_BANDS = {
+    "road_roughness": dict(
+        key="road.roughness_level_m3",
+        low=ROAD_CLASS_LEVELS["A"] * 2.0,
+        high=ROAD_CLASS_LEVELS["B"] * 2.0,
+        reasoning="ISO 8608 class B spans G_d(n0) = 32-128e-6 m^3 between its boundaries with A and C; the "
+        "study takes its geometric mean, 64e-6 (ROAD_CLASS). A new deck surfacing is nearer A, a worn one nearer "
+        "C: the band is the class's own width (the wheel forces' standard deviation x0.71-1.41)",
+    ),
+    "empty_truck_axle_loads": dict(
+        key="vehicles.overrides.truck_unloaded.tridem_target_kg",
+        low=5_500.0,
+        high=4_250.0,
+        reasoning="the empty semitrailer's kingpin load decides the empty tractor's drive-axle load (3.2 t with "
+        "the weighed example's 1.25 t on the kingpin, EMPTY_SEMITRAILER_TARE_KG): 0.9-2.15 t on the kingpin "
+        "puts 2.9-4.0 t on the drive axle (a body with its load space further forward, or a heavier front "
+        "wall and landing gear) [A]",
+    ),
+    "empty_truck_unsprung_mass": dict(
+        key="vehicles.overrides.truck_unloaded.axles.m_u",
+        low=0.8,
+        high=1.2,
+        reasoning="unsprung masses from axle catalogues and an assumed half-sprung share of springs and arms "
+        "(TRAILER_UNSPRUNG_PER_STATION_KG): +-20 % on every axle of the empty truck covers aluminium "
+        "against steel wheels, disc against drum brakes and the sprung share; the sprung masses stay",
+    ),
+    "empty_truck_tyre_stiffness": dict(
+        key="vehicles.overrides.truck_unloaded.axles.k_t",
+        low=0.85,
+        high=1.15,
+        reasoning="a truck tyre's vertical rate grows about in proportion to its inflation pressure (7.5-9 bar "
+        "in service) and differs between sizes (315/80 R22.5 against 385/65 R22.5 on the trailer): +-15 % "
+        "on every axle of the empty truck [A]",
+    ),
+}

@@ -124,3 +124,68 @@ def test_t_runs_do_not_see_the_bands_that_rerun_wt_alone(tmp_path):
     base = modal_histories(tmp_path / "base", 3, "T", 0)
     for name in folders:
         assert modal_histories(tmp_path / name, 3, "T", 0).equals(base), name
+
+
+def test_every_safety_band_sets_its_input_and_reruns_t_and_wt():
+    """Each safety band's ends validate and reach the model: the road's G_d(n0), the empty
+    truck's drive-axle load (2.9 and 4.0 t from its semitrailer's tridem target), and a
+    factor on every axle's unsprung mass or tyre stiffness (the other classes untouched).
+    Every end reruns T and WT."""
+    from bridgesim.vehicles.models import build
+
+    base = B.base_scenario(Scenario())
+    entries = {(e["band"], e["end"]): e for e in B.plan([Scenario()], kind="safety")}
+    assert len(entries) == 2 * len(P.SAFETY_BANDS)
+    assert all(e["runs"] == ("T", "WT") for e in entries.values())
+    for name, spec in P.SAFETY_BANDS.items():
+        assert spec["reasoning"], name
+        assert spec["key"].split(".")[0] in B.RUNS_CHANGED, name
+    road = entries[("road_roughness", "low")]["scenarios"][0].road
+    assert road.road_class == "B" and road.roughness_level_m3 == pytest.approx(32e-6)
+    drive = {}
+    for end in ("low", "high"):
+        sc = entries[("empty_truck_axle_loads", end)]["scenarios"][0]
+        drive[end] = build("truck_unloaded", sc.vehicles.parameters("truck_unloaded")).group_loads()["drive"]
+    assert drive["low"] == pytest.approx(2930.0, abs=10.0) and drive["high"] == pytest.approx(4016.0, abs=10.0)
+    sc = entries[("empty_truck_unsprung_mass", "high")]["scenarios"][0]
+    got = [a["m_u"] for a in sc.vehicles.parameters("truck_unloaded")["axles"]]
+    ref = [a["m_u"] for a in base.vehicles.parameters("truck_unloaded")["axles"]]
+    np.testing.assert_allclose(got, 1.2 * np.array(ref), rtol=1e-12)
+    assert sc.vehicles.parameters("truck_loaded") == base.vehicles.parameters("truck_loaded")
+    with pytest.raises(ValueError, match="unknown band 'vehicle_lift'; known: road_roughness"):
+        B.bands(["vehicle_lift"], "safety")
+
+
+def test_cluster_share_error_follows_the_runs_scatter():
+    """The share's error with runs as clusters: 0 when every run has the share, the
+    binomial error when the runs' counts scatter binomially (4,000 draws of 40 runs of 50
+    crossings at p = 0.3: the mean error within 3 % of sqrt(p (1 - p) / n)), and larger
+    when the runs differ (a run-level effect the binomial error misses)."""
+    p, se = B.cluster_share([5, 5, 5], [10, 10, 10])
+    assert p == 0.5 and se == 0.0
+    rng = np.random.default_rng(1)
+    n = np.full(40, 50)
+    errors = [B.cluster_share(rng.binomial(50, 0.3, 40), n)[1] for _ in range(4000)]
+    assert np.mean(errors) == pytest.approx(np.sqrt(0.3 * 0.7 / 2000), rel=0.03)
+    shares = rng.uniform(0.1, 0.5, 40)
+    assert B.cluster_share(rng.binomial(50, shares), n)[1] > 1.5 * np.sqrt(0.3 * 0.7 / 2000)
+
+
+@pytest.mark.verify
+def test_safety_bands_move_the_tail_counts_the_way_the_wheel_forces_do(tmp_path):
+    """The road band on the smoke scenario (T and WT, realisation 0, 20 s): each end reruns
+    T and WT on the base's traffic, and the empty truck's wheel forces scale with the
+    road's amplitude: the median DLC at the class's boundaries G_d = 32e-6 and 128e-6 m^3
+    against the base's 64e-6, x0.71 and x1.41 (sqrt of 1/2 and 2; the DLC is linear in the
+    roughness amplitude for wheels on the road, within 5 % where lift-offs and the
+    deck's motion add their own), the tail depth the inverse. A missing end is refused."""
+    sc = load_scenario(SMOKE, overrides={"duration_s": 20.0})
+    B.run_bounds([sc], tmp_path, [0], ["road_roughness"], kind="safety", progress=False)
+    table = B.safety_table(tmp_path, ["road_roughness"])
+    t = table[(table["scenario"] == "T") & (table["class"] == "truck_unloaded")].set_index("end")
+    assert set(t.index) == {"", "low", "high"}
+    assert t.loc["low", "dlc_median"] / t.loc["", "dlc_median"] == pytest.approx(np.sqrt(0.5), rel=0.05)
+    assert t.loc["high", "dlc_median"] / t.loc["", "dlc_median"] == pytest.approx(np.sqrt(2.0), rel=0.05)
+    assert t.loc["low", "lift_off_share"] <= t.loc["", "lift_off_share"] <= t.loc["high", "lift_off_share"]
+    with pytest.raises(FileNotFoundError, match="empty_truck_tyre_stiffness-low"):
+        B.safety_table(tmp_path, ["road_roughness", "empty_truck_tyre_stiffness"])

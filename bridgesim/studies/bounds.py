@@ -52,7 +52,9 @@ BASE = "base"
 FRAMES_FOLDER = ".frames"
 #: the runs each section's keys change (W has no vehicles, T no wind); a band may name
 #: fewer (``runs`` in parameters.ASSUMPTION_BANDS) where its input cannot reach a run
-RUNS_CHANGED = {"vehicles": ("T", "WT"), "mechanisms": ("WT",), "bridge": ("W", "T", "WT")}
+RUNS_CHANGED = {"vehicles": ("T", "WT"), "road": ("T", "WT"), "mechanisms": ("WT",), "bridge": ("W", "T", "WT")}
+#: the band sets: the attribution's assumed inputs and the vehicle-safety tail counts' inputs
+BAND_SETS = {"attribution": "ASSUMPTION_BANDS", "safety": "SAFETY_BANDS"}
 
 
 def runs_changed(spec: dict) -> tuple:
@@ -67,20 +69,22 @@ VERDICT_SE = 2.0
 MIN_SHIFT = 0.005
 
 
-def bands(names=None) -> dict:
-    """The bands (``parameters.ASSUMPTION_BANDS``), all or those named.
+def bands(names=None, kind: str = "attribution") -> dict:
+    """The bands of ``kind`` (``parameters.ASSUMPTION_BANDS`` for the attribution,
+    ``parameters.SAFETY_BANDS`` for the vehicle-safety tail counts), all or those named.
 
     Raises
     ------
     ValueError
-        A name that is not a band, naming the known ones.
+        A name that is not a band of that kind, naming the known ones.
     """
+    known = getattr(P, BAND_SETS[kind])
     if names is None:
-        return dict(P.ASSUMPTION_BANDS)
-    unknown = [n for n in names if n not in P.ASSUMPTION_BANDS]
+        return dict(known)
+    unknown = [n for n in names if n not in known]
     if unknown:
-        raise ValueError(f"unknown band {unknown[0]!r}; known: {', '.join(P.ASSUMPTION_BANDS)}")
-    return {n: P.ASSUMPTION_BANDS[n] for n in names}
+        raise ValueError(f"unknown band {unknown[0]!r}; known: {', '.join(known)}")
+    return {n: known[n] for n in names}
 
 
 def base_scenario(scenario: Scenario) -> Scenario:
@@ -91,17 +95,63 @@ def base_scenario(scenario: Scenario) -> Scenario:
     return Scenario.model_validate(data)
 
 
+def _axle_factor(key: str):
+    """(class, field) of a key ``vehicles.overrides.<class>.axles.<field>`` (a factor on
+    that field of every axle of the class), else None."""
+    parts = key.split(".")
+    if len(parts) == 5 and parts[:2] == ["vehicles", "overrides"] and parts[3] == "axles":
+        return parts[2], parts[4]
+    return None
+
+
 def with_value(scenario: Scenario, key: str, value) -> Scenario:
-    """``scenario`` with the dotted ``key`` (``section.field``) set to ``value``, validated."""
-    section, field = key.split(".")
+    """``scenario`` with the dotted ``key`` set to ``value``, validated.
+
+    ``key`` is ``section.field`` or a longer path into the scenario's tables (e.g.
+    ``vehicles.overrides.truck_unloaded.tridem_target_kg``); a key
+    ``vehicles.overrides.<class>.axles.<field>`` multiplies that field of every axle of
+    the class's parameter set (its overrides merged) by ``value``.
+
+    Examples
+    --------
+    >>> from bridgesim.config import scenario_from_dict
+    >>> sc = with_value(scenario_from_dict({}), "vehicles.overrides.truck_unloaded.axles.k_t", 1.1)
+    >>> [round(a["k_t"] / 1e3) for a in sc.vehicles.parameters("truck_unloaded")["axles"]]
+    [990, 1980, 990, 990, 990]
+    """
     data = scenario.model_dump(mode="json")
-    data[section][field] = value
+    factor_of = _axle_factor(key)
+    if factor_of is not None:
+        cls, field = factor_of
+        axles = [dict(a) for a in scenario.vehicles.parameters(cls)["axles"]]
+        for a in axles:
+            a[field] = a[field] * value
+        data["vehicles"]["overrides"].setdefault(cls, {})["axles"] = axles
+    else:
+        *path, field = key.split(".")
+        node = data
+        for part in path:
+            node = node.setdefault(part, {})
+        node[field] = value
     return Scenario.model_validate(data)
 
 
+def value_in(data: dict, key: str):
+    """The value of the dotted ``key`` in a resolved scenario's ``data``
+    (``Scenario.model_dump``); 1.0 for an axle factor (see :func:`with_value`), whose
+    reference is the parameter set itself; None where the path holds nothing."""
+    if _axle_factor(key) is not None:
+        return 1.0
+    node = data
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
 def _current(scenario: Scenario, key: str):
-    section, field = key.split(".")
-    return getattr(getattr(scenario, section), field)
+    return value_in(scenario.model_dump(mode="json"), key)
 
 
 def paired_folders(folder: str, runs: tuple) -> tuple[str, str]:
@@ -115,13 +165,13 @@ def end_folder(band: str, end: str) -> str:
     return f"{band}-{end}"
 
 
-def plan(scenarios: list[Scenario], names=None) -> list[dict]:
+def plan(scenarios: list[Scenario], names=None, kind: str = "attribution") -> list[dict]:
     """The band ends to run: folder, band, end, value, runs, the W and T folders to pair
     with, and the scenarios (one per case). An end equal to the base's value is the base
     itself and runs nothing."""
     base = [base_scenario(s) for s in scenarios]
     out = []
-    for band, spec in bands(names).items():
+    for band, spec in bands(names, kind).items():
         runs = runs_changed(spec)
         for end in ("low", "high"):
             value = spec[end]
@@ -145,7 +195,9 @@ def plan(scenarios: list[Scenario], names=None) -> list[dict]:
     return out
 
 
-def run_bounds(scenarios: list[Scenario], out_dir, realisations=None, names=None, workers: int = 1, **study_kw):
+def run_bounds(
+    scenarios: list[Scenario], out_dir, realisations=None, names=None, workers: int = 1, kind="attribution", **study_kw
+):
     """Run the base (every mechanism on: W, T, WT) and every band end's changed runs.
 
     Parameters
@@ -157,7 +209,10 @@ def run_bounds(scenarios: list[Scenario], out_dir, realisations=None, names=None
     realisations : sequence of int, optional
         Default: each scenario's own count.
     names : sequence of str, optional
-        Bands to run (default every band of ``parameters.ASSUMPTION_BANDS``).
+        Bands to run (default every band of the kind).
+    kind : str
+        "attribution" (``parameters.ASSUMPTION_BANDS``) or "safety"
+        (``parameters.SAFETY_BANDS``); both share the base.
     workers : int
         Processes (bridgesim.studies.study.run_study); ``study_kw`` passed on to it.
 
@@ -173,7 +228,7 @@ def run_bounds(scenarios: list[Scenario], out_dir, realisations=None, names=None
 
     out = Path(out_dir)
     frames_dir = None if is_url(out_dir) else out / FRAMES_FOLDER
-    entries = plan(scenarios, names)  # every band end validated before the first run
+    entries = plan(scenarios, names, kind)  # every band end validated before the first run
     base = [base_scenario(s) for s in scenarios]
     run_study(base, ["W", "T", "WT"], realisations, out / BASE, workers=workers, frames_dir=frames_dir, **study_kw)
     for e in entries:
@@ -244,8 +299,7 @@ def bounds_table(out_dir, names=None) -> pd.DataFrame:
         changed = runs_changed(spec)
         for end in ("low", "high"):
             folder = end_folder(band, end)
-            section, field = spec["key"].split(".")
-            if spec[end] == base_scenario_data[section][field]:
+            if spec[end] == value_in(base_scenario_data, spec["key"]):
                 continue  # the base itself
             if not (out / folder).is_dir():
                 missing.append(folder)
@@ -354,3 +408,137 @@ def conclusions(table: pd.DataFrame) -> pd.DataFrame:
             }
         )
     return pd.DataFrame(rows)
+
+
+def cluster_share(counts, totals) -> tuple[float, float]:
+    """A share over runs and its standard error with the runs as clusters.
+
+    ``counts`` [k_r] and ``totals`` [n_r] per run: the share p = sum k / sum n, and its
+    error from the runs' scatter about it, sqrt(R / (R - 1) sum (k_r - p n_r)^2) / sum n
+    (the ratio estimator's; Cochran 1977, *Sampling Techniques*, 6.9). The crossings of
+    one run share its wind and its road, so they are not independent draws: the binomial
+    error sqrt(p (1 - p) / n) would understate the scatter whenever the run matters. A
+    ``counts`` of differences (k_r of a band end less the base's, the same vehicles)
+    gives the paired error of a shift. NaN error with one run.
+
+    Examples
+    --------
+    >>> [round(v, 4) for v in cluster_share([3, 5, 4], [10, 10, 10])]
+    [0.4, 0.0577]
+    """
+    k, n = np.asarray(counts, dtype=float), np.asarray(totals, dtype=float)
+    total = n.sum()
+    p = float(k.sum() / total) if total > 0 else np.nan
+    r = k.size
+    if r < 2 or total <= 0:
+        return p, np.nan
+    return p, float(np.sqrt(r / (r - 1) * np.sum((k - p * n) ** 2)) / total)
+
+
+#: the classes and runs the safety table reports (the tail counts are the empty truck's;
+#: the other classes lift no wheel in the default study, docs/wheel_loads.md)
+SAFETY_CLASSES = ("truck_unloaded", "truck_loaded", "van", "car", "bus")
+
+
+def _crossing_flags(folder: Path) -> pd.DataFrame:
+    """Every T and WT crossing of a folder with its run and the events counted."""
+    from ..analysis.crossings import read_crossings
+
+    veh = read_crossings(folder, ("T", "WT"))
+    for col in ("t_unit1_over", "t_unit2_over", "ltr_unit2_max", "dlc_max"):  # earlier releases lack them
+        if col not in veh:
+            veh[col] = np.nan
+    veh["lifted"] = veh["lift_off_s"] > 0
+    veh["unit_off"] = veh["t_unit1_over"].notna() | veh["t_unit2_over"].notna()
+    veh["overturned"] = veh["t_overturn"].notna()
+    return veh
+
+
+def safety_table(out_dir, names=None) -> pd.DataFrame:
+    """The vehicle-safety tail counts at the base and at both ends of every safety band.
+
+    Per band end, run (T: the road alone; WT: with the wind) and class: the share of
+    crossings with a wheel off the road, with its error (:func:`cluster_share`) and its
+    shift from the base's with the paired error (the same vehicles on the same seeds);
+    the median of each crossing's largest wheel DLC and, in the T runs, the tail depth
+    1 / DLC (how many standard deviations below its mean a wheel's force is when it leaves
+    the road: the share falls roughly as exp(-depth^2 / 2) times the crossings' wheel-hop
+    cycles; in WT the wind's mean load transfer moves the mean of the windward wheels, so
+    the DLC, taken about the static load, is no longer a standard deviation);
+    the largest axle and semitrailer LTR, the crossings with every windward wheel of a
+    unit off (``unit_off``) and the whole-vehicle overturns.
+
+    Returns
+    -------
+    pandas.DataFrame
+        band ("base" for the base), end, value, scenario, class, crossings, lift_off_share,
+        lift_off_se, shift, shift_se, dlc_median, tail_depth, ltr_max, semitrailer_ltr_max,
+        unit_off, overturns.
+
+    Raises
+    ------
+    FileNotFoundError
+        No base folder with T and WT runs, or a band end not run (or not to the end).
+    """
+    import json
+
+    out = Path(out_dir)
+    runs = read_table(out / BASE, "runs") if (out / BASE).is_dir() else pd.DataFrame()
+    if runs.empty or not {"T", "WT"} <= set(runs["scenario"]):
+        raise FileNotFoundError(f"{out_dir}: no base folder with T and WT runs (run `bridgesim bounds --safety` first)")
+    base_data = json.loads(runs["scenario_json"].iloc[0])
+    ends, missing = [("base", "", "", BASE)], []
+    for band, spec in bands(names, "safety").items():
+        for end in ("low", "high"):
+            if spec[end] == value_in(base_data, spec["key"]):
+                continue
+            folder = end_folder(band, end)
+            done = read_table(out / folder, "runs") if (out / folder).is_dir() else pd.DataFrame()
+            if done.empty or len(done) < int((runs["scenario"] != "W").sum()):
+                missing.append(folder)
+                continue
+            ends.append((band, end, f"{spec[end]:g}", folder))
+    if missing:
+        raise FileNotFoundError(
+            f"{out_dir}: safety band ends not run or incomplete: {', '.join(missing)}; "
+            "run `bridgesim bounds --safety` with the same files to complete them"
+        )
+    keys = ["case", "realisation"]
+    base = _crossing_flags(out / BASE)
+    rows = []
+    for band, end, value, folder in ends:
+        veh = base if folder == BASE else _crossing_flags(out / folder)
+        for (scenario, cls), g in veh.groupby(["scenario", "class"], observed=True):
+            if cls not in SAFETY_CLASSES:
+                continue
+            per_run = g.groupby(keys)["lifted"].agg(["sum", "size"])
+            b = base[(base["scenario"] == scenario) & (base["class"] == cls)]
+            at_base = b.groupby(keys)["lifted"].agg(["sum", "size"]).reindex(per_run.index)
+            share, share_se = cluster_share(per_run["sum"], per_run["size"])
+            shift, shift_se = cluster_share(per_run["sum"] - at_base["sum"], per_run["size"])
+            dlc = float(g["dlc_max"].median())
+            rows.append(
+                {
+                    "band": band,
+                    "end": end,
+                    "value": value,
+                    "scenario": scenario,
+                    "class": cls,
+                    "crossings": len(g),
+                    "lift_off_share": share,
+                    "lift_off_se": share_se,
+                    "shift": shift,
+                    "shift_se": shift_se,
+                    "dlc_median": dlc,
+                    "tail_depth": 1.0 / dlc if dlc > 0 and scenario == "T" else np.nan,
+                    "ltr_max": float(g["ltr_max"].max()),
+                    "semitrailer_ltr_max": float(g["ltr_unit2_max"].max()),
+                    "unit_off": int(g["unit_off"].sum()),
+                    "overturns": int(g["overturned"].sum()),
+                }
+            )
+    order = {c: k for k, c in enumerate(SAFETY_CLASSES)}
+    table = pd.DataFrame(rows)
+    return table.sort_values(
+        ["scenario", "class", "band", "end"], key=lambda c: c.map(order) if c.name == "class" else c, kind="stable"
+    ).reset_index(drop=True)

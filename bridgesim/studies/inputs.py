@@ -350,6 +350,7 @@ def road_surface(pl: Plan):
             sc.road.dx_m,
             tuple(sc.road.band_cycles_per_m),
             contact_length_m=sc.road.contact_length_m,
+            level=sc.road.roughness_level_m3,
         )
     return RoadSurface.flat(-margin, P.DECK_LENGTH_M + margin)
 
