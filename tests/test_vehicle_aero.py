@@ -190,9 +190,10 @@ def test_parked_vehicles_in_a_steady_crosswind_balance_and_stay_at_rest():
     assert np.max(np.abs(run.q - q_on)) < 1e-9 * np.max(np.abs(q_on))
 
 
-def _crosswind_ramp(model, speed, u0, rate, t_end, **settings):
+def _crosswind_ramp(model, speed, u0, rate, t_end, vehicle_aero=None, **settings):
     """One vehicle at ``speed`` [m/s] on a stiff deck while a uniform crosswind grows from
-    ``u0`` at ``rate`` [m/s per s] for ``t_end`` [s]; returns its kernel records."""
+    ``u0`` at ``rate`` [m/s per s] for ``t_end`` [s]; returns its kernel records
+    (``vehicle_aero``: a VehicleAeroSetup, default the assumed one)."""
     L = speed * t_end + 200.0
     deck = beam_model(L, None, 1e4, 3, n_stations=201, f_hz=[40.0, 80.0, 120.0])
     wind = _steady_wind(np.linspace(0.0, L, 101), u0, t_end + 1.0)
@@ -208,7 +209,7 @@ def _crosswind_ramp(model, speed, u0, rate, t_end, **settings):
         wind_t0=0.0,
         n_ids=1,
         deck_length=L,
-        vehicle_aero=VA.VehicleAeroSetup.default(),
+        vehicle_aero=VA.VehicleAeroSetup.default() if vehicle_aero is None else vehicle_aero,
     )
     one = np.zeros(1, dtype=int)
     lane = np.array([P.LANE_CENTRE_Y_M[0][0]])
@@ -421,6 +422,35 @@ def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance():
     assert u_unit == pytest.approx(unit["semitrailer"], rel=0.01)
     assert rec[K.R_LTR_UNIT2_MAX] == pytest.approx(1.0, abs=1e-9)
     assert np.isnan(rec[K.R_T_UNIT1_OVER]) and rec[K.R_LTR_UNIT1_MAX] < 1.0
+
+
+def test_tractor_free_in_roll_tips_at_its_unit_balance():
+    """The tractor's unit balance, the other half of the fifth wheel free in roll: with
+    every aerodynamic load on the tractor (body shares 1 and 0, so the semitrailer sees
+    none and the kingpin no side force) the tractor's windward wheels all leave the road
+    (``t_unit1_over``) at the closed-form balance of vehicle_aero.unit_critical_wind_speeds
+    within 1 %, the semitrailer's stay on, and the whole vehicle's LTR stays below 1 (the
+    unit decided). Tolerance as for the semitrailer."""
+    import copy
+
+    name = "truck_unloaded"
+    params = copy.deepcopy(P.VEHICLE_MODELS[name])
+    params["fifth_wheel_roll_stiffness"] = 0.0
+    m = build(name, params)
+    setup = VA.VehicleAeroSetup.default()
+    setup.params[name]["body_shares"] = (1.0, 0.0)
+    speed = 15.0
+    unit = VA.unit_critical_wind_speeds(m, setup.tables[name], setup.params[name], speed)
+    assert np.isinf(unit["semitrailer"])
+    rate, u0 = 0.5, 0.85 * unit["tractor"]
+    t_end = (1.1 * unit["tractor"] - u0) / rate
+    rec = _crosswind_ramp(m, speed, u0, rate, t_end, vehicle_aero=setup, unilateral_contact=True)
+    u_unit = u0 + rate * rec[K.R_T_UNIT1_OVER]
+    print(f"tractor: windward wheels all off at U = {u_unit:.2f} m/s; unit closed form {unit['tractor']:.2f} m/s")
+    assert u_unit == pytest.approx(unit["tractor"], rel=0.01)
+    assert np.isnan(rec[K.R_T_UNIT2_OVER]) and rec[K.R_LTR_UNIT2_MAX] < 1.0
+    assert np.isnan(rec[K.R_T_OVERTURN])  # the whole vehicle's LTR never reached 1: the unit decided
+    assert rec[K.R_LTR_VEHICLE_MAX] < 1.0
 
 
 def test_fifth_wheel_roll_stiffness_is_checked_when_the_scenario_is_read():

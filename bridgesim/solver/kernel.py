@@ -1854,15 +1854,12 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
                 rec[R_X_LTR_MAX] = ws.xf[i]
     total = left + right
     if total > 0.0:
-        ltr_v = abs(left - right) / total
-        if ltr_v > rec[R_LTR_VEHICLE_MAX]:
-            rec[R_LTR_VEHICLE_MAX] = ltr_v
-        if aerodynamic and ltr_v >= 1.0 - 1e-9 and np.isnan(rec[R_T_OVERTURN]):
-            rec[R_T_OVERTURN] = t
-            if unilateral:
-                veh_st.force_only[i] = True
-        _unit_record(veh, veh_st, i, rec, t, left1, right1, R_LTR_UNIT1_MAX, R_T_UNIT1_OVER, unilateral, aerodynamic)
-        _unit_record(veh, veh_st, i, rec, t, left2, right2, R_LTR_UNIT2_MAX, R_T_UNIT2_OVER, unilateral, aerodynamic)
+        # the whole vehicle tips when nothing would hold it (unilateral contact); a unit
+        # only when the fifth wheel is also free in roll
+        _ltr_record(veh_st, i, rec, t, left, right, R_LTR_VEHICLE_MAX, R_T_OVERTURN, unilateral, aerodynamic)
+        unit_tips = unilateral and veh.units_free[i]
+        _ltr_record(veh_st, i, rec, t, left1, right1, R_LTR_UNIT1_MAX, R_T_UNIT1_OVER, unit_tips, aerodynamic)
+        _ltr_record(veh_st, i, rec, t, left2, right2, R_LTR_UNIT2_MAX, R_T_UNIT2_OVER, unit_tips, aerodynamic)
         ssi = abs(ws.fy[i]) / (mu * total)
         if ssi > rec[R_SSI_MAX]:
             rec[R_SSI_MAX] = ssi
@@ -1873,17 +1870,19 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
 
 
 @numba.njit(cache=True, inline="always")
-def _unit_record(veh, veh_st, i, rec, t, left, right, r_ltr, r_over, unilateral, aerodynamic):
-    """One unit's LTR from its axles' left and right tyre forces, its maximum, and the
-    first time it reaches 1 (see :func:`_safety_records`)."""
-    unit_total = left + right
-    if unit_total > 0.0:
-        ltr_u = abs(left - right) / unit_total
-        if ltr_u > rec[r_ltr]:
-            rec[r_ltr] = ltr_u
-        if aerodynamic and ltr_u >= 1.0 - 1e-9 and np.isnan(rec[r_over]):
+def _ltr_record(veh_st, i, rec, t, left, right, r_ltr, r_over, tips, aerodynamic):
+    """The LTR of a set of axles (the whole vehicle's or one unit's) from their left and
+    right tyre forces: its maximum in record ``r_ltr``, the first time it reaches 1 in
+    ``r_over``, and then, where ``tips``, the vehicle carried on as its static loads (see
+    :func:`_safety_records`)."""
+    total = left + right
+    if total > 0.0:
+        ltr = abs(left - right) / total
+        if ltr > rec[r_ltr]:
+            rec[r_ltr] = ltr
+        if aerodynamic and ltr >= 1.0 - 1e-9 and np.isnan(rec[r_over]):
             rec[r_over] = t
-            if unilateral and veh.units_free[i]:
+            if tips:
                 veh_st.force_only[i] = True
 
 
