@@ -1038,4 +1038,12 @@ SAFETY_BANDS = {
         "in service) and differs between sizes (315/80 R22.5 against 385/65 R22.5 on the trailer): +-15 % "
         "on every axle of the empty truck [A]",
     ),
+    "empty_truck_fifth_wheel": dict(
+        key="vehicles.overrides.truck_unloaded.fifth_wheel_roll_stiffness",
+        low=0.0,
+        high=None,
+        reasoning="the coupling between its bounds (FIFTH_WHEEL_ROLL_STIFFNESS_NM_PER_RAD): free in roll, each "
+        "unit on its own axles (a semitrailer tips alone when its windward wheels are all off), against rigid, "
+        "the default (the tractor holds the semitrailer's roll)",
+    ),
 }

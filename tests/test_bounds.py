@@ -128,15 +128,19 @@ def test_t_runs_do_not_see_the_bands_that_rerun_wt_alone(tmp_path):
 
 def test_every_safety_band_sets_its_input_and_reruns_t_and_wt():
     """Each safety band's ends validate and reach the model: the road's G_d(n0), the empty
-    truck's drive-axle load (2.9 and 4.0 t from its semitrailer's tridem target), and a
-    factor on every axle's unsprung mass or tyre stiffness (the other classes untouched).
-    Every end reruns T and WT."""
+    truck's drive-axle load (2.9 and 4.0 t from its semitrailer's tridem target), a factor
+    on every axle's unsprung mass or tyre stiffness (the other classes untouched), and the
+    fifth wheel free in roll (rigid is the base). Every end reruns T and WT."""
     from bridgesim.vehicles.models import build
 
     base = B.base_scenario(Scenario())
     entries = {(e["band"], e["end"]): e for e in B.plan([Scenario()], kind="safety")}
     assert len(entries) == 2 * len(P.SAFETY_BANDS)
-    assert all(e["runs"] == ("T", "WT") for e in entries.values())
+    rigid = entries[("empty_truck_fifth_wheel", "high")]  # the default coupling is the base itself
+    assert rigid["folder"] == B.BASE and rigid["runs"] == ()
+    free = entries[("empty_truck_fifth_wheel", "low")]["scenarios"][0]
+    assert build("truck_unloaded", free.vehicles.parameters("truck_unloaded")).units_free_in_roll
+    assert all(e["runs"] == ("T", "WT") for e in entries.values() if e is not rigid)
     for name, spec in P.SAFETY_BANDS.items():
         assert spec["reasoning"], name
         assert spec["key"].split(".")[0] in B.RUNS_CHANGED, name

@@ -189,7 +189,7 @@ def plan(scenarios: list[Scenario], names=None, kind: str = "attribution") -> li
                     "runs": runs_here,
                     "w_folder": paired_folders(folder, runs_here)[0],
                     "t_folder": paired_folders(folder, runs_here)[1],
-                    "scenarios": [with_value(s, spec["key"], value) for s in base],
+                    "scenarios": list(base) if folder == BASE else [with_value(s, spec["key"], value) for s in base],
                 }
             )
     return out
@@ -497,7 +497,7 @@ def safety_table(out_dir, names=None) -> pd.DataFrame:
             if done.empty or len(done) < int((runs["scenario"] != "W").sum()):
                 missing.append(folder)
                 continue
-            ends.append((band, end, f"{spec[end]:g}", folder))
+            ends.append((band, end, f"{spec[end]:g}" if isinstance(spec[end], float) else str(spec[end]), folder))
     if missing:
         raise FileNotFoundError(
             f"{out_dir}: safety band ends not run or incomplete: {', '.join(missing)}; "
