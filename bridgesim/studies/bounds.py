@@ -435,6 +435,29 @@ def cluster_share(counts, totals) -> tuple[float, float]:
     return p, float(np.sqrt(r / (r - 1) * np.sum((k - p * n) ** 2)) / total)
 
 
+def rice_scaled_share(base_share, base_depth, depth):
+    """The share of crossings with a lift-off predicted from the base's share and a change
+    of the tail depth d = 1 / DLC (how many standard deviations a wheel's force lies above
+    lift-off).
+
+    A Gaussian narrow-band force crosses a level d standard deviations below its mean at
+    Rice's rate f_0 exp(-d^2 / 2) (Rice 1945, *Bell Syst. Tech. J.* 24, 46-156), so the
+    expected lift-offs of a crossing are N = c exp(-d^2 / 2), with c the wheel-hop cycles
+    of the wheels that matter over the crossing, and, with lift-offs as Poisson events,
+    the share is 1 - exp(-N). With c fixed (the same vehicles at the same speeds) the
+    base's share fixes N_0 = -ln(1 - p_0), and 1 - p = (1 - p_0)^exp(-(d^2 - d_0^2) / 2).
+    A one-parameter explanation of why a tail count moves by a large factor when the DLC
+    moves a little; it reads the median DLC as every crossing's.
+
+    Examples
+    --------
+    >>> round(float(rice_scaled_share(0.738, 3.76, 3.92)), 3)  # 4 % deeper: the share falls by 30 %
+    0.515
+    """
+    ratio = np.exp(-(np.asarray(depth, dtype=float) ** 2 - base_depth**2) / 2.0)
+    return 1.0 - (1.0 - base_share) ** ratio
+
+
 #: the classes and runs the safety table reports (the tail counts are the empty truck's;
 #: the other classes lift no wheel in the default study, docs/wheel_loads.md)
 SAFETY_CLASSES = ("truck_unloaded", "truck_loaded", "van", "car", "bus")
@@ -473,7 +496,9 @@ def safety_table(out_dir, names=None) -> pd.DataFrame:
     pandas.DataFrame
         band ("base" for the base), end, value, scenario, class, crossings, lift_off_share,
         lift_off_se, shift, shift_se, dlc_median, tail_depth, ltr_max, semitrailer_ltr_max,
-        unit_off, overturns.
+        unit_off, overturns, rice_share (the share :func:`rice_scaled_share` predicts from
+        the base's and the change of tail depth; T runs of classes whose base share lies
+        strictly between 0 and 1).
 
     Raises
     ------
@@ -539,6 +564,12 @@ def safety_table(out_dir, names=None) -> pd.DataFrame:
             )
     order = {c: k for k, c in enumerate(SAFETY_CLASSES)}
     table = pd.DataFrame(rows)
+    at_base = table[table["band"] == "base"].set_index(["scenario", "class"])
+    base_of = [at_base.loc[(r.scenario, r["class"])] for _, r in table.iterrows()]
+    table["rice_share"] = [
+        rice_scaled_share(b.lift_off_share, b.tail_depth, r.tail_depth) if 0 < b.lift_off_share < 1 else np.nan
+        for (_, r), b in zip(table.iterrows(), base_of)
+    ]
     return table.sort_values(
         ["scenario", "class", "band", "end"], key=lambda c: c.map(order) if c.name == "class" else c, kind="stable"
     ).reset_index(drop=True)
