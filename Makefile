@@ -19,7 +19,7 @@ help:
 	@echo "make case1|case2|case3|study - the study cases (W, T, WT x 6 realisations x 600 s)"
 	@echo "make attribution - WT - (W+T) of the study cases split by mechanism (every step, same seeds, one SUMO run per seed; 7.5 min on 2026-12-24)"
 	@echo "make bounds   - WT / (W+T) with every mechanism on at both ends of each assumed input's band (450 runs; 540 took 34 min on 2026-12-24)"
-	@echo "make safety-bounds - the vehicle-safety tail counts at both ends of each safety band (T, WT; shares the bounds base)"
+	@echo "make safety-bounds - the vehicle-safety tail counts at both ends of each safety band (378 runs; 37 min on 2026-12-24)"
 	@echo "make worst    - the worst combination: every case under every traffic state, 3 realisations (7.8 min on 2026-12-24)"
 	@echo "make notebooks / report - execute the notebooks on smoke results / export them to HTML"
 	@echo "make wheel-check - build the wheel, install it in a fresh venv, run 10 s of WT from an empty folder"
@@ -99,11 +99,12 @@ bounds: $(STAMP)
 	$(BRIDGESIM) bounds scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml \
 	    --out $(OUT)/bounds/study --workers $(WORKERS) --location all --csv $(OUT)/bounds/study.csv
 
-# the vehicle-safety tail counts over the bands of road, axle load, unsprung mass and tyre
-# stiffness (parameters.SAFETY_BANDS), in the bounds folder (the base is shared)
+# the vehicle-safety tail counts over the bands of road, axle load, unsprung mass, tyre
+# stiffness and fifth wheel (parameters.SAFETY_BANDS); a folder of its own, so that a bounds
+# folder of another revision never stands in the way (its base is the same configuration)
 safety-bounds: $(STAMP)
 	$(BRIDGESIM) bounds --safety scenarios/case1.toml scenarios/case2.toml scenarios/case3.toml \
-	    --out $(OUT)/bounds/study --workers $(WORKERS) --csv $(OUT)/bounds/safety.csv
+	    --out $(OUT)/safety/study --workers $(WORKERS) --csv $(OUT)/safety/study.csv
 
 $(OUT)/attribution/smoke/.complete: | $(STAMP)
 	$(BRIDGESIM) attribute scenarios/smoke.toml --duration 10 --out $(OUT)/attribution/smoke --workers $(WORKERS) --quiet

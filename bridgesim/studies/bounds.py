@@ -22,6 +22,12 @@ WT / (W+T) - 1 exceeds twice its standard error, "below" when it is under minus 
 else "within" (not told apart from superposition by these realisations). A conclusion
 "holds" when every band end gives the base's verdict; otherwise the table names the
 bands that change it.
+
+The same machinery bounds the vehicle-safety tail counts (``kind="safety"``,
+``parameters.SAFETY_BANDS``: the road's roughness, the empty truck's axle loads, unsprung
+masses, tyre stiffness and fifth wheel): each end reruns T and WT, and
+:func:`safety_table` gives the share of crossings with a wheel off the road and the
+load-transfer records per band end, run and class.
 """
 
 from __future__ import annotations
