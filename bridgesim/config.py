@@ -420,6 +420,7 @@ MODEL_KEYS = (
     "trailer_cg",
     "tridem_target_kg",
     "fifth_wheel_roll_stiffness",
+    "fifth_wheel_height",
 )
 BODY_KEYS = ("mass", "I_pitch", "I_roll", "cg")
 AXLE_KEYS = ("x", "k_s", "c_s", "m_u", "k_t", "c_t", "track", "body", "group")

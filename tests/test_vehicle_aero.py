@@ -383,27 +383,33 @@ def test_unit_margins_add_up_to_the_whole_vehicle_balance(name):
         VA.unit_overturning_margins(build("bus"), P.VEHICLE_AERO["bus"], f)
 
 
-def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance():
+@pytest.mark.parametrize("coupling_height", [None, 0.0])
+def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance(coupling_height):
     """The empty truck with the fifth wheel free in roll (``fifth_wheel_roll_stiffness``
     0) at 15 m/s on a stiff deck while the crosswind grows at 0.5 m/s per second: the first
     step at which an axle's windward wheel leaves the road (the kernel's largest axle LTR
-    reaching 1, unilateral contact) is the semitrailer's, at the closed-form unit balance of
-    vehicle_aero.unit_critical_wind_speeds within 1 %. The solver's vehicles carry their
-    side force to the deck at the tyres (lateral equilibrium is quasi-static), so the
-    kingpin passes no side force at the coupling's height: the balance with h_5 = 0. With
-    the fifth wheel rigid the same truck stands up to the whole-vehicle wind, 9 m/s more.
-    Tolerance: the lag of the 1.6 Hz roll mode behind the ramp is about 0.01 m/s; the lift's
-    split between kingpin and tridem follows the suspension here and the levers there."""
+    reaching 1, unilateral contact) is the semitrailer's, and so is the unit's record of
+    all its windward wheels off, both at the closed-form unit balance of
+    vehicle_aero.unit_critical_wind_speeds within 1 %: with the kingpin's side force at
+    the coupling's height (h_5 = 1.2 m, parameters.FIFTH_WHEEL_HEIGHT_M) and at road level
+    (``fifth_wheel_height`` 0, 3.6 m/s lower). With the fifth wheel rigid the same truck
+    stands up to the whole-vehicle wind, 9 m/s more. Tolerance: the lag of the 1.6 Hz roll
+    mode behind the ramp is about 0.01 m/s; the lift's split between kingpin and tridem
+    follows the suspension here and the levers there."""
     import copy
 
     name = "truck_unloaded"
     params = copy.deepcopy(P.VEHICLE_MODELS[name])
     params["fifth_wheel_roll_stiffness"] = 0.0
+    if coupling_height is not None:
+        params["fifth_wheel_height"] = coupling_height
     m = build(name, params)
     assert m.n_dof == build(name).n_dof + 1
     table = VA.assumed_coefficients(name)
     speed = 15.0
-    unit = VA.unit_critical_wind_speeds(m, table, P.VEHICLE_AERO[name], speed, fifth_wheel_height_m=0.0)
+    unit = VA.unit_critical_wind_speeds(m, table, P.VEHICLE_AERO[name], speed)
+    h5 = P.FIFTH_WHEEL_HEIGHT_M if coupling_height is None else coupling_height
+    assert unit == VA.unit_critical_wind_speeds(m, table, P.VEHICLE_AERO[name], speed, fifth_wheel_height_m=h5)
     whole, _ = VA.critical_wind_speeds(m, table, P.VEHICLE_AERO[name], speed, P.FRICTION_COEFFICIENTS["dry"])
     assert whole - unit["semitrailer"] > 9.0
     rate, u0 = 0.5, 0.85 * unit["semitrailer"]
@@ -415,13 +421,37 @@ def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance():
     # the unit's record: every windward wheel of the semitrailer off, the tractor's on
     u_unit = u0 + rate * rec[K.R_T_UNIT2_OVER]
     print(
-        f"semitrailer: first wheel lifts at U = {u_at:.2f} m/s, all its windward wheels at {u_unit:.2f}; "
-        f"unit closed form {unit['semitrailer']:.2f} m/s"
+        f"h_5 = {h5} m: semitrailer's first wheel lifts at U = {u_at:.2f} m/s, all its windward wheels at "
+        f"{u_unit:.2f}; unit closed form {unit['semitrailer']:.2f} m/s"
     )
     assert u_at == pytest.approx(unit["semitrailer"], rel=0.01)
     assert u_unit == pytest.approx(unit["semitrailer"], rel=0.01)
     assert rec[K.R_LTR_UNIT2_MAX] == pytest.approx(1.0, abs=1e-9)
     assert np.isnan(rec[K.R_T_UNIT1_OVER]) and rec[K.R_LTR_UNIT1_MAX] < 1.0
+
+
+def test_the_kingpin_moment_reaches_only_a_semitrailer_free_to_roll():
+    """The side force's fourth load shape: none with the fifth wheel rigid (the moments on
+    the shared roll DOF cancel, so the solver's loads are those of before), equal and
+    opposite on the two roll DOFs with it free, H_k h_5 per unit side force, and zero with
+    the coupling at road level."""
+    import copy
+
+    name = "truck_unloaded"
+    p = P.VEHICLE_AERO[name]
+    assert VA.load_shapes(build(name), p).shape[1] == 3
+    params = copy.deepcopy(P.VEHICLE_MODELS[name])
+    params["fifth_wheel_roll_stiffness"] = 0.0
+    m = build(name, params)
+    col = VA.load_shapes(m, p)[:, 3]
+    axles = m.params["axles"]
+    x_t = np.mean([a["x"] for a in axles if a.get("body", 0) == 1])
+    x_k, x_p = m.params["kingpin"], P.ARTICULATED_BODY_CP_BEHIND_FRONT_M[1]
+    moment = p["body_shares"][1] * (x_t - x_p) / (x_t - x_k) * P.FIFTH_WHEEL_HEIGHT_M
+    assert col[np.abs(col) > 0].size == 2 and col.sum() == pytest.approx(0.0, abs=1e-12)
+    assert sorted(col[np.abs(col) > 0]) == pytest.approx([-moment, moment], rel=1e-12)
+    params["fifth_wheel_height"] = 0.0
+    assert not np.any(VA.load_shapes(build(name, params), p)[:, 3])
 
 
 def test_tractor_free_in_roll_tips_at_its_unit_balance():

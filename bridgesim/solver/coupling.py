@@ -129,7 +129,8 @@ class Fleet:
         self.aero_area = np.zeros(c)
         self.aero_height = np.zeros(c)
         self.aero_cp = np.zeros(c)
-        self.aero_AG = np.zeros((c, 3 * NDOF_MAX))
+        self.aero_AG = np.zeros((c, 4 * NDOF_MAX))
+        self.aero_kingpin = np.zeros(c, dtype=np.bool_)
         self.seat = np.zeros((c, 3))
         self.seat_filter = np.zeros((c, 4 * N_SECTIONS))
         self.free = list(range(c - 1, -1, -1))
@@ -739,7 +740,8 @@ class CoupledRun:
             f_aero.aero_height[slot] = params["height_m"]
             f_aero.aero_cp[slot] = params["cp_behind_front_m"]
             f_aero.aero_AG[slot] = 0.0
-            f_aero.aero_AG[slot, : 3 * n] = AG.T.ravel()
+            f_aero.aero_AG[slot, : AG.size] = AG.T.ravel()
+            f_aero.aero_kingpin[slot] = AG.shape[1] == 4  # the kingpin's side force at the coupling's height
         f.id[slot], f.vclass[slot], f.lane[slot] = vid, vclass, lane
         f.active[slot] = True
         f.force_only[slot] = self.settings.moving_force

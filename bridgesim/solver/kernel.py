@@ -430,7 +430,8 @@ class Vehicles(NamedTuple):
     aero_area: np.ndarray  # reference (side) area [m^2]
     aero_height: np.ndarray  # reference height of the moments [m]
     aero_cp: np.ndarray  # centre of pressure behind the front bumper [m]
-    aero_AG: np.ndarray  # A^-1 G packed by column (lift, roll moment, pitch moment), (slots, 3 * NDOF_MAX)
+    aero_AG: np.ndarray  # A^-1 G by column: lift, roll moment, pitch moment[, side force], (slots, 4 * NDOF_MAX)
+    aero_kingpin: np.ndarray  # the fourth column is there: the kingpin's side force at the fifth wheel's height
     seat: np.ndarray  # driver's seat: forward of body 0's centre of mass, left, above the road [m]
 
 
@@ -1168,6 +1169,10 @@ def _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, deck_length, bracket,
         ws.upred[i, r_] += (
             veh.aero_AG[i, r_] * lift + veh.aero_AG[i, n + r_] * roll + veh.aero_AG[i, 2 * n + r_] * pitch
         )
+    if veh.aero_kingpin[i]:  # a semitrailer free to roll: its kingpin's side force at the coupling's height
+        side_vehicle = qa * cs  # in the vehicle's frame (+ to its left)
+        for r_ in range(n):
+            ws.upred[i, r_] += veh.aero_AG[i, 3 * n + r_] * side_vehicle
     for w in range(veh.nw[i]):
         ws.w0[i, w] = ws.upred[i, veh.wdof[i, w]]
     ws.fy[i] = side

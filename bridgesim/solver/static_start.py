@@ -96,8 +96,8 @@ def vehicle_aero_loads(run, slot: int, x: float, y: float, speed: float, qd=None
     lane = va.lane_windward if y < 0.0 else va.lane_leeward
     qa = 0.5 * va.rho * vr * vr * f.aero_area[slot] * lane
     h = f.aero_height[slot]
-    loads = np.array([qa * cl, -qa * h * cr, qa * h * cp])
     G = run.vehicle_aero.load_shapes(run._slot_model[slot])
+    loads = np.array([qa * cl, -qa * h * cr, qa * h * cp] + ([qa * cs] if G.shape[1] == 4 else []))
     return G[:n] @ loads, d * qa * cs, (k, fr)
 
 

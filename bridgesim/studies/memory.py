@@ -179,7 +179,7 @@ def estimate(pl) -> MemoryEstimate:
         3 * NWHEEL_MAX * NWHEEL_MAX  # Zw (and the LCP's two)
         + 3 * NDOF_MAX * NDOF_MAX  # PT, RT, M
         + 2 * NWHEEL_MAX * NDOF_MAX  # AwT and the predictor
-        + 8 * NDOF_MAX  # cg, g, u, ud, ua, upred, aero_AG / 3
+        + 10 * NDOF_MAX  # cg, g, u, ud, ua, upred and aero_AG's four columns
         + 30 * NWHEEL_MAX  # the per-wheel rows, wb's 11 among them
         + 4 * N_SECTIONS
         + 30

@@ -314,6 +314,9 @@ def _check(name: str, params: dict) -> None:
         raise VehicleError(
             f"{where}: fifth_wheel_roll_stiffness = {k5!r}: allowed a number >= 0 [N m/rad] on a two-body vehicle"
         )
+    h5 = params.get("fifth_wheel_height")
+    if h5 is not None and (len(bodies) != 2 or not 0.0 <= h5 <= 3.0):
+        raise VehicleError(f"{where}: fifth_wheel_height = {h5!r}: allowed 0-3 [m] on a two-body vehicle")
     if len(bodies) == 2:
         k = params.get("kingpin")
         if k is None or not 0 < k < length:

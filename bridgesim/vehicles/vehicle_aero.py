@@ -334,12 +334,25 @@ class VehicleAeroSetup:
 
 
 def load_shapes(model, params: dict) -> np.ndarray:
-    """Generalised forces of unit lift, unit roll moment and unit pitch moment on a model.
+    """Generalised forces of unit lift, unit roll moment and unit pitch moment on a model,
+    and of a unit side force where it reaches the roll DOFs.
 
     Lift acts at each body's centre of pressure (with its share), so on the body's bounce
     and, through its arm to the centre of mass, on its pitch; the moments act on each
     body's roll and pitch with the same shares. Returns (n_dof, 3) in the model's DOFs
     (columns: lift [N], roll moment [N m], pitch moment [N m]).
+
+    The side force goes to the deck at the tyres (lateral equilibrium is quasi-static), so
+    about the road-level roll axes it acts through the rolling moment alone, except at a
+    fifth wheel that lets the semitrailer roll on its own (``fifth_wheel_roll_stiffness``
+    given): there the kingpin takes the part of the semitrailer's side force its yaw
+    balance gives it, H_k = s_1 F_S (x_t - x_p) / (x_t - x_k), at the coupling's height
+    h_5 above the road (``fifth_wheel_height`` [m], default parameters.FIFTH_WHEEL_HEIGHT_M),
+    a roll moment H_k h_5 against the semitrailer's overturning and the same onto the
+    tractor (:func:`unit_overturning_margins`, whose balance the solver then meets). For
+    such a model a fourth column, per unit side force [N] in the vehicle's frame, is
+    returned: (n_dof, 4). With the fifth wheel rigid in roll the two moments cancel on the
+    shared roll DOF and there is no fourth column.
     """
     bodies = model.params["bodies"]
     shares = params["body_shares"]
@@ -356,7 +369,23 @@ def load_shapes(model, params: dict) -> np.ndarray:
         G[3 * b + 1, 0] = share * arm
         G[3 * b + 2, 1] = share
         G[3 * b + 1, 2] = share
-    return model.transform.T @ G
+    shapes = model.transform.T @ G
+    if len(bodies) == 2 and model.params.get("fifth_wheel_roll_stiffness") is not None:
+        axles = model.params["axles"]
+        x_t = float(np.mean([a["x"] for a in axles if a.get("body", 0) == 1]))
+        x_k, x_p = model.params["kingpin"], cps[1]
+        moment = shares[1] * (x_t - x_p) / (x_t - x_k) * fifth_wheel_height(model)
+        kingpin = np.zeros(n_full)
+        kingpin[3 * 1 + 2] = moment  # against the semitrailer's overturning (roll = -h F_y)
+        kingpin[3 * 0 + 2] = -moment  # onto the tractor's
+        shapes = np.column_stack([shapes, model.transform.T @ kingpin])
+    return shapes
+
+
+def fifth_wheel_height(model) -> float:
+    """Height of an articulated vehicle's coupling above the road [m]: its parameter set's
+    ``fifth_wheel_height``, else parameters.FIFTH_WHEEL_HEIGHT_M."""
+    return float(model.params.get("fifth_wheel_height", P.FIFTH_WHEEL_HEIGHT_M))
 
 
 def critical_wind_speeds(
@@ -401,7 +430,7 @@ def critical_wind_speeds(
     return tuple(out)
 
 
-def unit_overturning_margins(model, params: dict, loads: dict, fifth_wheel_height_m: float = P.FIFTH_WHEEL_HEIGHT_M):
+def unit_overturning_margins(model, params: dict, loads: dict, fifth_wheel_height_m: float | None = None):
     """Each unit's static roll margin of an articulated vehicle with the fifth wheel free
     in roll [N m]: positive while the unit stands, zero when its windward wheels unload.
 
@@ -432,7 +461,8 @@ def unit_overturning_margins(model, params: dict, loads: dict, fifth_wheel_heigh
         :func:`vehicle_loads` of the whole vehicle (``side_force``, ``lift``,
         ``rolling_moment``, first entry used) [N, N m].
     fifth_wheel_height_m : float
-        Height of the coupling above the road [m] (parameters.FIFTH_WHEEL_HEIGHT_M).
+        Height of the coupling above the road [m] (default: the model's,
+        :func:`fifth_wheel_height`).
 
     Returns
     -------
@@ -443,6 +473,8 @@ def unit_overturning_margins(model, params: dict, loads: dict, fifth_wheel_heigh
     if len(bodies) != 2:
         raise VehicleAeroError(f"vehicle {model.name!r}: unit by unit needs two bodies, it has {len(bodies)}")
     s0, s1 = params["body_shares"]
+    if fifth_wheel_height_m is None:
+        fifth_wheel_height_m = fifth_wheel_height(model)
     x_p = P.ARTICULATED_BODY_CP_BEHIND_FRONT_M[1]
     x_k = model.params["kingpin"]
     body_of = np.array([a.get("body", 0) for a in axles])
@@ -470,7 +502,7 @@ def unit_critical_wind_speeds(
     speed_ms: float,
     rho: float = P.AIR_DENSITY,
     factor: float = 1.0,
-    fifth_wheel_height_m: float = P.FIFTH_WHEEL_HEIGHT_M,
+    fifth_wheel_height_m: float | None = None,
 ) -> dict:
     """Mean crosswind [m/s] at which each unit of an articulated vehicle at ``speed_ms``
     overturns with the fifth wheel free in roll (:func:`unit_overturning_margins`), as
