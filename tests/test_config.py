@@ -117,6 +117,12 @@ def test_road_and_vehicle_sections():
         scenario_from_dict({"vehicles": {"overrides": {"car": {"length": 3.0}}}})
     with pytest.raises(ScenarioError, match="vehicles.overrides.lorry"):
         scenario_from_dict({"vehicles": {"overrides": {"lorry": {}}}})
+    with pytest.raises(ScenarioError, match=r"road.roughness_level_m3: Input should be greater than 0 \(got -1"):
+        scenario_from_dict({"road": {"roughness_level_m3": -1e-6}})
+    assert scenario_from_dict({"road": {"roughness_level_m3": 32e-6}}).road.roughness_level_m3 == 32e-6
+    for cls, value in (("truck_unloaded", 5.0), ("truck_unloaded", -0.1), ("car", 1.0)):
+        with pytest.raises(ScenarioError, match=rf"'{cls}': fifth_wheel_height = .*allowed 0-3 \[m\] on a two-body"):
+            scenario_from_dict({"vehicles": {"overrides": {cls: {"fifth_wheel_height": value}}}})
 
 
 def test_per_class_sections_follow_the_vehicle_classes():
