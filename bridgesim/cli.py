@@ -754,7 +754,7 @@ def _safety_bounds(args, B, names) -> int:
         args.format,
         f"vehicle-safety tail counts of {args.out}: every mechanism on, at each end of each safety band",
         "lift_off_share: crossings with a wheel off the road (error: runs as clusters); shift: from the base, "
-        "paired by vehicle; tail_depth: 1 / median DLC, the wheel force's standard deviations to lift-off; "
+        "paired by run; tail_depth: 1 / median DLC, the wheel force's standard deviations to lift-off; "
         "unit_off: crossings with every windward wheel of a unit off",
         digits=3,
     )

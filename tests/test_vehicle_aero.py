@@ -448,8 +448,12 @@ def test_the_kingpin_moment_reaches_only_a_semitrailer_free_to_roll():
     x_t = np.mean([a["x"] for a in axles if a.get("body", 0) == 1])
     x_k, x_p = m.params["kingpin"], P.ARTICULATED_BODY_CP_BEHIND_FRONT_M[1]
     moment = p["body_shares"][1] * (x_t - x_p) / (x_t - x_k) * P.FIFTH_WHEEL_HEIGHT_M
-    assert col[np.abs(col) > 0].size == 2 and col.sum() == pytest.approx(0.0, abs=1e-12)
-    assert sorted(col[np.abs(col) > 0]) == pytest.approx([-moment, moment], rel=1e-12)
+    # the reduced roll DOFs of the tractor (full coordinate 2) and the semitrailer (5)
+    tractor_roll, trailer_roll = (int(np.flatnonzero(m.transform[k])[0]) for k in (2, 5))
+    assert col[np.abs(col) > 0].size == 2
+    # against the semitrailer's overturning: the loads' roll moment is -h F_S, this +H_k h_5
+    assert col[trailer_roll] == pytest.approx(moment, rel=1e-12)
+    assert col[tractor_roll] == pytest.approx(-moment, rel=1e-12)
     params["fifth_wheel_height"] = 0.0
     assert not np.any(VA.load_shapes(build(name, params), p)[:, 3])
 
