@@ -565,8 +565,8 @@ def cmd_safety(args) -> int:
         f"safety and comfort of every crossing in {args.dir} ({', '.join(with_traffic)} runs)",
         "ltr: each crossing's largest axle |load-transfer ratio| (1: a wheel off the road); overturns: the whole "
         "vehicle's |LTR| reached 1; semitrailer_ltr: its axles together; unit_off: crossings with every windward "
-        "wheel of a unit off (with the fifth wheel free: that unit overturned); ssi: side force / available friction; "
-        "aw: ISO 2631-1 weighted RMS at the seat",
+        "wheel of a unit off; unit_tips: a unit free in roll at the fifth wheel tipped; ssi: side force / "
+        "available friction; aw: ISO 2631-1 weighted RMS at the seat",
         digits=3,
     )
 
@@ -747,7 +747,7 @@ def _safety_bounds(args, B, names) -> int:
         table.to_csv(args.csv, index=False)
     shown = table
     if args.format == "table":  # the classes with a tail to count (every class in --csv and json)
-        events = table.groupby("class")[["lift_off_share", "unit_off", "overturns"]].max().sum(axis=1)
+        events = table.groupby("class")[["lift_off_share", "unit_off", "unit_tips", "overturns"]].max().sum(axis=1)
         shown = table[table["class"].isin([c for c, e in events.items() if e > 0] + ["truck_unloaded"])]
     return _print_table(
         shown,
@@ -755,7 +755,7 @@ def _safety_bounds(args, B, names) -> int:
         f"vehicle-safety tail counts of {args.out}: every mechanism on, at each end of each safety band",
         "lift_off_share: crossings with a wheel off the road (error: runs as clusters); shift: from the base, "
         "paired by run; tail_depth: 1 / median DLC, the wheel force's standard deviations to lift-off; "
-        "unit_off: crossings with every windward wheel of a unit off",
+        "unit_off: crossings with every windward wheel of a unit off; unit_tips: a unit free in roll tipped",
         digits=3,
     )
 

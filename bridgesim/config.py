@@ -421,6 +421,7 @@ MODEL_KEYS = (
     "tridem_target_kg",
     "fifth_wheel_roll_stiffness",
     "fifth_wheel_height",
+    "unit_tip_lift",
 )
 BODY_KEYS = ("mass", "I_pitch", "I_roll", "cg")
 AXLE_KEYS = ("x", "k_s", "c_s", "m_u", "k_t", "c_t", "track", "body", "group")

@@ -754,6 +754,17 @@ FIFTH_WHEEL_HEIGHT_M = 1.2
 #: stiffness was read. The critical winds unit by unit (vehicle_aero.unit_critical_wind_speeds)
 #: are the free bound's.
 FIFTH_WHEEL_ROLL_STIFFNESS_NM_PER_RAD = None
+#: Lift of a unit's windward wheels at which a unit free in roll at the fifth wheel has
+#: tipped [m] (the solver then carries the vehicle on as its static loads). [A] 0.05: the
+#: road's wheel hop lifts a wheel by at most 4 mm (docs/wheel_loads.md), and a hop that
+#: unloads the three tridem axles' windward wheels at once falls back; a windward wheel
+#: 50 mm up, over ten times that, has the body rolling about its leeward wheels (2.9 deg on
+#: a 2 m track) with the wind's moment above what its weight restores, and it is still far
+#: below the empty semitrailer's static tip-over angle (about 25 deg), so the criterion
+#: remains on the unsafe side of a real rollover. 0: the first instant the windward wheels
+#: are all off (the static balance's limit). Per class as ``[vehicles.overrides.<class>]
+#: unit_tip_lift``.
+UNIT_TIP_LIFT_M = 0.05
 #: Centre of pressure of each body of the articulated trucks behind the front bumper [m].
 #: [A] the tractor cab's middle, the semitrailer box's middle (13.6 m box from 2.9 m).
 ARTICULATED_BODY_CP_BEHIND_FRONT_M = (1.2, 9.7)

@@ -428,6 +428,15 @@ def test_semitrailer_free_in_roll_lifts_its_wheels_at_its_unit_balance(coupling_
     assert u_unit == pytest.approx(unit["semitrailer"], rel=0.01)
     assert rec[K.R_LTR_UNIT2_MAX] == pytest.approx(1.0, abs=1e-9)
     assert np.isnan(rec[K.R_T_UNIT1_OVER]) and rec[K.R_LTR_UNIT1_MAX] < 1.0
+    # past its balance nothing restores it: the windward wheels rise to the tip lift, slowly
+    # at first on so slow a ramp (the excess moment grows with the wind, 0.5 m/s a second)
+    u_tip = u0 + rate * rec[K.R_T_UNIT2_TIP]
+    print(f"  tipped (windward wheels {P.UNIT_TIP_LIFT_M * 1e3:.0f} mm up) at U = {u_tip:.2f} m/s")
+    assert 0.0 < rec[K.R_T_UNIT2_TIP] - rec[K.R_T_UNIT2_OVER] < 2.0
+    # unit_tip_lift 0: the static balance's limit, the first instant the wheels are all off
+    params["unit_tip_lift"] = 0.0
+    at_limit = _crosswind_ramp(build(name, params), speed, u0, rate, t_end, unilateral_contact=True)
+    assert at_limit[K.R_T_UNIT2_TIP] == at_limit[K.R_T_UNIT2_OVER] == rec[K.R_T_UNIT2_OVER]
 
 
 def test_the_kingpin_moment_reaches_only_a_semitrailer_free_to_roll():

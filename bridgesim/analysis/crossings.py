@@ -95,7 +95,8 @@ def safety_statistics(out_dir, scenarios=("WT",), by=("case", "class")):
         [-]; ``overturns`` (crossings whose whole-vehicle |LTR| reached 1);
         ``semitrailer_ltr_max`` (the largest |LTR| of a semitrailer's axles together; NaN
         for one-body classes) [-]; ``unit_off`` (crossings in which every windward wheel of
-        one unit left the road: with the fifth wheel free in roll that unit overturned);
+        one unit left the road); ``unit_tips`` (crossings in which a unit free in roll at
+        the fifth wheel tipped: those wheels lifted by ``unit_tip_lift``);
         ``ssi_p95``,
         ``ssi_max`` (side-slip index) [-]; ``contact_ratio_min`` [-]; ``aw_z_median``,
         ``aw_y_median`` (ISO 2631-1 weighted RMS at the seat) [m/s^2]; ``vdv_z_max``
@@ -106,10 +107,11 @@ def safety_statistics(out_dir, scenarios=("WT",), by=("case", "class")):
     veh = read_crossings(out_dir, scenarios)
     veh["wheel_off"] = veh["ltr_max"] >= 1.0 - 1e-9
     veh["overturned"] = veh["t_overturn"].notna()
-    for col in ("ltr_unit2_max", "t_unit1_over", "t_unit2_over"):  # folders of earlier releases lack them
-        if col not in veh:
+    for col in ("ltr_unit2_max", "t_unit1_over", "t_unit2_over", "t_unit1_tip", "t_unit2_tip"):
+        if col not in veh:  # folders of earlier releases lack them
             veh[col] = np.nan
     veh["unit_off"] = veh["t_unit1_over"].notna() | veh["t_unit2_over"].notna()
+    veh["unit_tipped"] = veh["t_unit1_tip"].notna() | veh["t_unit2_tip"].notna()
     g = veh.groupby(list(by), observed=True)
     out = pd.DataFrame(
         {
@@ -121,6 +123,7 @@ def safety_statistics(out_dir, scenarios=("WT",), by=("case", "class")):
             "overturns": g["overturned"].sum(),
             "semitrailer_ltr_max": g["ltr_unit2_max"].max(),
             "unit_off": g["unit_off"].sum(),
+            "unit_tips": g["unit_tipped"].sum(),
             "ssi_p95": g["side_slip_index_max"].quantile(0.95),
             "ssi_max": g["side_slip_index_max"].max(),
             "contact_ratio_min": g["min_contact_force_ratio"].min(),

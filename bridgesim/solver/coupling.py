@@ -114,6 +114,7 @@ class Fleet:
         self.fstat = np.ones((c, NWHEEL_MAX))
         self.wunit = np.zeros((c, NWHEEL_MAX), dtype=np.int64)
         self.units_free = np.zeros(c, dtype=np.bool_)
+        self.unit_tip_lift = np.zeros(c)
         self.dsign = np.ones(c)
         self.x0, self.v0, self.x1, self.v1 = (np.zeros(c) for _ in range(4))
         self.y0, self.y1 = np.zeros(c), np.zeros(c)
@@ -766,6 +767,7 @@ class CoupledRun:
         f.wunit[slot] = 0
         f.wunit[slot, :nw] = m.unit_of_wheel
         f.units_free[slot] = m.units_free_in_roll
+        f.unit_tip_lift[slot] = m.unit_tip_lift
         f.dsign[slot] = 1.0 if direction == 0 else -1.0
         f.slot_of_id[vid] = slot
         f.records[slot] = RECORD_INITIAL

@@ -219,6 +219,20 @@ VEHICLE_RECORDS = (
         "s",
         "first time the semitrailer's |LTR| reached 1: its windward wheels all off",
     ),
+    VehicleRecord(
+        "t_unit1_tip",
+        np.nan,
+        "t_unit1_tip",
+        "s",
+        "first time the first unit, free in roll, tipped: windward wheels all off and lifted by unit_tip_lift",
+    ),
+    VehicleRecord(
+        "t_unit2_tip",
+        np.nan,
+        "t_unit2_tip",
+        "s",
+        "first time the semitrailer, free in roll, tipped: windward wheels all off and lifted by unit_tip_lift",
+    ),
     VehicleRecord("ssi_max", 0.0, "side_slip_index_max", "1", "largest side force over the available friction force"),
     VehicleRecord("t_ssi_max", np.nan, "t_side_slip_index_max", "s", "when it occurred"),
     VehicleRecord("x_ssi_max", np.nan, "x_side_slip_index_max", "m", "front bumper x then"),
@@ -252,6 +266,8 @@ VEHICLE_RECORDS = (
     R_LTR_UNIT2_MAX,
     R_T_UNIT1_OVER,
     R_T_UNIT2_OVER,
+    R_T_UNIT1_TIP,
+    R_T_UNIT2_TIP,
     R_SSI_MAX,
     R_T_SSI_MAX,
     R_X_SSI_MAX,
@@ -425,6 +441,7 @@ class Vehicles(NamedTuple):
     fstat: np.ndarray  # static tyre forces on a flat road [N]
     wunit: np.ndarray  # unit of each wheel: 0 the first body (tractor), 1 the semitrailer
     units_free: np.ndarray  # the units are free in roll at the fifth wheel (each tips on its own axles)
+    unit_tip_lift: np.ndarray  # lift of a free unit's windward wheels at which it has tipped [m]
     dsign: np.ndarray  # +1 eastbound, -1 westbound
     aero_class: np.ndarray  # row of the coefficient tables
     aero_area: np.ndarray  # reference (side) area [m^2]
@@ -1834,9 +1851,11 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
     Unit by unit (an articulated vehicle's tractor, unit 1, and semitrailer, unit 2): the
     LTR of each unit's axles together, and the first time it reaches 1 (the unit's
     windward wheels all off the road). With the fifth wheel free in roll
-    (``units_free``) nothing holds a unit whose LTR reaches 1: it has overturned, and
-    with unilateral contact the vehicle is carried on as its static loads too; with the
-    fifth wheel rigid the coupling holds it (the whole vehicle's balance decides)."""
+    (``units_free``) nothing but its own weight holds such a unit: with unilateral contact
+    it has tipped once its windward wheels are all off and lifted by ``unit_tip_lift``
+    (a wheel hop falls back before that), the time is recorded and the vehicle is carried
+    on as its static loads; with the fifth wheel rigid the coupling holds it (the whole
+    vehicle's balance decides)."""
     total, left, right = 0.0, 0.0, 0.0
     left1, right1, left2, right2 = 0.0, 0.0, 0.0, 0.0
     for a in range(veh.nw[i] // 2):
@@ -1861,10 +1880,13 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
     if total > 0.0:
         # the whole vehicle tips when nothing would hold it (unilateral contact); a unit
         # only when the fifth wheel is also free in roll
-        _ltr_record(veh_st, i, rec, t, left, right, R_LTR_VEHICLE_MAX, R_T_OVERTURN, unilateral, aerodynamic)
+        if _ltr_record(rec, t, left, right, R_LTR_VEHICLE_MAX, R_T_OVERTURN, aerodynamic) and unilateral:
+            veh_st.force_only[i] = True
         unit_tips = unilateral and veh.units_free[i]
-        _ltr_record(veh_st, i, rec, t, left1, right1, R_LTR_UNIT1_MAX, R_T_UNIT1_OVER, unit_tips, aerodynamic)
-        _ltr_record(veh_st, i, rec, t, left2, right2, R_LTR_UNIT2_MAX, R_T_UNIT2_OVER, unit_tips, aerodynamic)
+        if _ltr_record(rec, t, left1, right1, R_LTR_UNIT1_MAX, R_T_UNIT1_OVER, aerodynamic) and unit_tips:
+            _unit_tip(veh, veh_st, ws, i, rec, t, 0, R_T_UNIT1_TIP)
+        if _ltr_record(rec, t, left2, right2, R_LTR_UNIT2_MAX, R_T_UNIT2_OVER, aerodynamic) and unit_tips:
+            _unit_tip(veh, veh_st, ws, i, rec, t, 1, R_T_UNIT2_TIP)
         ssi = abs(ws.fy[i]) / (mu * total)
         if ssi > rec[R_SSI_MAX]:
             rec[R_SSI_MAX] = ssi
@@ -1875,20 +1897,37 @@ def _safety_records(veh, veh_st, ws, i, rec, t, mu, unilateral, aerodynamic):
 
 
 @numba.njit(cache=True, inline="always")
-def _ltr_record(veh_st, i, rec, t, left, right, r_ltr, r_over, tips, aerodynamic):
+def _ltr_record(rec, t, left, right, r_ltr, r_over, aerodynamic):
     """The LTR of a set of axles (the whole vehicle's or one unit's) from their left and
-    right tyre forces: its maximum in record ``r_ltr``, the first time it reaches 1 in
-    ``r_over``, and then, where ``tips``, the vehicle carried on as its static loads (see
+    right tyre forces: its maximum in record ``r_ltr`` and the first time it reaches 1 in
+    ``r_over``; True while it is at 1 (looked for with vehicle aerodynamics on; see
     :func:`_safety_records`)."""
     total = left + right
+    at_one = False
     if total > 0.0:
         ltr = abs(left - right) / total
         if ltr > rec[r_ltr]:
             rec[r_ltr] = ltr
-        if aerodynamic and ltr >= 1.0 - 1e-9 and np.isnan(rec[r_over]):
+        at_one = aerodynamic and ltr >= 1.0 - 1e-9
+        if at_one and np.isnan(rec[r_over]):
             rec[r_over] = t
-            if tips:
-                veh_st.force_only[i] = True
+    return at_one
+
+
+@numba.njit(cache=True, inline="always")
+def _unit_tip(veh, veh_st, ws, i, rec, t, unit, r_tip):
+    """A unit free in roll whose windward wheels are all off: it has tipped once the lowest
+    of them is ``unit_tip_lift`` above the point where its unstretched tyre meets the road;
+    the time goes into ``r_tip`` and the vehicle is carried on as its static loads."""
+    lowest = np.inf
+    for w in range(veh.nw[i]):
+        if veh.wunit[i, w] == unit and ws.lift[i, w]:
+            gap = veh_st.u[i, veh.wdof[i, w]] - ws.wr[i, w]
+            if gap < lowest:
+                lowest = gap
+    if lowest >= veh.unit_tip_lift[i] and np.isnan(rec[r_tip]):
+        rec[r_tip] = t
+        veh_st.force_only[i] = True
 
 
 @numba.njit(cache=True, inline="always")

@@ -474,11 +474,12 @@ def _crossing_flags(folder: Path) -> pd.DataFrame:
     from ..analysis.crossings import read_crossings
 
     veh = read_crossings(folder, ("T", "WT"))
-    for col in ("t_unit1_over", "t_unit2_over", "ltr_unit2_max", "dlc_max"):  # earlier releases lack them
-        if col not in veh:
+    for col in ("t_unit1_over", "t_unit2_over", "t_unit1_tip", "t_unit2_tip", "ltr_unit2_max", "dlc_max"):
+        if col not in veh:  # earlier releases lack them
             veh[col] = np.nan
     veh["lifted"] = veh["lift_off_s"] > 0
     veh["unit_off"] = veh["t_unit1_over"].notna() | veh["t_unit2_over"].notna()
+    veh["unit_tipped"] = veh["t_unit1_tip"].notna() | veh["t_unit2_tip"].notna()
     veh["overturned"] = veh["t_overturn"].notna()
     return veh
 
@@ -495,16 +496,17 @@ def safety_table(out_dir, names=None) -> pd.DataFrame:
     cycles; in WT the wind's mean load transfer moves the mean of the windward wheels, so
     the DLC, taken about the static load, is no longer a standard deviation);
     the largest axle and semitrailer LTR, the crossings with every windward wheel of a
-    unit off (``unit_off``) and the whole-vehicle overturns.
+    unit off (``unit_off``), those in which a unit free in roll tipped (``unit_tips``) and
+    the whole-vehicle overturns.
 
     Returns
     -------
     pandas.DataFrame
         band ("base" for the base), end, value, scenario, class, crossings, lift_off_share,
         lift_off_se, shift, shift_se, dlc_median, tail_depth, ltr_max, semitrailer_ltr_max,
-        unit_off, overturns, rice_share (the share :func:`rice_scaled_share` predicts from
-        the base's and the change of tail depth; T runs of classes whose base share lies
-        strictly between 0 and 1).
+        unit_off, unit_tips (a unit free in roll tipped), overturns, rice_share (the share
+        :func:`rice_scaled_share` predicts from the base's and the change of tail depth; T
+        runs of classes whose base share lies strictly between 0 and 1).
 
     Raises
     ------
@@ -565,6 +567,7 @@ def safety_table(out_dir, names=None) -> pd.DataFrame:
                     "ltr_max": float(g["ltr_max"].max()),
                     "semitrailer_ltr_max": float(g["ltr_unit2_max"].max()),
                     "unit_off": int(g["unit_off"].sum()),
+                    "unit_tips": int(g["unit_tipped"].sum()),
                     "overturns": int(g["overturned"].sum()),
                 }
             )

@@ -128,6 +128,12 @@ class VehicleModel:
         return k5 is not None and float(k5) == 0.0
 
     @property
+    def unit_tip_lift(self) -> float:
+        """Lift of a unit's windward wheels at which a unit free in roll has tipped [m]
+        (``unit_tip_lift``, default parameters.UNIT_TIP_LIFT_M)."""
+        return float(self.params.get("unit_tip_lift", P.UNIT_TIP_LIFT_M))
+
+    @property
     def mass_kg(self) -> float:
         """Total mass, sprung and unsprung [kg].
 
@@ -317,6 +323,9 @@ def _check(name: str, params: dict) -> None:
     h5 = params.get("fifth_wheel_height")
     if h5 is not None and (len(bodies) != 2 or not 0.0 <= h5 <= 3.0):
         raise VehicleError(f"{where}: fifth_wheel_height = {h5!r}: allowed 0-3 [m] on a two-body vehicle")
+    lift = params.get("unit_tip_lift")
+    if lift is not None and (len(bodies) != 2 or not 0.0 <= lift <= 0.5):
+        raise VehicleError(f"{where}: unit_tip_lift = {lift!r}: allowed 0-0.5 [m] on a two-body vehicle")
     if len(bodies) == 2:
         k = params.get("kingpin")
         if k is None or not 0 < k < length:
