@@ -370,7 +370,8 @@ def load_shapes(model, params: dict) -> np.ndarray:
         G[3 * b + 2, 1] = share
         G[3 * b + 1, 2] = share
     shapes = model.transform.T @ G
-    if len(bodies) == 2 and model.params.get("fifth_wheel_roll_stiffness") is not None:
+    own_roll = model.params.get("fifth_wheel_roll_stiffness", P.FIFTH_WHEEL_ROLL_STIFFNESS_NM_PER_RAD) is not None
+    if len(bodies) == 2 and own_roll:  # the semitrailer's roll a DOF of its own (vehicles.models)
         axles = model.params["axles"]
         x_t = float(np.mean([a["x"] for a in axles if a.get("body", 0) == 1]))
         x_k, x_p = model.params["kingpin"], cps[1]
