@@ -20,10 +20,19 @@ from ..results.tables import read_table
 __all__ = ["crossing_statistics", "read_crossings", "safety_statistics"]
 
 
+#: vehicle_summary columns that folders of earlier releases lack (read as NaN)
+LATER_COLUMNS = ("dlc_max", "lift_off_gap_max", "ltr_unit2_max", "t_unit1_over", "t_unit2_over", "t_unit1_tip",
+                 "t_unit2_tip")  # fmt: skip
+
+
 def read_crossings(out_dir, scenarios=("T", "WT")):
     """The ``vehicle_summary`` rows of a results folder's runs of ``scenarios``, with each
     run's ``road_class`` ("flat" without roughness) and each crossing's ``speed_kmh`` (its
-    mean speed on the deck rounded to 10 km/h; NaN in folders of earlier releases)."""
+    mean speed on the deck rounded to 10 km/h; NaN in folders of earlier releases), and
+    the events each crossing had: ``lifted`` (a wheel off the road), ``overturned`` (the
+    whole vehicle), ``unit_off`` (every windward wheel of a unit off at once) and
+    ``unit_tipped`` (a unit free in roll tipped). Columns of :data:`LATER_COLUMNS` that a
+    folder of an earlier release lacks are NaN."""
     veh = read_table(out_dir, "vehicle_summary")
     veh = veh[veh["scenario"].isin(list(scenarios))].copy()
     runs = read_table(out_dir, "runs")
@@ -35,6 +44,13 @@ def read_crossings(out_dir, scenarios=("T", "WT")):
         for c, s, k in zip(veh["case"], veh["scenario"], veh["realisation"])
     ]
     veh["speed_kmh"] = (veh["speed_mean"] * 3.6 / 10.0).round() * 10.0 if "speed_mean" in veh else np.nan
+    for col in LATER_COLUMNS:
+        if col not in veh:
+            veh[col] = np.nan
+    veh["lifted"] = veh["lift_off_s"] > 0
+    veh["overturned"] = veh["t_overturn"].notna()
+    veh["unit_off"] = veh["t_unit1_over"].notna() | veh["t_unit2_over"].notna()
+    veh["unit_tipped"] = veh["t_unit1_tip"].notna() | veh["t_unit2_tip"].notna()
     return veh
 
 
@@ -63,10 +79,6 @@ def crossing_statistics(out_dir, scenarios=("T", "WT"), by=("case", "scenario", 
     import pandas as pd
 
     veh = read_crossings(out_dir, scenarios)
-    for col in ("dlc_max", "lift_off_gap_max"):
-        if col not in veh:
-            veh[col] = np.nan
-    veh["lifted"] = veh["lift_off_s"] > 0
     groups = veh.groupby(list(by), observed=True)
     out = pd.DataFrame(
         {
@@ -106,12 +118,6 @@ def safety_statistics(out_dir, scenarios=("WT",), by=("case", "class")):
 
     veh = read_crossings(out_dir, scenarios)
     veh["wheel_off"] = veh["ltr_max"] >= 1.0 - 1e-9
-    veh["overturned"] = veh["t_overturn"].notna()
-    for col in ("ltr_unit2_max", "t_unit1_over", "t_unit2_over", "t_unit1_tip", "t_unit2_tip"):
-        if col not in veh:  # folders of earlier releases lack them
-            veh[col] = np.nan
-    veh["unit_off"] = veh["t_unit1_over"].notna() | veh["t_unit2_over"].notna()
-    veh["unit_tipped"] = veh["t_unit1_tip"].notna() | veh["t_unit2_tip"].notna()
     g = veh.groupby(list(by), observed=True)
     out = pd.DataFrame(
         {

@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from .. import parameters as P
+from ..analysis.crossings import read_crossings
 from ..analysis.envelopes import COMPONENTS
 from ..analysis.superposition import (
     LOCATIONS,
@@ -469,21 +470,6 @@ def rice_scaled_share(base_share, base_depth, depth):
 SAFETY_CLASSES = ("truck_unloaded", "truck_loaded", "van", "car", "bus")
 
 
-def _crossing_flags(folder: Path) -> pd.DataFrame:
-    """Every T and WT crossing of a folder with its run and the events counted."""
-    from ..analysis.crossings import read_crossings
-
-    veh = read_crossings(folder, ("T", "WT"))
-    for col in ("t_unit1_over", "t_unit2_over", "t_unit1_tip", "t_unit2_tip", "ltr_unit2_max", "dlc_max"):
-        if col not in veh:  # earlier releases lack them
-            veh[col] = np.nan
-    veh["lifted"] = veh["lift_off_s"] > 0
-    veh["unit_off"] = veh["t_unit1_over"].notna() | veh["t_unit2_over"].notna()
-    veh["unit_tipped"] = veh["t_unit1_tip"].notna() | veh["t_unit2_tip"].notna()
-    veh["overturned"] = veh["t_overturn"].notna()
-    return veh
-
-
 def safety_table(out_dir, names=None) -> pd.DataFrame:
     """The vehicle-safety tail counts at the base and at both ends of every safety band.
 
@@ -537,10 +523,10 @@ def safety_table(out_dir, names=None) -> pd.DataFrame:
             "run `bridgesim bounds --safety` with the same files to complete them"
         )
     keys = ["case", "realisation"]
-    base = _crossing_flags(out / BASE)
+    base = read_crossings(out / BASE, ("T", "WT"))
     rows = []
     for band, end, value, folder in ends:
-        veh = base if folder == BASE else _crossing_flags(out / folder)
+        veh = base if folder == BASE else read_crossings(out / folder, ("T", "WT"))
         for (scenario, cls), g in veh.groupby(["scenario", "class"], observed=True):
             if cls not in SAFETY_CLASSES:
                 continue
