@@ -1915,6 +1915,13 @@ def _ltr_record(rec, t, left, right, r_ltr, r_over, aerodynamic):
 
 
 @numba.njit(cache=True, inline="always")
+def _wheel_gap(veh, veh_st, ws, i, w):
+    """Height of wheel w of vehicle i above the point where its unstretched tyre meets the
+    road [m] (positive off the road)."""
+    return veh_st.u[i, veh.wdof[i, w]] - ws.wr[i, w]
+
+
+@numba.njit(cache=True, inline="always")
 def _unit_tip(veh, veh_st, ws, i, rec, t, unit, r_tip):
     """A unit free in roll whose windward wheels are all off: it has tipped once the lowest
     of them is ``unit_tip_lift`` above the point where its unstretched tyre meets the road;
@@ -1922,7 +1929,7 @@ def _unit_tip(veh, veh_st, ws, i, rec, t, unit, r_tip):
     lowest = np.inf
     for w in range(veh.nw[i]):
         if veh.wunit[i, w] == unit and ws.lift[i, w]:
-            gap = veh_st.u[i, veh.wdof[i, w]] - ws.wr[i, w]
+            gap = _wheel_gap(veh, veh_st, ws, i, w)
             if gap < lowest:
                 lowest = gap
     if lowest >= veh.unit_tip_lift[i] and np.isnan(rec[r_tip]):
@@ -1950,7 +1957,7 @@ def _wheel_records(veh, veh_st, ws, i, unilateral):
             if not veh_st.lifted[i, w]:
                 wr[W_LIFT_OFFS] += 1.0
             wr[W_LIFT_STEPS] += 1.0
-            gap = veh_st.u[i, veh.wdof[i, w]] - ws.wr[i, w]
+            gap = _wheel_gap(veh, veh_st, ws, i, w)
             if gap > wr[W_GAP_MAX]:
                 wr[W_GAP_MAX] = gap
         veh_st.lifted[i, w] = off
