@@ -450,12 +450,8 @@ def _derivatives(flag: str, choice: str, aero):
     ``aero``'s static slopes) or a CSV file, refused by name when the file is bad."""
     from .bridge import flutter_derivatives as FD
 
-    if choice == "flat-plate":
-        return FD.flat_plate()
-    if choice == "scaled-flat-plate":
-        return FD.scaled_flat_plate(aero.c0, aero.c1, aero.params.reference_offsets)
     try:
-        return FD.read_csv(choice)
+        return FD.named_set(choice, aero.c0, aero.c1, aero.params.reference_offsets)
     except FD.DerivativesError as err:
         raise ScenarioError(f"{flag} {choice}: {err}") from None
 

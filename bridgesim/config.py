@@ -382,6 +382,31 @@ class AeroConfig(_Section):
     traffic_increments_windward: tuple[float, float, float, float, float, float] = P.TRAFFIC_DECK_AERO["windward"]
     traffic_increments_leeward: tuple[float, float, float, float, float, float] = P.TRAFFIC_DECK_AERO["leeward"]
     traffic_reference_height_m: Annotated[float, Field(gt=0.0, le=10.0)] = P.TRAFFIC_DECK_AERO["reference_height_m"]
+    #: the deck's aerodynamic model in the time domain: "quasi-steady", or "unsteady"
+    #: (self-excited forces from flutter derivatives with lag states, buffeting through the
+    #: admittance; bridgesim.bridge.unsteady, parameters.DECK_AERO_MODEL)
+    model: Literal["quasi-steady", "unsteady"] = P.DECK_AERO_MODEL
+    #: the unsteady model's flutter derivatives: "flat-plate" (Theodorsen), "scaled-flat-plate"
+    #: (the plate scaled to the deck's static slopes), "quasi-steady" (the quasi-steady
+    #: forces written as derivatives) or a CSV file (bridgesim.bridge.flutter_derivatives.read_csv)
+    flutter_derivatives: str = "flat-plate"
+    #: the unsteady model's admittance of the lift and moment: "none" or "liepmann"
+    admittance: Literal["none", "liepmann"] = "none"
+    #: lags of the derivatives' rational approximation; states of the admittance filter
+    rational_lags: Annotated[int, Field(ge=1, le=6)] = P.UNSTEADY_RATIONAL_LAGS
+    admittance_states: Annotated[int, Field(ge=1, le=6)] = P.UNSTEADY_ADMITTANCE_STATES
+
+    @field_validator("flutter_derivatives")
+    @classmethod
+    def _known_derivatives(cls, choice):
+        from .bridge.flutter_derivatives import BUILT_IN_SETS, DerivativesError, read_csv
+
+        if choice not in BUILT_IN_SETS:
+            try:
+                read_csv(choice)
+            except DerivativesError as err:
+                raise ValueError(f"{choice!r} is not one of {list(BUILT_IN_SETS)} nor a readable set: {err}") from None
+        return choice
 
 
 class RoadConfig(_Section):
@@ -880,6 +905,17 @@ class Scenario(_Section):
                 f"(turbulence.segment_overlap_s = {tb.segment_overlap_s:g} s) for one traffic step "
                 f"({self.traffic.dt_s:g} s): allowed segment_s >= segment_overlap_s + {margin * tb.dt_s:g} s"
             )
+        if self.aero.model == "unsteady":
+            if self.solver.deck_aero_step != "multirate":
+                raise ValueError(
+                    f'aero.model = "unsteady" is stepped by the multi-rate step: solver.deck_aero_step = '
+                    f'"{self.solver.deck_aero_step}" is not allowed with it (allowed: "multirate")'
+                )
+            if self.mechanisms.traffic_deck_aerodynamics:
+                raise ValueError(
+                    'aero.model = "unsteady" has no traffic increments of the deck\'s coefficients: '
+                    "mechanisms.traffic_deck_aerodynamics = true is not allowed with it (allowed: false)"
+                )
         op = self.operation
         if op.wind_responsive and not self.wind.enabled:
             raise ValueError(

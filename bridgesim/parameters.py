@@ -886,6 +886,22 @@ COUPLING_MAX_ITERATIONS = 50
 #: moved by at most 0.09 of its standard error across realisations (the lateral extremes
 #: by -0.24 %), and the W step costs half the substep one's (20.9 against 41.3 us).
 DECK_AERO_STEP = "multirate"
+#: The deck's aerodynamic model in the time domain [A, numerics]: "quasi-steady" (the
+#: forces of bridgesim.bridge.aero at the instantaneous relative flow) or "unsteady"
+#: (self-excited forces from flutter derivatives through a rational approximation with
+#: lag states, buffeting through the admittance filter; bridgesim.bridge.unsteady,
+#: docs/flutter.md). The quasi-steady model stays the default: the unsteady one's numbers
+#: on the default study are in docs/flutter.md, and the deck's measured derivatives are
+#: not reachable here, so its built-in sets are the flat plate's (graded there).
+DECK_AERO_MODEL = "quasi-steady"
+#: Lags of the rational approximation of the flutter derivatives in the time domain [A,
+#: numerics]: three fit the flat plate's forces within 0.2 % of their largest value over
+#: the default bridge's reduced frequencies at 10-40 m/s (tests/test_unsteady.py prints
+#: the fit error); more lags add states without a visible gain.
+UNSTEADY_RATIONAL_LAGS = 3
+#: States of the admittance filter [A, numerics]: five fit Liepmann's |chi|^2 within
+#: 1.2 % over K = B omega / U = 0.01-20 (four: 3.1 %, three: 8 %; bridgesim.bridge.admittance).
+UNSTEADY_ADMITTANCE_STATES = 5
 #: Structural run-up before t = 0 (not written) [s]. [A] several decay times of the
 #: aerodynamically damped vertical modes (1 / (zeta omega) ~ 25 s at 20 m/s).
 RUN_UP_S = 60.0

@@ -583,8 +583,9 @@ def _result(U, f, x, mean, psd, rms, mats, S_qq, q_mean, keep_modal_psd: bool) -
     )
 
 
-def modal_covariance(model, U: float, turbulence, aero, n_wind_points: int, f=None):
-    """Only the stationary modal covariances (the start's need), without output spectra.
+def modal_covariance(model, U: float, turbulence, aero, n_wind_points: int, f=None, unsteady=None):
+    """Only the stationary modal covariances (the start's need), without output spectra;
+    ``unsteady`` as :func:`buffeting_response`'s.
 
     Returns
     -------
@@ -594,7 +595,7 @@ def modal_covariance(model, U: float, turbulence, aero, n_wind_points: int, f=No
     """
     f = frequency_grid(model, **START_GRID) if f is None else np.asarray(f, dtype=float)
     x_wind = _wind_points(model, n_wind_points)
-    mats, S_qq, q_mean = _spectra(model, U, turbulence, aero, x_wind, f)
+    mats, S_qq, q_mean = _spectra(model, U, turbulence, aero, x_wind, f, unsteady)
     return _result(U, f, np.empty(0), {}, {}, {}, mats, S_qq, q_mean, keep_modal_psd=False)
 
 

@@ -239,6 +239,23 @@ def scaled_flat_plate(c0, c1, offsets) -> FlutterDerivatives:
     )
 
 
+#: the sets known by name (:func:`named_set`); any other choice is a CSV file's path
+BUILT_IN_SETS = ("flat-plate", "scaled-flat-plate", "quasi-steady")
+
+
+def named_set(choice: str, c0, c1, offsets) -> FlutterDerivatives:
+    """A set by name (:data:`BUILT_IN_SETS`: the flat plate, the plate scaled to the
+    section's static coefficients ``c0``, slopes ``c1`` and reference ``offsets``, or the
+    quasi-steady forces as derivatives) or a CSV file's path (:func:`read_csv`)."""
+    if choice == "flat-plate":
+        return flat_plate()
+    if choice == "scaled-flat-plate":
+        return scaled_flat_plate(c0, c1, offsets)
+    if choice == "quasi-steady":
+        return quasi_steady(c0, c1, offsets)
+    return read_csv(choice)
+
+
 def liepmann_admittance(f_hz, U: float, B: float) -> np.ndarray:
     """Liepmann's approximation of the Sears function's modulus squared, the lift's
     aerodynamic admittance of a thin aerofoil in a sinusoidal vertical gust:

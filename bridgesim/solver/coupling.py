@@ -284,6 +284,11 @@ class CoupledRun:
     road_height : float
         Road surface above the deck's reference point [m] (the seats' lateral acceleration
         as the deck twists).
+    deck_traffic : TrafficDeckAero, optional
+        The deck's coefficient increments with traffic on it (traffic in the deck's wind).
+    unsteady : UnsteadySetup, optional
+        The unsteady deck model's derivatives and admittance (bridgesim.bridge.unsteady;
+        the multi-rate step and the full forces only); None keeps the quasi-steady forces.
     """
 
     def __init__(
@@ -308,6 +313,7 @@ class CoupledRun:
         vehicle_aero=None,
         road_height: float = P.ROAD_ABOVE_SHEAR_CENTRE_M,
         deck_traffic=None,
+        unsteady=None,
     ):
         if aero is not None and aero.linearised != settings.linearised_aero:
             raise ValueError("the aerodynamic model and settings.linearised_aero disagree")
@@ -320,6 +326,20 @@ class CoupledRun:
             raise ValueError("traffic in the deck's wind needs the full aerodynamic forces (not motion only)")
         #: TrafficDeckAero or None: the deck's coefficients change with the vehicles on it
         self.deck_traffic = deck_traffic
+        if unsteady is not None and wind is not None and aero is not None and settings.aero_mode != AeroMode.OFF:
+            if settings.deck_aero_step != "multirate":
+                raise ValueError(
+                    'the unsteady deck model is stepped by the multi-rate step (deck_aero_step = "multirate")'
+                )
+            if settings.aero_mode != AeroMode.FULL:
+                raise ValueError("the unsteady deck model needs the full aerodynamic forces (not motion only)")
+            if deck_traffic is not None:
+                raise ValueError("the unsteady deck model has no traffic increments of the deck's coefficients")
+        else:
+            unsteady = None
+        #: UnsteadySetup or None: the unsteady deck model (its modal form: self.unsteady_aero)
+        self.unsteady = unsteady
+        self.unsteady_aero = None
         self.road_height = float(road_height)
         self.model = model
         self.settings = settings
@@ -495,6 +515,58 @@ class CoupledRun:
             turbulent_jacobian=False,
             second_order=False,
             c_ref=np.zeros((2, 3, nw)),
+            **self._no_unsteady_fields(),
+        )
+
+    def _no_unsteady_fields(self) -> dict:
+        nm, nw = self.model.n_modes, self.wind_x.size
+        return dict(
+            unsteady=False,
+            Q_mean=np.zeros(nm),
+            M_se=np.zeros((nm, nm)),
+            R_lag=np.zeros((0, nm, nm)),
+            lag_rate=np.zeros(0),
+            G_direct=np.zeros((2, nm, nw)),
+            G_filtered=np.zeros((2, nm, nw)),
+            adm_direct=1.0,
+            adm_gain=np.zeros(0),
+            adm_rate=np.zeros(0),
+        )
+
+    def _unsteady_fields(self, alpha_ref) -> dict:
+        """The Wind bundle's part of the unsteady deck model at the mean state (its modal
+        form: bridgesim.bridge.unsteady.time_domain_aero), kept as ``self.unsteady_aero``;
+        C_q and K_q become the self-excited C_se and K_se."""
+        from ..bridge.unsteady import time_domain_aero
+
+        a, pr = self.aero, self.aero.params
+        if a.linearised:  # the first-order forces' coefficients are those at the static angle
+            c0, c1 = a.c0, a.c1
+        else:
+            angle = pr.static_angle_rad + alpha_ref
+            c0, c1 = np.stack(a.table.at(angle), axis=-1), np.stack(a.table.slopes(angle), axis=-1)
+        u = self.unsteady
+        tda = time_domain_aero(
+            self.wind_shapes, self.wweights, self.model.omega, self.U, u.derivatives, c0, c1,
+            rho=pr.air_density, B=pr.width_m, offsets=pr.reference_offsets, admittance=u.admittance,
+            n_lags=u.n_lags, n_admittance_states=u.n_admittance_states,
+        )  # fmt: skip
+        self.unsteady_aero = tda
+        return dict(
+            C_q=np.ascontiguousarray(tda.C_se),
+            K_q=np.ascontiguousarray(tda.K_se),
+            turbulent_jacobian=False,
+            second_order=False,
+            unsteady=True,
+            Q_mean=np.ascontiguousarray(self.model.omega**2 * self.q_ref),
+            M_se=np.ascontiguousarray(tda.M_se),
+            R_lag=np.ascontiguousarray(tda.R_lag),
+            lag_rate=np.ascontiguousarray(tda.lag_rate),
+            G_direct=tda.G_direct,
+            G_filtered=tda.G_filtered,
+            adm_direct=float(tda.admittance_direct),
+            adm_gain=np.ascontiguousarray(tda.admittance_gain),
+            adm_rate=np.ascontiguousarray(tda.admittance_rate),
         )
 
     def _multirate_fields(self) -> dict:
@@ -516,7 +588,7 @@ class CoupledRun:
             for s_, side in enumerate(self.traffic_side_aero):
                 J_traffic[s_] = np.moveaxis(section_jacobian(self.U, side, alpha_ref), 0, -1)
         table, angle = self.aero.table, self.aero.params.static_angle_rad + alpha_ref
-        return dict(
+        fields = dict(
             # the kernel reads them point by point in a row: points last
             c_ref=np.ascontiguousarray([table.at(angle), table.slopes(angle)]),
             multirate=True,
@@ -530,7 +602,11 @@ class CoupledRun:
             # terms; motion only has no turbulence
             turbulent_jacobian=bool(not self.settings.linearised_aero and self.aero_mode == AeroMode.FULL),
             second_order=not self.settings.linearised_aero,
+            **self._no_unsteady_fields(),
         )
+        if self.unsteady is not None:
+            fields.update(self._unsteady_fields(alpha_ref))
+        return fields
 
     @staticmethod
     def _no_traffic_fields() -> dict:
@@ -593,10 +669,19 @@ class CoupledRun:
             stations=K.projection((m.h, m.dh, m.alpha)),
             envelope=K.projection(m.shapes(self.envelope_x)),
         )
-        self._bridge_st = K.BridgeState(q=self.q, qd=self.qd, qdd=self.qdd)
         #: the deck's occupancy by traffic per side, rewritten every traffic step by :meth:`sync`
         self.occupancy = np.zeros((2, self.wind_x.size))
         self._wind = self._wind_bundle()
+        n_lags, n_filter = self._wind.lag_rate.size, self._wind.adm_gain.size
+        self._bridge_st = K.BridgeState(
+            q=self.q,
+            qd=self.qd,
+            qdd=self.qdd,
+            lag=np.zeros((n_lags, m.n_modes)),
+            adm=np.zeros((n_filter, m.n_modes)),
+            adm_input=np.zeros(m.n_modes),
+            adm_started=np.zeros(1, dtype=np.int64),
+        )
         self._wind_in = K.WindInputs(
             u=self.wind_u, v=self.wind_v, w=self.wind_w, first_sample=self.wind_first, occupancy=self.occupancy
         )
@@ -614,7 +699,7 @@ class CoupledRun:
             hi=np.full((3, self.envelope_x.size), -np.inf),
         )
         self._scratch = K.scratch(m.n_modes, self.wind_x.size, m.x.size, self.envelope_x.size)
-        self._deck_scratch = K.deck_step_scratch(self._scratch, self._wind.multirate)
+        self._deck_scratch = K.deck_step_scratch(self._scratch, self._wind.multirate, n_lags, n_filter)
         self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
         self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
         self._vaero = self._vehicle_aero_bundle()

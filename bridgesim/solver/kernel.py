@@ -358,11 +358,17 @@ class Bridge(NamedTuple):
 
 
 class BridgeState(NamedTuple):
-    """The modal state (q in sqrt(kg) m), carried from step to step and updated in place."""
+    """The modal state (q in sqrt(kg) m), carried from step to step and updated in place;
+    with the unsteady deck model (``Wind.unsteady``) its aerodynamic states too ((0, modes)
+    arrays without it)."""
 
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    lag: np.ndarray  # (lags, modes) r_l: the rational approximation's lag states [sqrt(kg) m]
+    adm: np.ndarray  # (filter states, modes) y_p: the admittance filter's states [N/sqrt(kg)]
+    adm_input: np.ndarray  # (modes,) the filter's input at the state's time [N/sqrt(kg)]
+    adm_started: np.ndarray  # (1,) int64: the filter's states hold a run's input (0: set at the first substep)
 
 
 class Wind(NamedTuple):
@@ -408,6 +414,19 @@ class Wind(NamedTuple):
     turbulent_jacobian: bool  # the turbulence's change of the derivatives is kept (non-linear forces, turbulence)
     second_order: bool  # the second-order terms in the motion are kept (non-linear forces)
     c_ref: np.ndarray  # (2, 3, points) (C_D, C_L, C_M) and their slopes at the mean state's angles
+    # the unsteady deck model (aero.model = "unsteady", bridgesim.bridge.unsteady; multi-rate
+    # step only): C_q and K_q then hold the self-excited C_se and K_se, and the still deck's
+    # loads are the mean loads plus the linear buffeting loads
+    unsteady: bool
+    Q_mean: np.ndarray  # (modes,) Omega^2 q_ref: the mean wind's loads at the mean state
+    M_se: np.ndarray  # (modes, modes) self-excited mass [-]: Q += M_se q''
+    R_lag: np.ndarray  # (lags, modes, modes) [1/s^2]: Q += R_l r_l
+    lag_rate: np.ndarray  # (lags,) beta_l [1/s]: r_l' = q' - beta_l r_l
+    G_direct: np.ndarray  # (2, modes, points) buffeting loads per unit u, w passed directly
+    G_filtered: np.ndarray  # (2, modes, points) those through the admittance (lift, moment)
+    adm_direct: float  # a_0 [-]
+    adm_gain: np.ndarray  # (filter states,) a_p [-]
+    adm_rate: np.ndarray  # (filter states,) d_p U / B [1/s]
 
 
 class WindInputs(NamedTuple):
@@ -621,6 +640,15 @@ class DeckStepScratch(NamedTuple):
     Q_explicit: np.ndarray  # turbulence x motion, second order, traffic, vehicles' side forces
     q_ext: np.ndarray  # the state extrapolated to the substep's end (explicit terms)
     qd_ext: np.ndarray
+    # the unsteady deck model: the kept samples' buffeting loads passed directly (with the
+    # mean loads) and through the admittance; the substep's inputs and its trial states
+    Qd_s: np.ndarray  # (2, modes)
+    Qf_s: np.ndarray  # (2, modes)
+    x_direct: np.ndarray  # (modes,)
+    x_filtered: np.ndarray  # (modes,) the admittance's input at the substep's end
+    adm_new: np.ndarray  # (filter states, modes)
+    lag_new: np.ndarray  # (lags, modes)
+    qdd_new: np.ndarray  # (modes,)
     # shared with Scratch
     uw: np.ndarray
     ww: np.ndarray
@@ -745,9 +773,10 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
     )
 
 
-def deck_step_scratch(sc: Scratch, multirate: bool) -> DeckStepScratch:
+def deck_step_scratch(sc: Scratch, multirate: bool, n_lags: int = 0, n_filter: int = 0) -> DeckStepScratch:
     """The multi-rate step's work arrays beside ``sc`` (sharing its wind-point arrays);
-    without the multi-rate step its own arrays are placeholders."""
+    without the multi-rate step its own arrays are placeholders; ``n_lags`` and
+    ``n_filter``: the unsteady deck model's lag and admittance states (0 without it)."""
     n_modes, n_wind = sc.Q.size, sc.uw.size if multirate else 2
     shared = {name: getattr(sc, name) for name in DeckStepScratch._fields if name in Scratch._fields}
     return DeckStepScratch(
@@ -763,6 +792,13 @@ def deck_step_scratch(sc: Scratch, multirate: bool) -> DeckStepScratch:
         Q_explicit=np.zeros(n_modes),
         q_ext=np.zeros(n_modes),
         qd_ext=np.zeros(n_modes),
+        Qd_s=np.zeros((2, n_modes)),
+        Qf_s=np.zeros((2, n_modes)),
+        x_direct=np.zeros(n_modes),
+        x_filtered=np.zeros(n_modes),
+        adm_new=np.zeros((n_filter, n_modes)),
+        lag_new=np.zeros((n_lags, n_modes)),
+        qdd_new=np.zeros(n_modes),
         **shared,
     )
 
@@ -1542,6 +1578,134 @@ def _multirate_deck_forces(wind, sc, ds, q, qd, a1):
         sc.Q[j] += acc
 
 
+# ---------------------------------------------------------------------------------------
+# The unsteady deck model (Wind.unsteady; bridgesim.bridge.unsteady): the still deck's
+# loads are the mean loads and the linear buffeting loads, the lift's and moment's through
+# the admittance filter; the self-excited forces add their mass and lag-state terms to the
+# multi-rate step's C_q q' + K_q (q - q_ref), which then hold C_se and K_se
+# ---------------------------------------------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _unsteady_sample(wind, wind_in, ds, sample, b):
+    """Kept slot b := record sample ``sample``'s loads: ds.Qd_s[b] = Q_mean + G_direct [u; w],
+    ds.Qf_s[b] = G_filtered [u; w] (the admittance's input)."""
+    col = sample - wind_in.first_sample
+    for k in range(ds.uw.size):  # the sample's column, contiguous for the products below
+        ds.uw[k] = wind_in.u[k, col]
+        ds.ww[k] = wind_in.w[k, col]
+    filtered = wind.adm_gain.size > 0
+    for j in range(ds.Qd_s.shape[1]):
+        direct, through = wind.Q_mean[j], 0.0
+        gu, gw = wind.G_direct[0, j], wind.G_direct[1, j]
+        for k in range(gu.size):
+            direct += gu[k] * ds.uw[k] + gw[k] * ds.ww[k]
+        if filtered:
+            fu, fw = wind.G_filtered[0, j], wind.G_filtered[1, j]
+            for k in range(fu.size):
+                through += fu[k] * ds.uw[k] + fw[k] * ds.ww[k]
+        ds.Qd_s[b, j] = direct
+        ds.Qf_s[b, j] = through
+
+
+@numba.njit(cache=True, inline="always")
+def _unsteady_inputs_at(wind, wind_in, ds, t):
+    """ds.x_direct, ds.x_filtered = the loads at time t, linear between the kept samples
+    (each computed once, as :func:`_still_deck_loads_at` keeps its own); False when t is
+    outside the record held."""
+    i0, i1, fr = _record_bracket(wind, wind_in, t)
+    if i0 < 0:
+        return False
+    for b in range(2):
+        sample = i0 + wind_in.first_sample if b == 0 else i1 + wind_in.first_sample
+        if ds.qs_index[b] == sample:
+            continue
+        if b == 0 and ds.qs_index[1] == sample:  # the step moved on by one sample
+            for j in range(ds.Qd_s.shape[1]):
+                ds.Qd_s[0, j] = ds.Qd_s[1, j]
+                ds.Qf_s[0, j] = ds.Qf_s[1, j]
+        else:
+            _unsteady_sample(wind, wind_in, ds, sample, b)
+        ds.qs_index[b] = sample
+    for j in range(ds.x_direct.size):
+        ds.x_direct[j] = ds.Qd_s[0, j] * (1 - fr) + ds.Qd_s[1, j] * fr
+        ds.x_filtered[j] = ds.Qf_s[0, j] * (1 - fr) + ds.Qf_s[1, j] * fr
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def unsteady_still_loads(wind, wind_in, ds, bridge_st, t, dt):
+    """ds.Q_still = the unsteady model's still-deck loads of the substep ending at t: the
+    mean loads and the buffeting loads passed directly, plus a_0 x + sum_p y_p of the
+    admittance's input x, each filter state y_p' = rate_p (a_p x - y_p) stepped from t - dt
+    by the trapezoidal rule into ds.adm_new (taken when the step is accepted:
+    :func:`unsteady_accept`). At a run's first substep the filter starts at rest on its
+    input, y_p = a_p x. Returns False when t is outside the record held."""
+    if bridge_st.adm_started[0] == 0:
+        if not _unsteady_inputs_at(wind, wind_in, ds, t - dt):
+            return False
+        for j in range(ds.x_filtered.size):
+            bridge_st.adm_input[j] = ds.x_filtered[j]
+            for p_ in range(wind.adm_gain.size):
+                bridge_st.adm[p_, j] = wind.adm_gain[p_] * ds.x_filtered[j]
+        bridge_st.adm_started[0] = 1
+    if not _unsteady_inputs_at(wind, wind_in, ds, t):
+        return False
+    for j in range(ds.Q_still.size):
+        acc = ds.x_direct[j] + wind.adm_direct * ds.x_filtered[j]
+        for p_ in range(wind.adm_gain.size):
+            h = 0.5 * wind.adm_rate[p_] * dt
+            y = (1.0 - h) * bridge_st.adm[p_, j] + h * wind.adm_gain[p_] * (bridge_st.adm_input[j] + ds.x_filtered[j])
+            ds.adm_new[p_, j] = y / (1.0 + h)
+            acc += ds.adm_new[p_, j]
+        ds.Q_still[j] = acc
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt):
+    """sc.Q += the self-excited forces' terms beyond C_q q' + K_q (q - q_ref) for the trial
+    state sc.q_new: M_se q'' with Newmark's acceleration, less its diagonal (which
+    :func:`advance` adds to the modes' own mass, so that the fixed point contracts with the
+    small coupling terms only: 0.2 % a pass on the default bridge instead of the 4 % of
+    the flat plate's added mass), and sum_l R_l r_l with each lag state stepped by the
+    trapezoidal rule, r_l,new = ((1 - h) r_l + (q_new - q)) / (1 + h), h = beta_l dt / 2
+    (the integral of q' over the step is q_new - q), into ds.lag_new."""
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
+    nm = q.size
+    for j in range(nm):
+        ds.qdd_new[j] = a0 * (sc.q_new[j] - q[j]) - 2.0 * a1 * qd[j] - qdd[j]
+    for l_ in range(wind.lag_rate.size):
+        h = 0.5 * wind.lag_rate[l_] * dt
+        for j in range(nm):
+            ds.lag_new[l_, j] = ((1.0 - h) * bridge_st.lag[l_, j] + (sc.q_new[j] - q[j])) / (1.0 + h)
+    for j in range(nm):
+        acc = 0.0
+        m_row = wind.M_se[j]
+        for k in range(nm):
+            if k != j:
+                acc += m_row[k] * ds.qdd_new[k]
+        for l_ in range(wind.lag_rate.size):
+            r_row = wind.R_lag[l_, j]
+            for k in range(nm):
+                acc += r_row[k] * ds.lag_new[l_, k]
+        sc.Q[j] += acc
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+def unsteady_accept(wind, ds, bridge_st, q_new, dt):
+    """Take the accepted step's aerodynamic states (before the modal state moves on): the
+    lag states of the converged q_new, the admittance filter's states and input."""
+    q = bridge_st.q
+    for l_ in range(wind.lag_rate.size):
+        h = 0.5 * wind.lag_rate[l_] * dt
+        for j in range(q.size):
+            bridge_st.lag[l_, j] = ((1.0 - h) * bridge_st.lag[l_, j] + (q_new[j] - q[j])) / (1.0 + h)
+    for p_ in range(wind.adm_gain.size):
+        for j in range(q.size):
+            bridge_st.adm[p_, j] = ds.adm_new[p_, j]
+    for j in range(q.size):
+        bridge_st.adm_input[j] = ds.x_filtered[j]
+
+
 @numba.njit(cache=True, inline="always")
 def _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
     """Vehicle i's tyre forces with the trial deck state, lumped onto the station fields.
@@ -2021,6 +2185,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
     q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
     for j in range(omega.size):
         sc.kb[j] = omega[j] * omega[j] + a0 + a1 * 2.0 * zeta[j] * omega[j]
+    if wind.mode != 0 and wind.unsteady:  # the aerodynamic mass's diagonal joins the modes' own
+        for j in range(omega.size):
+            sc.kb[j] = omega[j] * omega[j] + (1.0 - wind.M_se[j, j]) * a0 + a1 * 2.0 * zeta[j] * omega[j]
     n_active = 0
     for i in range(nv):
         if veh_in.active[i]:
@@ -2039,7 +2206,10 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         # 1-2. wind at the points and the deck's start-of-step state where forces act
         with_vehicle_loads = num.vehicle_aero and wind.mode != 0 and n_active > 0
         fr_wind = 0.0
-        if wind.mode != 0 and wind.multirate:
+        if wind.mode != 0 and wind.unsteady:  # the unsteady model's, through the admittance
+            if not unsteady_still_loads(wind, wind_in, ds, bridge_st, t, dt):
+                return Status.WIND_OUT_OF_RECORD, s, it_max
+        elif wind.mode != 0 and wind.multirate:
             # the still deck's loads of the substep (the vehicles read the wind and the
             # deck's lateral rate at their own two points: _vehicle_aero_loads)
             fr_wind = multirate_still_loads(wind, wind_in, ds, t)
@@ -2077,6 +2247,10 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         for j in range(omega.size):
             sc.rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
             sc.q_new[j] = q[j] + dt * qd[j] + 0.25 * dt * dt * qdd[j]
+        if wind.mode != 0 and wind.unsteady:
+            for j in range(omega.size):
+                inertia = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j]
+                sc.rhs_b[j] = (1.0 - wind.M_se[j, j]) * inertia + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
         # 4. fixed-point passes
         converged = False
         change_prev = np.inf
@@ -2085,6 +2259,8 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
                 sc.Q[j] = 0.0
             if wind.mode != 0 and wind.multirate:
                 _multirate_deck_forces(wind, sc, ds, q, qd, a1)
+                if wind.unsteady:
+                    unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt)
             elif wind.mode != 0:
                 _deck_aero_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
             if n_active > 0:
@@ -2119,6 +2295,8 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         if not converged:
             return Status.NOT_CONVERGED, s, it_max
         # 5. accept the step
+        if wind.mode != 0 and wind.unsteady:
+            unsteady_accept(wind, ds, bridge_st, sc.q_new, dt)
         if not _accept_bridge(bridge_st, sc, a0, a1, dt, num.q_limit):
             return Status.DIVERGED, s, it_max
         if not _accept_vehicles(

@@ -142,12 +142,23 @@ def deck_aero_modal_forces(run, q, qd, turbulence: bool) -> np.ndarray:
     """Generalised aerodynamic forces for deck state (q, qd) at time ``run.t``.
 
     ``turbulence`` False: the mean wind only. In motion-only mode the still-deck forces
-    are removed. Returns Q [N / sqrt(kg)] per mode.
+    are removed. With the unsteady deck model, its linear forces with the lag states at
+    rest and the admittance filter at rest on its input (chi(0) = 1: the buffeting loads
+    as they are): Omega^2 q_ref + K_se (q - q_ref) + C_se q' + Q_b (its M_se q'' is
+    :func:`_start_accelerations`'). Returns Q [N / sqrt(kg)] per mode.
     """
     Q = np.zeros(run.model.n_modes)
     if run.aero_mode == AeroMode.OFF:
         return Q
     nw = run.wind_x.size
+    tda = run.unsteady_aero
+    if tda is not None:
+        Q = run.model.omega**2 * run.q_ref + tda.K_se @ (q - run.q_ref) + tda.C_se @ qd
+        if turbulence:
+            col = run.wind_column()
+            uw = np.stack([run.wind_u[:, col], run.wind_w[:, col]])
+            Q = Q + np.einsum("cmk,ck->m", tda.G_direct + tda.G_filtered, uw)
+        return Q
     if turbulence and run.aero_mode == AeroMode.FULL:
         col = run.wind_column()
         u, w = run.wind_u[:, col], run.wind_w[:, col]
@@ -299,7 +310,10 @@ def _start_accelerations(run, q, qd, slots, pos) -> None:
     omega = run.model.omega
     run.q[:] = q
     run.qd[:] = qd
-    run.qdd[:] = Q - 2.0 * run.model.zeta * omega * qd - omega**2 * q
+    qdd = Q - 2.0 * run.model.zeta * omega * qd - omega**2 * q
+    if run.unsteady_aero is not None:  # the self-excited forces' mass term: (I - M_se) q'' = ...
+        qdd = np.linalg.solve(np.eye(q.size) - run.unsteady_aero.M_se, qdd)
+    run.qdd[:] = qdd
 
 
 def add_stationary_motion(run, dq, dqd) -> None:

@@ -97,6 +97,8 @@ class RealisationInputs:
     operation : (list of Decision, set of int) or None
         The wind-responsive operation's decisions and the classes banned from the start
         (``operation.wind_responsive`` with traffic), else None.
+    unsteady : UnsteadySetup or None
+        The unsteady deck model (``aero.model = "unsteady"`` with wind), else None.
     """
 
     plan: Plan
@@ -114,6 +116,7 @@ class RealisationInputs:
     start_state: tuple | None = None
     deck_traffic: object | None = None
     operation: tuple | None = None
+    unsteady: object | None = None
 
     @property
     def scenario(self) -> Scenario:
@@ -316,19 +319,41 @@ def wind_record(pl: Plan):
     )
 
 
-def stationary_start(pl: Plan, aero):
+def unsteady_setup(scenario: Scenario, aero):
+    """The unsteady deck model's derivatives and admittance (``aero.model = "unsteady"``),
+    or None for the quasi-steady forces or without wind (``aero`` None)."""
+    a = scenario.aero
+    if a.model != "unsteady" or aero is None:
+        return None
+    from ..bridge.flutter_derivatives import named_set
+    from ..bridge.unsteady import UnsteadySetup
+
+    derivatives = named_set(a.flutter_derivatives, aero.c0, aero.c1, aero.params.reference_offsets)
+    return UnsteadySetup(derivatives, a.admittance, a.rational_lags, a.admittance_states)
+
+
+def stationary_start(pl: Plan, aero, unsteady=None):
     """The bridge's starting motion: a modal state drawn from the stationary buffeting
     response (linearised forces, the realisation's mean wind and turbulence; frequency
     domain, bridgesim.bridge.buffeting) with the realisation's ``start`` stream. Its covariance
     is integrated on a coarser frequency grid than the user-facing solver's and on at most
     ``buffeting.START_MAX_WIND_POINTS`` wind points, which keeps it near a second a
-    realisation (both choices argued there)."""
-    from ..bridge.buffeting import START_MAX_WIND_POINTS, BuffetingError, modal_covariance, stationary_state
+    realisation (both choices argued there). With the unsteady deck model, the frequency
+    domain's response with the same derivatives and admittance (its lag and filter states
+    start at rest: the little transient that leaves decays within the run-up)."""
+    from ..bridge.buffeting import (
+        START_MAX_WIND_POINTS,
+        BuffetingError,
+        UnsteadyForces,
+        modal_covariance,
+        stationary_state,
+    )
 
     sc = pl.scenario
     n = min(sc.turbulence.n_points, START_MAX_WIND_POINTS)
+    forces = None if unsteady is None else UnsteadyForces(unsteady.derivatives, unsteady.admittance)
     try:
-        result = modal_covariance(pl.model, pl.mean_speed, sc.turbulence.parameters(), aero, n)
+        result = modal_covariance(pl.model, pl.mean_speed, sc.turbulence.parameters(), aero, n, unsteady=forces)
     except BuffetingError as err:
         raise ScenarioError(f'solver.start = "stationary": {err}') from None
     return stationary_state(result, pl.streams.rng("start"))
@@ -416,7 +441,8 @@ def build_inputs(pl: Plan) -> RealisationInputs:
     t1 = time.perf_counter()
     road = road_surface(pl)
     t2 = time.perf_counter()
-    start = stationary_start(pl, aero) if pl.has_wind and sc.solver.start == "stationary" else None
+    unsteady = unsteady_setup(sc, aero)
+    start = stationary_start(pl, aero, unsteady) if pl.has_wind and sc.solver.start == "stationary" else None
     t3 = time.perf_counter()
     return RealisationInputs(
         plan=pl,
@@ -434,4 +460,5 @@ def build_inputs(pl: Plan) -> RealisationInputs:
         start_state=start,
         deck_traffic=deck_traffic_setup(sc) if pl.has_traffic and pl.has_wind else None,
         operation=operation_schedule(pl, wind),
+        unsteady=unsteady,
     )

@@ -261,6 +261,7 @@ def build_run(inputs: RealisationInputs, n_vehicle_ids: int = 1):
         vehicle_aero=inputs.vehicle_aero,
         road_height=sc.bridge.road_above_shear_centre_m,
         deck_traffic=inputs.deck_traffic,
+        unsteady=inputs.unsteady,
         envelope_x=inputs.envelope_x,
         station_x=inputs.station_x,
         n_ids=max(int(n_vehicle_ids), 1),

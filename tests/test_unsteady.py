@@ -1,0 +1,244 @@
+"""The unsteady deck model in the time domain (``aero.model = "unsteady"``) against
+independent references: the quasi-steady model it must reduce to, the state-space system of
+its own rational approximation (exponential of the matrix), the p-k eigenvalue analysis
+of the flutter derivatives themselves, Liepmann's admittance, and the frequency-domain
+solver with the same derivatives and admittance.
+
+Tolerances are stated at each test: round-off where both sides compute the same model by
+different algebra; Newmark's period error where a step is compared with the exact flow;
+the fits' own reported errors where a fitted form meets the function it approximates;
+the statistical scatter of a finite record (derived from the frequency-domain spectra,
+Bendat & Piersol sec. 8.2) where random records are compared.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bridgesim import parameters as P
+from bridgesim.bridge.admittance import AdmittanceError, fit_liepmann, liepmann_modulus_squared
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: wind points of the comparisons (as tests/test_buffeting.py: both sides on the same grid)
+POINTS = 135
+
+
+def scenario(U: float, duration_s: float, run_up_s: float, model: str, derivatives: str = "flat-plate",
+             admittance: str = "none", start: str = "static", **turbulence):  # fmt: skip
+    """Case 3's W runs at a fixed mean wind with linearised forces (the frequency domain's)."""
+    from bridgesim.config import load_scenario
+
+    return load_scenario(
+        ROOT / "scenarios" / "case3.toml",
+        {
+            "duration_s": duration_s,
+            "scenarios": ["W"],
+            "wind": {"mean_speed_ms": U, "speed_range_ms": None},
+            "aero": {"linearised": True, "model": model, "flutter_derivatives": derivatives, "admittance": admittance},
+            "solver": {"run_up_s": run_up_s, "start": start},
+            "turbulence": {"n_points": POINTS, **turbulence},
+        },
+    )
+
+
+def free_run(U: float, duration_s: float, dq, derivatives: str = "flat-plate", dqd=None):
+    """Turbulence off, the bridge started from its mean state moved by the modal
+    displacement ``dq`` and rate ``dqd`` (default none): the run (its unsteady model's
+    matrices) and the modal record."""
+    from bridgesim.studies.realisation import ModalHistory, NoTraffic, build_run, integrate, prepare_inputs
+
+    sc = scenario(U, duration_s, 0.0, "unsteady", derivatives, intensity_u=0.0)
+    inputs = prepare_inputs(sc, "W", 0)
+    nm = inputs.model.n_modes
+    rate = np.zeros(nm) if dqd is None else np.asarray(dqd, dtype=float)
+    inputs = dataclasses.replace(inputs, start_state=(np.asarray(dq, dtype=float), rate))
+    run, history = build_run(inputs, 1), ModalHistory(1)
+    integrate(run, NoTraffic(sc.traffic.dt_s), inputs, [history])
+    t, q, _ = history.arrays()
+    return run, t, q
+
+
+def test_admittance_fit_is_within_its_stated_error_of_liepmann():
+    """The filter's |chi|^2 against Liepmann's 1 / (1 + pi K) over the fitted band: within
+    the 1.2 % parameters.UNSTEADY_ADMITTANCE_STATES states (and the fit reports what it
+    measured); chi(0) = 1 exactly (a steady gust acts quasi-steadily); the filter is
+    stable (poles positive) and its error grows with fewer states."""
+    fit = fit_liepmann(P.UNSTEADY_ADMITTANCE_STATES)
+    K = np.geomspace(*fit.band, 1000)
+    error = np.max(np.abs(np.abs(fit.response(K)) ** 2 / liepmann_modulus_squared(K) - 1.0))
+    assert error <= 0.012
+    assert error == pytest.approx(fit.error, abs=2e-3)
+    assert fit.response([0.0])[0] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(fit.poles > 0)
+    assert fit_liepmann(4).error > fit.error
+    with pytest.raises(AdmittanceError, match="off by"):
+        fit_liepmann(2)
+
+
+def test_quasi_steady_derivatives_reproduce_the_quasi_steady_model():
+    """The unsteady model given the quasi-steady forces as flutter derivatives, without
+    admittance, is the linearised quasi-steady model: its rational fit is exact (constant
+    stiffness, damping linear in iK), so the W records agree to round-off (1e-9 of their
+    largest value) with those of the multi-rate step's own linearisation."""
+    from bridgesim.studies.realisation import run_realisation
+
+    records = {}
+    for model in ("quasi-steady", "unsteady"):
+        res = run_realisation(scenario(20.0, 60.0, 10.0, model, "quasi-steady"), "W", 0)
+        records[model] = {c: res.response_at(P.MIDSPAN_X_M, c)[1] for c in ("h", "p", "alpha")}
+    for c in ("h", "p", "alpha"):
+        a, b = records["quasi-steady"][c], records["unsteady"][c]
+        assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(a)), c
+
+
+def test_free_response_is_the_rational_state_space_system():
+    """Turbulence off, flat-plate derivatives at 30 m/s, the bridge started from a modal
+    displacement: the record equals exp(A t) x0 of the rational approximation's own state
+    space, x = (q - q_ref, q', r_1 .. r_L) with
+    (I - M_se) q'' = -(K_s - K_se) q - (C_s - C_se) q' + sum_l R_l r_l, r_l' = q' - beta_l r_l,
+    to 1e-4 of the start amplitude over 60 s (Newmark's period error at dt = 0.02 s, as the
+    quasi-steady free decay of tests/test_buffeting.py): the kernel's lag states, mass term
+    and their coupling are that system."""
+    from scipy.linalg import expm
+
+    dq = np.zeros(30)
+    dq[[0, 1, 2, 4]] = [0.5, 0.3, 0.2, 0.1]
+    run, t, q = free_run(30.0, 60.0, dq)
+    tda, model = run.unsteady_aero, run.model
+    nm, nl = model.n_modes, tda.lag_rate.size
+    Minv = np.linalg.inv(np.eye(nm) - tda.M_se)
+    Kt = np.diag(model.omega**2) - tda.K_se
+    Ct = np.diag(2 * model.zeta * model.omega) - tda.C_se
+    n = (2 + nl) * nm
+    A = np.zeros((n, n))
+    A[:nm, nm : 2 * nm] = np.eye(nm)
+    A[nm : 2 * nm, :nm] = -Minv @ Kt
+    A[nm : 2 * nm, nm : 2 * nm] = -Minv @ Ct
+    for ell in range(nl):
+        rows = slice((2 + ell) * nm, (3 + ell) * nm)
+        A[nm : 2 * nm, rows] = Minv @ tda.R_lag[ell]
+        A[rows, nm : 2 * nm] = np.eye(nm)
+        A[rows, rows] = -tda.lag_rate[ell] * np.eye(nm)
+    x0 = np.zeros(n)
+    x0[:nm] = q[0] - run.q_ref
+    for k in range(0, t.size, 50):
+        exact = expm(A * (t[k] - t[0])) @ x0
+        assert np.allclose(q[k] - run.q_ref, exact[:nm], atol=1e-4 * np.abs(dq).max()), t[k]
+
+
+def _damping_of_record(t, y, f_guess, zeta_guess):
+    """(zeta, f_hz) of the oscillating part of y, fitted by least squares
+    (scipy.optimize.curve_fit) as a exp(-sigma t) cos(w_d t + phi) + b exp(-kappa t) + c:
+    the aerodynamic lag states, started at rest, leave a slow non-oscillating part beside
+    the mode. zeta = sigma / |lambda| and f = w_d / (2 pi), as the p-k analysis reports."""
+    from scipy.optimize import curve_fit
+
+    def form(tt, a, sigma, w_d, phi, b, kappa, c):
+        return a * np.exp(-sigma * tt) * np.cos(w_d * tt + phi) + b * np.exp(-kappa * tt) + c
+
+    tt = t - t[0]
+    w0 = 2 * np.pi * f_guess
+    p0 = (y[0] - y[-1], zeta_guess * w0, w0, 0.0, 0.0, 0.1, y[-1])
+    popt, _ = curve_fit(form, tt, y, p0=p0, maxfev=50000)
+    sigma, w_d = abs(popt[1]), abs(popt[2])
+    return sigma / np.hypot(sigma, w_d), w_d / (2 * np.pi)
+
+
+@pytest.mark.parametrize("U", [20.0, 40.0])
+def test_free_decay_damping_matches_the_eigenvalue_analysis(U):
+    """The first vertical and first torsional modes' damping (structural and aerodynamic)
+    identified from time-domain free decay with flat-plate derivatives, against the p-k
+    eigenvalue analysis of the derivatives themselves (bridgesim.bridge.flutter) at the
+    same wind: within 5 % (the issue's tolerance); the frequency within 1 %.
+
+    The decay starts from the aeroelastic mode's own shape and rate (the p-k eigenvector
+    at its frequency: the two vertical modes 5 % apart at 0.095 and 0.100 Hz couple through
+    the wind, and a start in one structural mode would excite both); a damped sinusoid is
+    fitted to the mode's own coordinate over 6 periods (:func:`_damping_of_record`). The
+    printed ratios are what was measured."""
+    from bridgesim.bridge.flutter import aeroelastic_matrices, flutter_analysis, point_integrals
+    from bridgesim.bridge.flutter_derivatives import flat_plate
+    from bridgesim.studies.realisation import bridge_model
+
+    model = bridge_model(scenario(U, 10.0, 0.0, "unsteady"))
+    nm = model.n_modes
+    kinds = np.array(model.kind)
+    picks = {k: int(np.flatnonzero(kinds == k)[0]) for k in ("vertical", "torsional")}
+    x = np.linspace(0.0, P.DECK_LENGTH_M, POINTS)
+    from bridgesim.bridge.aero import trapezoid_weights
+
+    integrals = point_integrals(model.shapes(x), trapezoid_weights(x))
+    pk = flutter_analysis(model.omega, model.zeta, integrals, np.linspace(1.0, U, 40), flat_plate())
+    for kind, j in picks.items():
+        zeta_pk, f_pk = pk.zeta[-1, j], pk.f_hz[-1, j]
+        w_d = 2 * np.pi * f_pk
+        Cae, Kae = aeroelastic_matrices(integrals, U, w_d, flat_plate(), P.AIR_DENSITY, P.DECK_WIDTH_M)
+        stiffness, damping = np.diag(model.omega**2) - Kae, np.diag(2 * model.zeta * model.omega) - Cae
+        A = np.block([[np.zeros((nm, nm)), np.eye(nm)], [-stiffness, -damping]])
+        lam, vec = np.linalg.eig(A)
+        k = int(np.argmin(np.abs(lam - complex(-zeta_pk * w_d / np.sqrt(1 - zeta_pk**2), w_d))))
+        v = vec[:nm, k] / vec[j, k]  # the mode's own coordinate real, of unit amplitude
+        scale = 0.5 if kind == "vertical" else 0.05
+        duration = P.DT_TRAFFIC_S * np.ceil(6 / f_pk / P.DT_TRAFFIC_S)
+        run, t, q = free_run(U, duration, scale * v.real, dqd=scale * (lam[k] * v).real)
+        zeta_td, f_td = _damping_of_record(t, q[:, j], f_pk, zeta_pk)
+        print(f"U {U} {kind} mode {j + 1}: damping time / eigen {zeta_td / zeta_pk:.4f} ({zeta_td:.4f}, "
+              f"{zeta_pk:.4f}), frequency {f_td / f_pk:.5f}")  # fmt: skip
+        assert zeta_td == pytest.approx(zeta_pk, rel=0.05), kind
+        assert f_td == pytest.approx(f_pk, rel=0.01), kind
+
+
+@pytest.fixture(scope="module")
+def unsteady_runs():
+    """W runs with the unsteady model (flat-plate derivatives, Liepmann's admittance) at two
+    mean winds, 4 realisations x 3000 s each after a 600 s run-up (as the quasi-steady
+    comparison of tests/test_buffeting.py), with the frequency domain's result for the
+    same derivatives and admittance (from 1 / (2 T_record))."""
+    from bridgesim.bridge.buffeting import UnsteadyForces, buffeting_response
+    from bridgesim.bridge.flutter_derivatives import flat_plate
+    from bridgesim.studies.realisation import aerodynamics, bridge_model, run_realisation
+
+    out = {}
+    for U in (15.0, 25.0):
+        sc = scenario(U, 3000.0, 600.0, "unsteady", "flat-plate", "liepmann")
+        fd = buffeting_response(
+            bridge_model(sc),
+            U,
+            sc.turbulence.parameters(),
+            aerodynamics(sc),
+            x_out=[P.MIDSPAN_X_M],
+            n_wind_points=POINTS,
+            f_lo=0.5 / 3600.0,
+            unsteady=UnsteadyForces(flat_plate(), "liepmann"),
+        )
+        records = []
+        for r in range(4):
+            res = run_realisation(sc, "W", r)
+            records.append({c: res.response_at(P.MIDSPAN_X_M, c)[1] for c in ("h", "p", "alpha")})
+        out[U] = (fd, records)
+    return out
+
+
+@pytest.mark.parametrize("U", [15.0, 25.0])
+@pytest.mark.verify
+def test_unsteady_time_domain_rms_matches_the_frequency_domain(unsteady_runs, U):
+    """Pooled RMS of h, p and alpha at midspan of 4 records of 3000 s within 3 standard
+    errors plus 1 % of the frequency domain's RMS with the same flutter derivatives
+    (there exact at every frequency) and admittance (there Liepmann's own modulus).
+    The standard error is derived from the frequency-domain spectrum for that record
+    length (BuffetingResult.rms_relative_error / sqrt(4)); the 1 % covers the time
+    domain's two fits: the admittance filter's |chi|^2 is within 1.2 % of Liepmann's
+    (0.6 % on an RMS) and the rational approximation within 0.05 % of the forces. The
+    ratios and standard errors are printed."""
+    fd, records = unsteady_runs[U]
+    for c in ("h", "p", "alpha"):
+        td = np.sqrt(np.mean([np.var(rec[c]) for rec in records]))
+        se = float(fd.rms_relative_error(c, 3000.0)[0]) / np.sqrt(len(records))
+        ratio = td / fd.rms[c][0]
+        print(f"U {U} {c}: unsteady time / frequency domain RMS {ratio:.3f}, standard error {se:.3f}")
+        assert abs(ratio - 1.0) <= 3.0 * se + 0.01, (c, ratio, se)
