@@ -144,13 +144,21 @@ def cmd_modes(args) -> int:
     return 0
 
 
-def cmd_run(args) -> int:
-    from .studies.study import SCENARIOS, parse_realisations, run_study
-
+def _run_overrides(args) -> dict:
+    """The scenario keys a study's flags set over its files: ``--duration`` (duration_s) and
+    ``--deck-aero`` (aero.model)."""
     overrides = {}
     if args.duration is not None:
         overrides["duration_s"] = args.duration
-    scenarios = [load_scenario(path, overrides) for path in args.scenario_files]
+    if args.deck_aero is not None:
+        overrides["aero"] = {"model": args.deck_aero}
+    return overrides
+
+
+def cmd_run(args) -> int:
+    from .studies.study import SCENARIOS, parse_realisations, run_study
+
+    scenarios = [load_scenario(path, _run_overrides(args)) for path in args.scenario_files]
     if not str(args.out).strip():
         raise ScenarioError("--out '': give a results folder (created if missing)")
     names = [s.strip() for s in args.scenario.split(",")] if args.scenario is not None else None
@@ -677,8 +685,7 @@ def _run_then_tabulate(args, what: str, no_files: str, run, tabulate):
     if not args.analyse_only:
         if not args.scenario_files:
             raise ScenarioError(no_files)
-        overrides = {} if args.duration is None else {"duration_s": args.duration}
-        scenarios = [load_scenario(path, overrides) for path in args.scenario_files]
+        scenarios = [load_scenario(path, _run_overrides(args)) for path in args.scenario_files]
         reals = parse_realisations(args.realisations, 0) if args.realisations else None
         run(scenarios, reals, workers=args.workers, progress=not args.quiet, scheduler=args.scheduler)
     elif not Path(args.out).is_dir():
@@ -838,6 +845,11 @@ def cmd_coherence(args) -> int:
     if len(band) != 2 or band[0] >= band[1]:
         raise ScenarioError(f"--band {args.band}: give two frequencies, low then high (Hz, e.g. 0.05,0.5)")
     scenario = load_scenario(args.scenario, {} if args.duration is None else {"duration_s": args.duration})
+    if scenario.aero.model != "quasi-steady":
+        raise ScenarioError(
+            f'aero.model = "{scenario.aero.model}": the co-coherence is measured on the quasi-steady forces with '
+            'traffic in the deck\'s wind, which the unsteady model does not carry (allowed: "quasi-steady")'
+        )
     from .studies.realisation import plan
 
     plan(scenario, "WT", args.realisation)  # every input checked before the runs
@@ -1280,6 +1292,12 @@ def _study_of_studies_arguments(parser, out_default: str, out_help: str) -> None
     parser.add_argument("--out", default=out_default, help=out_help)
     parser.add_argument("--realisations", help="e.g. 0-5 (default: 0..realisations-1 of each file)")
     parser.add_argument("--duration", type=float, help="recorded duration [s] (default: the file's duration_s)")
+    parser.add_argument(
+        "--deck-aero",
+        choices=("quasi-steady", "unsteady"),
+        help="the deck's aerodynamic model (aero.model; default: the file's): unsteady runs every run and "
+        "step on flutter derivatives with lag states and the admittance of the file's [aero] keys",
+    )
     parser.add_argument("--workers", type=_count(1, 256), default=1, help="parallel processes (1-256)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on Dask (as for `bridgesim run`)")
     parser.add_argument("--analyse-only", action="store_true", help="only tabulate what the folder holds")
@@ -1304,6 +1322,12 @@ def build_parser() -> argparse.ArgumentParser:
     ru.add_argument("--scenario", help="comma-separated subset of W,T,WT (default: the file's list)")
     ru.add_argument("--realisations", help="e.g. 0-5 or 0,2 (default: 0..realisations-1 of the file)")
     ru.add_argument("--duration", type=float, help="recorded duration [s] (default: the file's duration_s)")
+    ru.add_argument(
+        "--deck-aero",
+        choices=("quasi-steady", "unsteady"),
+        help="the deck's aerodynamic model (aero.model; default: the file's): unsteady runs every run and "
+        "step on flutter derivatives with lag states and the admittance of the file's [aero] keys",
+    )
     ru.add_argument("--out", default="results", help="results folder (Hive-partitioned Parquet)")
     ru.add_argument("--workers", type=_count(1, 256), default=1, help="parallel processes, one SUMO each (1-256)")
     ru.add_argument(

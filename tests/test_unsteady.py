@@ -242,3 +242,31 @@ def test_unsteady_time_domain_rms_matches_the_frequency_domain(unsteady_runs, U)
         ratio = td / fd.rms[c][0]
         print(f"U {U} {c}: unsteady time / frequency domain RMS {ratio:.3f}, standard error {se:.3f}")
         assert abs(ratio - 1.0) <= 3.0 * se + 0.01, (c, ratio, se)
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"aero": {"model": "unsteady"}, "solver": {"deck_aero_step": "substep"}}, "deck_aero_step"),
+        ({"aero": {"model": "unsteady"}, "mechanisms": {"traffic_deck_aerodynamics": True}}, "traffic_deck_aero"),
+        ({"aero": {"model": "unsteady", "flutter_derivatives": "no-such-set.csv"}}, "flutter_derivatives"),
+        ({"aero": {"model": "unsteady", "admittance": "sears"}}, "admittance"),
+        ({"aero": {"model": "unsteady", "rational_lags": 9}}, "rational_lags"),
+    ],
+)
+def test_scenario_refuses_what_the_unsteady_model_cannot_run(overrides, message):
+    """Each refusal names the key and what is allowed, before any run."""
+    from bridgesim.config import ScenarioError, load_scenario
+
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(ROOT / "scenarios" / "case3.toml", overrides)
+
+
+def test_deck_aero_flag_sets_the_model_of_every_file():
+    """``--deck-aero`` (run, attribute, bounds, worst) is aero.model over each file."""
+    from bridgesim.cli import _run_overrides, build_parser
+
+    args = build_parser().parse_args(["attribute", "scenarios/case3.toml", "--deck-aero", "unsteady"])
+    assert _run_overrides(args) == {"aero": {"model": "unsteady"}}
+    args = build_parser().parse_args(["run", "scenarios/case3.toml", "--duration", "30"])
+    assert _run_overrides(args) == {"duration_s": 30.0}

@@ -439,6 +439,8 @@ def force_coherence(
     """
     from .realisation import run_realisation
 
+    if scenario.aero.model != "quasi-steady":
+        raise ValueError("the deck's forces' co-coherence is measured on the quasi-steady forces (aero.model)")
     rows = []
     lo, hi = P.SPANS_M[0], P.SPANS_M[0] + P.SPANS_M[1]
     for scale in scales:
