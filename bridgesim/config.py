@@ -911,11 +911,12 @@ class Scenario(_Section):
                     f'aero.model = "unsteady" is stepped by the multi-rate step: solver.deck_aero_step = '
                     f'"{self.solver.deck_aero_step}" is not allowed with it (allowed: "multirate")'
                 )
-            if self.mechanisms.traffic_deck_aerodynamics:
-                raise ValueError(
-                    'aero.model = "unsteady" has no traffic increments of the deck\'s coefficients: '
-                    "mechanisms.traffic_deck_aerodynamics = true is not allowed with it (allowed: false)"
-                )
+            for name in mechanisms.QUASI_STEADY_ONLY:
+                if getattr(self.mechanisms, name):
+                    raise ValueError(
+                        f'aero.model = "unsteady" does not carry mechanisms.{name} (it is quasi-steady): '
+                        f"mechanisms.{name} = true is not allowed with it (allowed: false)"
+                    )
         op = self.operation
         if op.wind_responsive and not self.wind.enabled:
             raise ValueError(

@@ -32,6 +32,7 @@ from . import parameters as P
 __all__ = [
     "MECHANISMS",
     "OLDER_KEYS",
+    "QUASI_STEADY_ONLY",
     "Mechanism",
     "attribution_order",
     "changes",
@@ -138,6 +139,11 @@ MECHANISMS = (
         "(parameters.TRAFFIC_DECK_AERO)",
     ),
 )
+
+#: the mechanisms the unsteady deck model (``aero.model = "unsteady"``, bridgesim.bridge.unsteady)
+#: does not carry: the deck's coefficient increments with traffic are quasi-steady (a
+#: scenario with the unsteady model refuses them; its attribution leaves their step out)
+QUASI_STEADY_ONLY = ("traffic_deck_aerodynamics",)
 
 #: older scenario keys of two mechanisms: (section, key, mechanism, {old value: mechanism on})
 OLDER_KEYS = (

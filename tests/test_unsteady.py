@@ -270,3 +270,16 @@ def test_deck_aero_flag_sets_the_model_of_every_file():
     assert _run_overrides(args) == {"aero": {"model": "unsteady"}}
     args = build_parser().parse_args(["run", "scenarios/case3.toml", "--duration", "30"])
     assert _run_overrides(args) == {"duration_s": 30.0}
+
+
+def test_an_attribution_on_the_unsteady_model_leaves_out_what_it_does_not_carry():
+    """Every step runs on the scenario's deck model; the unsteady one stops before the
+    quasi-steady-only mechanisms' step (bridgesim.mechanisms.QUASI_STEADY_ONLY)."""
+    from bridgesim.config import load_scenario
+    from bridgesim.studies.attribution import carried, steps
+
+    quasi = load_scenario(ROOT / "scenarios" / "case3.toml")
+    unsteady = load_scenario(ROOT / "scenarios" / "case3.toml", {"aero": {"model": "unsteady"}})
+    run = [s.mechanism for s in steps() if carried(unsteady, s.on)]
+    assert run == ["none", "vehicle_bridge_interaction", "nonlinear_deck_forces", "vehicle_aerodynamics"]
+    assert all(carried(quasi, s.on) for s in steps())

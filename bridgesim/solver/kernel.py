@@ -43,6 +43,15 @@ pass then costs two modal matrix products (``_multirate_deck_forces``: C_q q' + 
 q_ref), the derivatives in the mean wind projected once for the run). No table search or
 arctangent is left in a substep or pass.
 
+The unsteady deck model (``Wind.unsteady``, ``aero.model = "unsteady"``;
+bridgesim.bridge.unsteady) rides on the multi-rate step: ``unsteady_still_loads`` forms
+the mean loads and the linear buffeting loads at the wind's samples, interpolates them to
+the substep and steps the admittance filter on the lift's and moment's part;
+``unsteady_pass_loads`` adds, each pass, the self-excited mass term (off its diagonal,
+which joins the modes' own mass in kb and rhs_b) and the lag states' loads to
+``_multirate_deck_forces``' C_q q' + K_q (q - q_ref), which then hold C_se and K_se;
+``unsteady_accept`` takes the lag and filter states with the step.
+
 Bundles by role (each quantity declared once, in the bundle of its role, in the spirit of
 OpenFAST's registry)::
 
@@ -83,6 +92,9 @@ Legend (one structural step ``dt``; modal mass 1)::
     q_ref           the mean state: the bare deck's static equilibrium under the mean wind (multi-rate)
     C_q, K_q        modal aerodynamic damping and stiffness of the mean wind [1/s, 1/s^2] (multi-rate)
     J               the forces' derivatives with respect to (alpha, p', h', alpha') at a wind point
+    M_se, R_l       the unsteady model's aerodynamic mass [-] and lag loads [1/s^2] (C_se, K_se in C_q, K_q)
+    r_l, beta_l     its lag states [sqrt(kg) m] and their rates [1/s]: r_l' = q' - beta_l r_l
+    y_p, a_p        the admittance filter's states [N/sqrt(kg)] and gains [-]: y_p' = rate_p (a_p x - y_p)
 
 Equations (see docs/architecture.md, "Numerical scheme"): bridge
 ``q'' + 2 zeta omega q' + omega^2 q = Q_aero(q, q', t) - sum_w Phi_w^T F_w``; vehicle

@@ -130,6 +130,13 @@ def variant(scenario: Scenario, on) -> Scenario:
     return Scenario.model_validate(data)
 
 
+def carried(scenario: Scenario, on) -> bool:
+    """Whether ``scenario``'s deck model carries every mechanism of ``on``: the unsteady
+    model does not carry those of bridgesim.mechanisms.QUASI_STEADY_ONLY, so an attribution
+    on it stops before their step."""
+    return scenario.aero.model == "quasi-steady" or not set(on) & set(mechanisms.QUASI_STEADY_ONLY)
+
+
 def run_attribution(
     scenarios: list[Scenario],
     out_dir,
@@ -145,6 +152,8 @@ def run_attribution(
     ----------
     scenarios : list of Scenario
         One per case (e.g. the three case files); their own mechanism switches are replaced.
+        With the unsteady deck model (``aero.model``) every step runs on it, and the steps
+        of mechanisms it does not carry are left out (:func:`carried`).
     out_dir : path-like
         The attribution folder; step k's results go to ``out_dir/<k>-<mechanism>``.
     realisations : sequence of int, optional
@@ -176,6 +185,8 @@ def run_attribution(
     frames_dir = None if is_url(out_dir) or not share_traffic else out / FRAMES_FOLDER
     done = {}
     for step in steps():
+        if not all(carried(s, step.on) for s in scenarios):
+            continue  # a mechanism the deck model does not carry: the step is left out
         variants = [variant(s, step.on) for s in scenarios]
         done[step.folder] = run_study(
             variants,
