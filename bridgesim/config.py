@@ -389,12 +389,13 @@ class AeroConfig(_Section):
     #: the unsteady model's flutter derivatives: "flat-plate" (Theodorsen), "scaled-flat-plate"
     #: (the plate scaled to the deck's static slopes), "quasi-steady" (the quasi-steady
     #: forces written as derivatives) or a CSV file (bridgesim.bridge.flutter_derivatives.read_csv)
-    flutter_derivatives: str = "flat-plate"
+    flutter_derivatives: str = P.UNSTEADY_FLUTTER_DERIVATIVES
     #: the unsteady model's admittance of the lift and moment: "none" or "liepmann"
     admittance: Literal["none", "liepmann"] = "none"
     #: lags of the derivatives' rational approximation; states of the admittance filter
+    #: (4 or 5: the fits of fewer or more miss Liepmann's by over 5 %, parameters.UNSTEADY_ADMITTANCE_STATES)
     rational_lags: Annotated[int, Field(ge=1, le=6)] = P.UNSTEADY_RATIONAL_LAGS
-    admittance_states: Annotated[int, Field(ge=1, le=6)] = P.UNSTEADY_ADMITTANCE_STATES
+    admittance_states: Annotated[int, Field(ge=4, le=5)] = P.UNSTEADY_ADMITTANCE_STATES
 
     @field_validator("flutter_derivatives")
     @classmethod

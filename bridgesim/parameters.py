@@ -894,13 +894,21 @@ DECK_AERO_STEP = "multirate"
 #: on the default study are in docs/flutter.md, and the deck's measured derivatives are
 #: not reachable here, so its built-in sets are the flat plate's (graded there).
 DECK_AERO_MODEL = "quasi-steady"
+#: The unsteady model's flutter derivatives by default [A]: the flat plate's scaled to the
+#: deck's own static slopes, drag quasi-steady (bridgesim.bridge.flutter_derivatives.
+#: scaled_flat_plate). The plain flat plate has no drag derivatives (P1 = P5 = 0), so the
+#: lateral modes would lose their aerodynamic damping, and its lift and moment slopes (2 pi,
+#: pi / 2) are not the box's (4.6 and 1.17 here); the scaled plate keeps the box's static
+#: forces and takes only the unsteadiness (Theodorsen's C(k)) from the plate.
+UNSTEADY_FLUTTER_DERIVATIVES = "scaled-flat-plate"
 #: Lags of the rational approximation of the flutter derivatives in the time domain [A,
-#: numerics]: three fit the flat plate's forces within 0.2 % of their largest value over
-#: the default bridge's reduced frequencies at 10-40 m/s (tests/test_unsteady.py prints
-#: the fit error); more lags add states without a visible gain.
+#: numerics]: three fit the flat plate's forces within 0.05 % of their largest value over
+#: the default bridge's reduced frequencies at 10-40 m/s (two: 0.03-0.3 %); more lags add
+#: states without a visible gain.
 UNSTEADY_RATIONAL_LAGS = 3
 #: States of the admittance filter [A, numerics]: five fit Liepmann's |chi|^2 within
-#: 1.2 % over K = B omega / U = 0.01-20 (four: 3.1 %, three: 8 %; bridgesim.bridge.admittance).
+#: 1.2 % over K = B omega / U = 0.01-20 (four: 3.1 %; three: 8 % and six: 6 %, both
+#: refused, as any fit beyond 5 %; bridgesim.bridge.admittance).
 UNSTEADY_ADMITTANCE_STATES = 5
 #: Structural run-up before t = 0 (not written) [s]. [A] several decay times of the
 #: aerodynamically damped vertical modes (1 / (zeta omega) ~ 25 s at 20 m/s).

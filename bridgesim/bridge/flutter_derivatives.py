@@ -393,8 +393,8 @@ def _basis(K: np.ndarray, lags: np.ndarray) -> np.ndarray:
     return np.stack(cols, axis=1)
 
 
-def _targets(derivatives, K: np.ndarray) -> dict:
-    values = [derivatives.at(k) for k in K]
+def _targets(derivatives, K: np.ndarray, hold_below: bool = False) -> dict:
+    values = [derivatives.at(k, hold_below=hold_below) for k in K]
     return {pair: np.array([k * k * (v[a] + 1j * v[b]) for k, v in zip(K, values)]) for pair, (a, b) in PAIRS.items()}
 
 
@@ -415,7 +415,9 @@ def _fit_at(lags, K, targets):
     return coefficients, error
 
 
-def rational_fit(derivatives: FlutterDerivatives, K, lags=None, n_lags: int = 2) -> RationalFit:
+def rational_fit(
+    derivatives: FlutterDerivatives, K, lags=None, n_lags: int = 2, hold_below: bool = False
+) -> RationalFit:
     """Fit Roger's form to a set over the reduced frequencies ``K``.
 
     Parameters
@@ -429,6 +431,10 @@ def rational_fit(derivatives: FlutterDerivatives, K, lags=None, n_lags: int = 2)
         pair's error (Nelder-Mead on their logarithms, from lags spread over the K range).
     n_lags : int
         Number of lags to choose (1-6).
+    hold_below : bool
+        A tabulated set's values at reduced frequencies above its range held at its lowest
+        reduced velocity's, as :meth:`FlutterDerivatives.at` (the frequency domain's
+        buffeting does the same); False refuses them.
 
     Returns
     -------
@@ -439,7 +445,7 @@ def rational_fit(derivatives: FlutterDerivatives, K, lags=None, n_lags: int = 2)
     K = np.asarray(K, dtype=float)
     if K.ndim != 1 or K.size < 4 or np.any(K <= 0):
         raise DerivativesError(f"reduced frequencies {K}: give at least four, all positive")
-    targets = _targets(derivatives, K)
+    targets = _targets(derivatives, K, hold_below)
     if lags is not None:
         lags = np.asarray(lags, dtype=float)
         if np.any(lags <= 0):

@@ -121,25 +121,14 @@ class TimeDomainAero:
         return float(max(self.rational.error.values()))
 
 
-def reduced_band(omega, U: float, B: float, derivatives=None) -> np.ndarray:
-    """Reduced frequencies to fit a set's rational form at for a bridge at mean wind U.
-
-    From half the slowest mode's K = B omega / U to twice the fastest's (the modes' own
-    frequencies and the aeroelastic shifts around them), 60 points spaced geometrically; a
-    tabulated set's band is cut at its lowest reduced velocity's K (above it the set is
-    not known).
-    """
+def reduced_band(omega, U: float, B: float) -> np.ndarray:
+    """Reduced frequencies to fit a set's rational form at for a bridge at mean wind U:
+    from half the slowest mode's K = B omega / U to twice the fastest's (the modes' own
+    frequencies and the aeroelastic shifts around them), 60 points spaced geometrically.
+    A tabulated set is held at its lowest reduced velocity's values above its range, as
+    in the frequency domain (:meth:`FlutterDerivatives.at` with ``hold_below``)."""
     omega = np.asarray(omega, dtype=float)
-    lo, hi = 0.5 * B * omega.min() / U, 2.0 * B * omega.max() / U
-    if derivatives is not None and derivatives.closed_form is None:
-        hi = min(hi, 2 * np.pi / float(derivatives.reduced_velocity[0]))
-        lo = max(lo, 1e-3)
-    if not hi > lo:
-        raise UnsteadyError(
-            f"mean wind {U:g} m/s: the modes' reduced frequencies {lo:.3g}-{hi:.3g} lie above the derivatives' "
-            f"range ({derivatives.source}); give a set reaching lower reduced velocities"
-        )
-    return np.geomspace(lo, hi, 60)
+    return np.geomspace(0.5 * B * omega.min() / U, 2.0 * B * omega.max() / U, 60)
 
 
 def modal_rational_matrices(integrals: dict, fit: RationalFit, B: float) -> np.ndarray:
@@ -212,7 +201,7 @@ def time_domain_aero(
     h, p, a = (np.asarray(s, dtype=float) for s in shapes)
     w = np.asarray(weights, dtype=float)
     try:
-        fit = rational_fit(derivatives, reduced_band(omega, U, B, derivatives), n_lags=n_lags)
+        fit = rational_fit(derivatives, reduced_band(omega, U, B), n_lags=n_lags, hold_below=True)
     except DerivativesError as err:
         raise UnsteadyError(f"mean wind {U:g} m/s: {err}") from None
     A = modal_rational_matrices(point_integrals((h, p, a), w), fit, B)

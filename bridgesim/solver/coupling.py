@@ -700,6 +700,8 @@ class CoupledRun:
         )
         self._scratch = K.scratch(m.n_modes, self.wind_x.size, m.x.size, self.envelope_x.size)
         self._deck_scratch = K.deck_step_scratch(self._scratch, self._wind.multirate, n_lags, n_filter)
+        if self._wind.unsteady and n_filter and self._windows is None:
+            self._stationary_filter()
         self._wheels = K.wheel_scratch(self.fleet.capacity, self.n_sub)
         self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
         self._vaero = self._vehicle_aero_bundle()
@@ -709,6 +711,32 @@ class CoupledRun:
             gravity=float(P.GRAVITY),
             road_height=self.road_height,
         )
+
+    def _stationary_filter(self):
+        """Start the unsteady model's admittance filter in its stationary state on the whole
+        (periodic) wind record: each state's response over one period from rest, y_N,
+        gives the periodic state y_0 = y_N / (1 - c^N), c the state's decay a sample
+        (the trapezoidal rule at the record's step). Without it the filter starts at rest on
+        its input, and its slowest state (76 s at 20 m/s) would carry that start into the
+        record; a segmented record still starts so (it is not held whole)."""
+        from scipy.signal import lfilter
+
+        w = self._wind
+        col = self.wind_column()
+        x = w.G_filtered[0] @ self.wind_u + w.G_filtered[1] @ self.wind_w  # (modes, samples)
+        x = np.roll(x, -col, axis=1)
+        x = np.concatenate([x, x[:, :1]], axis=1)  # one period, back to the start sample
+        n = x.shape[1] - 1
+        st = self._bridge_st
+        for p_, (gain, rate) in enumerate(zip(w.adm_gain, w.adm_rate)):
+            h = 0.5 * rate * self.dt_wind
+            c = (1.0 - h) / (1.0 + h)
+            b = gain * h / (1.0 + h)
+            y = lfilter([b, b], [1.0, -c], x, axis=1)  # y_0 = b x_0 (zero state before it) ...
+            y_end = y[:, -1] - b * x[:, 0] * c**n  # ... so take the start's part off: y_N from y_0 = 0
+            st.adm[p_] = y_end / (1.0 - c**n)
+        st.adm_input[:] = x[:, 0]
+        st.adm_started[0] = 1
 
     def _vehicle_aero_bundle(self) -> K.VehicleAero:
         """The coefficient tables in class order, or placeholders without vehicle aerodynamics."""
