@@ -910,6 +910,11 @@ UNSTEADY_RATIONAL_LAGS = 3
 #: 1.2 % over K = B omega / U = 0.01-20 (four: 3.1 %; three: 8 % and six: 6 %, both
 #: refused, as any fit beyond 5 %; bridgesim.bridge.admittance).
 UNSTEADY_ADMITTANCE_STATES = 5
+#: Largest error of the flutter derivatives' rational fit a run accepts [A, numerics], as a
+#: fraction of the largest force of each pair over the fitted band: 2 % moves a mode's
+#: aerodynamic damping by a few per cent of itself at most, within the 5 % the time domain
+#: is held to against the eigenvalue analysis (tests/test_unsteady.py).
+UNSTEADY_FIT_TOLERANCE = 0.02
 #: Structural run-up before t = 0 (not written) [s]. [A] several decay times of the
 #: aerodynamically damped vertical modes (1 / (zeta omega) ~ 25 s at 20 m/s).
 RUN_UP_S = 60.0

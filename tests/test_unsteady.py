@@ -101,9 +101,12 @@ def test_free_response_is_the_rational_state_space_system():
     displacement: the record equals exp(A t) x0 of the rational approximation's own state
     space, x = (q - q_ref, q', r_1 .. r_L) with
     (I - M_se) q'' = -(K_s - K_se) q - (C_s - C_se) q' + sum_l R_l r_l, r_l' = q' - beta_l r_l,
-    to 1e-4 of the start amplitude over 60 s (Newmark's period error at dt = 0.02 s, as the
+    to 1e-4 of the start amplitude over 60 s (Newmark's period error at dt = 0.01 s, as the
     quasi-steady free decay of tests/test_buffeting.py): the kernel's lag states, mass term
-    and their coupling are that system."""
+    and their coupling are that system. Against a plain replica of the same discrete scheme
+    (Newmark's average acceleration and the trapezoidal lag update, solved directly), to
+    2e-5 absolute (measured 9e-6): each step's fixed point stops within 1e-8 of the whole
+    q, 2.7e-5 here with the static sag of 2.7e3 included."""
     from scipy.linalg import expm
 
     dq = np.zeros(30)
@@ -129,6 +132,123 @@ def test_free_response_is_the_rational_state_space_system():
     for k in range(0, t.size, 50):
         exact = expm(A * (t[k] - t[0])) @ x0
         assert np.allclose(q[k] - run.q_ref, exact[:nm], atol=1e-4 * np.abs(dq).max()), t[k]
+    replica = _discrete_replica(tda, model, q[0] - run.q_ref, run.settings.dt, t.size, run.n_sub)
+    assert np.allclose(q - run.q_ref, replica, atol=2e-5)
+
+
+def _discrete_replica(tda, model, q0, dt, n_out, every):
+    """The kernel's scheme for the free, linear unsteady deck, written out: each step solves
+    (a0 M_t + a1 C_t + K_t - sum_l R_l / (1 + h_l)) dq = rhs for the increment (Newmark's
+    average acceleration, lag states by the trapezoidal rule), M_t = I - M_se,
+    C_t = C_s - C_se, K_t = K_s - K_se; the state every ``every`` steps, ``n_out`` of them."""
+    nm, nl = q0.size, tda.lag_rate.size
+    Mt = np.eye(nm) - tda.M_se
+    Ct = np.diag(2 * model.zeta * model.omega) - tda.C_se
+    Kt = np.diag(model.omega**2) - tda.K_se
+    h = 0.5 * tda.lag_rate * dt
+    a0, a1 = 4.0 / dt**2, 2.0 / dt
+    S = a0 * Mt + a1 * Ct + Kt - sum(tda.R_lag[ell] / (1 + h[ell]) for ell in range(nl))
+    q, qd, lag = q0.copy(), np.zeros(nm), np.zeros((nl, nm))
+    qdd = np.linalg.solve(Mt, -Kt @ q - Ct @ qd)
+    out = [q.copy()]
+    while len(out) < n_out:
+        for _ in range(every):
+            held = sum(tda.R_lag[ell] @ ((1 - h[ell]) * lag[ell] / (1 + h[ell])) for ell in range(nl))
+            d = np.linalg.solve(S, Mt @ (2 * a1 * qd + qdd) + Ct @ qd - Kt @ q + held)
+            q, qd, qdd = q + d, a1 * d - qd, a0 * d - 2 * a1 * qd - qdd
+            lag = ((1 - h)[:, None] * lag + d[None]) / (1 + h)[:, None]
+        out.append(q.copy())
+    return np.array(out)
+
+
+def test_modal_rational_form_is_the_frequency_domain_self_excited_matrix():
+    """K_se + i w C_se - w^2 M_se + sum_l R_l i w / (i w + beta_l), the time domain's modal
+    forces at circular frequency w, against the frequency domain's K_ae + i w C_ae
+    (bridgesim.bridge.flutter.aeroelastic_matrices, the flat plate's derivatives exact) at
+    the modes' own frequencies and at 10 m/s, where B / U = 3.1 s separates the powers of
+    the reduced frequency: within what the fit's own error there allows, q_bar sum_pairs
+    |F_fit - F| |S_pair| entry by entry (the triangle inequality), plus round-off. A wrong
+    power of B / U on any term would exceed it many times."""
+    from bridgesim.bridge.aero import trapezoid_weights
+    from bridgesim.bridge.flutter import _SHAPE, aeroelastic_matrices, point_integrals
+    from bridgesim.bridge.flutter_derivatives import PAIRS, flat_plate
+    from bridgesim.bridge.unsteady import time_domain_aero
+    from bridgesim.studies.realisation import bridge_model
+
+    U = 10.0
+    model = bridge_model(scenario(U, 10.0, 0.0, "unsteady"))
+    x = np.linspace(0.0, P.DECK_LENGTH_M, POINTS)
+    shapes, weights = model.shapes(x), trapezoid_weights(x)
+    zero = np.zeros(3)
+    tda = time_domain_aero(shapes, weights, model.omega, U, flat_plate(), zero, zero)
+    integrals = point_integrals(shapes, weights)
+    for w in model.omega[::5]:
+        s = 1j * w
+        lags = sum(tda.R_lag[ell] * s / (s + tda.lag_rate[ell]) for ell in range(tda.lag_rate.size))
+        td = tda.K_se + s * tda.C_se + s * s * tda.M_se + lags
+        C_ae, K_ae = aeroelastic_matrices(integrals, U, w, flat_plate(), P.AIR_DENSITY, P.DECK_WIDTH_M)
+        fd = K_ae + s * C_ae
+        K = P.DECK_WIDTH_M * w / U
+        d = flat_plate().at(K)
+        bound = np.zeros_like(fd.real)
+        for (force, motion), (stiff, damp) in PAIRS.items():
+            miss = abs(tda.rational.evaluate((force, motion), K)[0] - K * K * (d[stiff] + 1j * d[damp]))
+            S = P.DECK_WIDTH_M ** ((force == "M") + (motion == "alpha")) * integrals[_SHAPE[force] + _SHAPE[motion]]
+            bound += 0.5 * P.AIR_DENSITY * U**2 * miss * np.abs(S)
+        assert np.all(np.abs(td - fd) <= bound + 1e-12 * np.abs(fd).max()), w
+
+
+class _StillLoads:
+    """Records the kernel's still-deck loads of the unsteady model after every traffic step
+    (the last substep's: the mean, the buffeting passed directly and through the filter)."""
+
+    def __init__(self):
+        self.t, self.Q = [], []
+
+    def start(self, run, n_steps): ...
+    def frame(self, run, k): ...
+    def window(self, run): ...
+    def finish(self, run, totals): ...
+    def close(self): ...
+    def abort(self): ...
+
+    def step(self, run, info):
+        if info.k > 0:
+            self.t.append(run.t)
+            self.Q.append(run._deck_scratch.Q_still.copy())
+
+
+def test_kernel_filters_a_sinusoidal_gust_by_the_fitted_admittance():
+    """A vertical gust W sin(w t), the same at every wind point, through the kernel's
+    admittance filter: the still-deck loads less the mean are the drag's part as it is plus
+    chi(i K) times the lift's and moment's, in amplitude and phase, with chi the fitted
+    filter's response at K = B w / U (bridgesim.bridge.admittance), to 1e-3 of the
+    filtered part's amplitude: the trapezoidal rule's error at dt = 0.01 s and the
+    stationary start's at the record's 0.1 s ((beta dt)^2 / 12 for the fastest state).
+    The gust's frequency is a whole number of periods in the record, which is periodic."""
+    from bridgesim.studies.realisation import NoTraffic, build_run, integrate, prepare_inputs
+
+    U = 20.0
+    sc = scenario(U, 60.0, 0.0, "unsteady", "flat-plate", "liepmann")
+    inputs = prepare_inputs(sc, "W", 0)
+    wind = inputs.wind
+    period = wind.w.shape[1] * wind.dt
+    f = round(0.2 * period) / period  # about 0.2 Hz, whole periods in the record
+    gust = 1.0 * np.sin(2 * np.pi * f * (wind.t + inputs.wind_t0))  # at structural time
+    wind.u[:] = 0.0
+    wind.w[:] = gust[None, :]
+    run, rec = build_run(inputs, 1), _StillLoads()
+    integrate(run, NoTraffic(sc.traffic.dt_s), inputs, [rec])
+    t, Q = np.array(rec.t), np.array(rec.Q)
+    tda = run.unsteady_aero
+    direct = tda.G_direct[1].sum(axis=1)  # (modes,) per unit w
+    filtered = tda.G_filtered[1].sum(axis=1)
+    chi = tda.admittance.response([P.DECK_WIDTH_M * 2 * np.pi * f / U])[0]
+    phase = 2 * np.pi * f * t
+    expected = run.model.omega**2 * run.q_ref + np.outer(np.sin(phase), direct)
+    expected += np.outer(np.abs(chi) * np.sin(phase + np.angle(chi)), filtered)
+    assert abs(chi) < 0.6  # the filter acts here (Liepmann's 0.46 at this K)
+    assert np.abs(Q - expected).max() <= 1e-3 * np.abs(filtered).max()
 
 
 def _damping_of_record(t, y, f_guess, zeta_guess):
@@ -283,3 +403,23 @@ def test_an_attribution_on_the_unsteady_model_leaves_out_what_it_does_not_carry(
     run = [s.mechanism for s in steps() if carried(unsteady, s.on)]
     assert run == ["none", "vehicle_bridge_interaction", "nonlinear_deck_forces", "vehicle_aerodynamics"]
     assert all(carried(quasi, s.on) for s in steps())
+
+
+def test_plan_refuses_an_unsteady_model_its_fits_cannot_carry(monkeypatch):
+    """Before any run, at both ends of the wind range: a rational fit beyond
+    parameters.UNSTEADY_FIT_TOLERANCE is refused naming aero.rational_lags (here with the
+    tolerance made tighter than any fit), and a still mean wind naming the wind."""
+    import bridgesim.studies.realisation as R
+    from bridgesim.config import ScenarioError, load_scenario
+
+    monkeypatch.setattr(P, "UNSTEADY_FIT_TOLERANCE", 1e-9)
+    monkeypatch.setattr(R, "_UNSTEADY_CHECKED", set())
+    sc = load_scenario(ROOT / "scenarios" / "case3.toml", {"aero": {"model": "unsteady"}})
+    with pytest.raises(ScenarioError, match="aero.rational_lags = 3"):
+        R.plan(sc, "W", 0)
+    still = load_scenario(
+        ROOT / "scenarios" / "case3.toml",
+        {"aero": {"model": "unsteady"}, "wind": {"mean_speed_ms": 0.0, "speed_range_ms": None}},
+    )
+    with pytest.raises(ScenarioError, match="above 0 m/s"):
+        R.plan(still, "W", 0)

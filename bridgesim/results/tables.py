@@ -285,7 +285,8 @@ def fingerprint_parts(scenario, model, code: str) -> dict:
     ----------
     scenario : Scenario
         The resolved scenario; :data:`FINGERPRINT_FREE_KEYS` are left out. When it names an
-        aerodynamic coefficients file, the file's content counts too.
+        aerodynamic coefficients file or a file of flutter derivatives, the file's content
+        counts too.
     model : ModalModel
         The bridge model the run uses (its arrays, damping applied).
     code : str
@@ -303,6 +304,7 @@ def fingerprint_parts(scenario, model, code: str) -> dict:
     parts = [json.dumps(data, sort_keys=True)]
     for coefficients in (
         data.get("aero", {}).get("coefficients_file"),
+        data.get("aero", {}).get("flutter_derivatives"),  # a CSV file's path (else a built-in set's name)
         data.get("vehicles", {}).get("aero_coefficients_file"),
     ):
         if coefficients and Path(coefficients).is_file():

@@ -175,6 +175,7 @@ def run_attribution(
     """
     import shutil
 
+    from ..results.layout import ResultsFolderError
     from ..results.storage import is_url
     from .study import run_study
 
@@ -184,8 +185,15 @@ def run_attribution(
     # is done, so an attribution resumed after a stop still replays it)
     frames_dir = None if is_url(out_dir) or not share_traffic else out / FRAMES_FOLDER
     done = {}
+    left_out = [step for step in steps() if not all(carried(s, step.on) for s in scenarios)]
+    for step in left_out:  # a step of another deck model would be read into the table
+        if (out / step.folder / "table=runs").exists():
+            raise ResultsFolderError(
+                f"{out / step.folder}: runs of step {step.index} ({step.mechanism}), which the unsteady deck model "
+                "leaves out; give the attribution on it a folder of its own (--out)"
+            )
     for step in steps():
-        if not all(carried(s, step.on) for s in scenarios):
+        if step in left_out:
             continue  # a mechanism the deck model does not carry: the step is left out
         variants = [variant(s, step.on) for s in scenarios]
         done[step.folder] = run_study(

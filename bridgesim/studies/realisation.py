@@ -181,7 +181,9 @@ def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
             f"cover the deck 0 .. {P.DECK_LENGTH_M:g} m (wind, traffic and outputs are placed along all of it)"
         )
     if has_wind:
-        aerodynamics(scenario)
+        aero = aerodynamics(scenario)
+        if scenario.aero.model == "unsteady":
+            _check_unsteady(scenario, model, aero)
     pl = Plan(scenario, name, realisation, U, limit, has_wind, has_traffic, streams, model)
     from .memory import check
 
@@ -191,6 +193,49 @@ def plan(scenario: Scenario, name: str, realisation: int) -> Plan:
 
 #: time-step checks already passed, by the content they depend on
 _TIME_STEPS_CHECKED: set = set()
+#: unsteady deck models already checked, by the content they depend on
+_UNSTEADY_CHECKED: set = set()
+
+
+def _check_unsteady(scenario: Scenario, model, aero) -> None:
+    """The unsteady deck model's fits at both ends of the scenario's wind range, before any
+    run (a run draws its own mean wind from the range): the rational fit of the flutter
+    derivatives within parameters.UNSTEADY_FIT_TOLERANCE, the admittance's fit, a positive
+    mean wind. Once per (aero, wind, model) content."""
+    from ..bridge.admittance import AdmittanceError
+    from ..bridge.aero import trapezoid_weights
+    from ..bridge.unsteady import UnsteadyError, time_domain_aero
+    from .inputs import unsteady_setup
+
+    a, wind = scenario.aero, scenario.wind
+    key = (scenario.model_dump_json(include={"aero", "wind"}), tuple(np.round(model.omega, 12)))
+    if key in _UNSTEADY_CHECKED:
+        return
+    speeds = (wind.mean_speed_ms,) if wind.mean_speed_ms is not None else tuple(wind.speed_range_ms)
+    if min(speeds) <= 0:
+        raise ScenarioError(
+            f'wind: a mean wind of {min(speeds):g} m/s with aero.model = "unsteady": the unsteady forces scale '
+            'with the mean wind\'s reduced frequency; give mean winds above 0 m/s (or aero.model = "quasi-steady")'
+        )
+    setup = unsteady_setup(scenario, aero)
+    x = np.linspace(0.0, P.DECK_LENGTH_M, 16 * model.n_modes + 1)  # the fits depend on the modes, not on the points
+    pr = aero.params
+    for U in speeds:
+        try:
+            tda = time_domain_aero(
+                model.shapes(x), trapezoid_weights(x), model.omega, float(U), setup.derivatives, aero.c0, aero.c1,
+                rho=pr.air_density, B=pr.width_m, offsets=pr.reference_offsets, admittance=setup.admittance,
+                n_lags=setup.n_lags, n_admittance_states=setup.n_admittance_states,
+            )  # fmt: skip
+        except (UnsteadyError, AdmittanceError) as err:
+            raise ScenarioError(f'aero.model = "unsteady": {err}') from None
+        if tda.rational_error > P.UNSTEADY_FIT_TOLERANCE:
+            raise ScenarioError(
+                f"aero.rational_lags = {a.rational_lags}: the rational fit of aero.flutter_derivatives = "
+                f"{a.flutter_derivatives!r} at {U:g} m/s is off by {tda.rational_error:.3g} of the forces (allowed "
+                f"up to {P.UNSTEADY_FIT_TOLERANCE:g}); give more lags (up to 6)"
+            )
+    _UNSTEADY_CHECKED.add(key)
 
 
 def _check_time_step(scenario: Scenario, dynamic: bool) -> None:
