@@ -4,8 +4,9 @@ SUMO runs once (Case 3 demand and seed of realisation 0, warm-up, run-up + durat
 its frames are kept; the solver then integrates them with nothing else in the process,
 so the figure is the solver's own cost, free of SUMO's and the output's noise: time per
 0.01 s step and per vehicle and step, for WT (vehicles and aerodynamics), T (vehicles)
-and W (aerodynamics) on the same frames, and WT with traffic in the deck's wind
-(WT+deck, its cost over WT).
+and W (aerodynamics) on the same frames, WT with traffic in the deck's wind
+(WT+deck, its cost over WT), and W and WT on the unsteady deck model (W/unsteady,
+WT/unsteady: flutter derivatives with lag states and the admittance filter).
 
 ``--against REV[,REV...]`` replays the same frames with the code of those git revisions as
 well (temporary worktrees, each replayed by its own copy of this script, so each uses its
@@ -138,9 +139,16 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
             if "W" in variant:
                 solver = scenario.solver.model_copy(update={"deck_aero_step": other})
                 variants[f"{variant}/{other}"] = (name, scenario.model_copy(update={"solver": solver}))
+    if "model" in type(sc.aero).model_fields:  # the unsteady deck model (scaled plate, Liepmann's admittance)
+        aero = sc.aero.model_copy(
+            update={"model": "unsteady", "flutter_derivatives": "scaled-flat-plate", "admittance": "liepmann"}
+        )
+        for variant in ("W", "WT"):
+            variants[f"{variant}/unsteady"] = (variant, sc.model_copy(update={"aero": aero}))
     out = {}
     for name, scenario in variants.values():
-        run_once(name, short.model_copy(update={"mechanisms": scenario.mechanisms, "solver": scenario.solver}))
+        parts = {"mechanisms": scenario.mechanisms, "solver": scenario.solver, "aero": scenario.aero}
+        run_once(name, short.model_copy(update=parts))
     # round robin over the variants, the fastest replay of each counting: a slow spell of
     # the machine (this one shares its cores) then costs every variant alike
     for _ in range(repeat):
