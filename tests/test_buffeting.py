@@ -25,6 +25,8 @@ from bridgesim.bridge.buffeting import (
 )
 from bridgesim.bridge.turbulence import TurbulenceParameters
 
+from midspan_records import check_rms, midspan_records
+
 ROOT = Path(__file__).resolve().parent.parent
 
 #: wind points of the solver-against-solver comparisons: both sides use the same grid (its
@@ -132,7 +134,7 @@ def time_domain_runs():
     a 600 s run-up (long against the slowest mode's decay, about 325 s, so the start does
     not bias them): the deck's midspan histories and the matching frequency-domain result
     (from 1/(2 T_record): the time domain holds nothing below its record's first harmonic)."""
-    from bridgesim.studies.realisation import aerodynamics, bridge_model, run_realisation
+    from bridgesim.studies.realisation import aerodynamics, bridge_model
 
     out = {}
     for U in (15.0, 20.0, 25.0):
@@ -147,11 +149,7 @@ def time_domain_runs():
             n_wind_points=COMPARISON_POINTS,
             f_lo=0.5 / 3600.0,
         )
-        records = []
-        for r in range(4):
-            res = run_realisation(sc, "W", r)
-            records.append({c: res.response_at(P.MIDSPAN_X_M, c)[1] for c in ("h", "p", "alpha")})
-        out[U] = (fd, records)
+        out[U] = (fd, midspan_records(sc, 4))
     return out
 
 
@@ -163,12 +161,7 @@ def test_time_domain_rms_matches_the_frequency_domain(time_domain_runs, U):
     for that record length (BuffetingResult.rms_relative_error / sqrt(4)). The standard
     errors are printed: about 2 % for h, 7 % for p and 6 % for alpha at 20 m/s."""
     fd, records = time_domain_runs[U]
-    for c in ("h", "p", "alpha"):
-        td = np.sqrt(np.mean([np.var(rec[c]) for rec in records]))
-        se = float(fd.rms_relative_error(c, 3000.0)[0]) / np.sqrt(len(records))
-        ratio = td / fd.rms[c][0]
-        print(f"U {U} {c}: time / frequency domain RMS {ratio:.3f}, standard error {se:.3f}")
-        assert abs(ratio - 1.0) <= 3.0 * se, (c, ratio, se)
+    check_rms(fd, records, 3000.0, f"U {U}")
 
 
 @pytest.mark.parametrize("U", [15.0, 20.0, 25.0])

@@ -22,6 +22,8 @@ import pytest
 from bridgesim import parameters as P
 from bridgesim.bridge.admittance import AdmittanceError, fit_liepmann, liepmann_modulus_squared
 
+from midspan_records import check_rms, midspan_records
+
 ROOT = Path(__file__).resolve().parent.parent
 
 #: wind points of the comparisons (as tests/test_buffeting.py: both sides on the same grid)
@@ -321,7 +323,7 @@ def unsteady_runs():
     same derivatives and admittance (from 1 / (2 T_record))."""
     from bridgesim.bridge.buffeting import UnsteadyForces, buffeting_response
     from bridgesim.bridge.flutter_derivatives import flat_plate
-    from bridgesim.studies.realisation import aerodynamics, bridge_model, run_realisation
+    from bridgesim.studies.realisation import aerodynamics, bridge_model
 
     out = {}
     for U in (15.0, 25.0):
@@ -336,11 +338,7 @@ def unsteady_runs():
             f_lo=0.5 / 3600.0,
             unsteady=UnsteadyForces(flat_plate(), "liepmann"),
         )
-        records = []
-        for r in range(4):
-            res = run_realisation(sc, "W", r)
-            records.append({c: res.response_at(P.MIDSPAN_X_M, c)[1] for c in ("h", "p", "alpha")})
-        out[U] = (fd, records)
+        out[U] = (fd, midspan_records(sc, 4))
     return out
 
 
@@ -356,12 +354,7 @@ def test_unsteady_time_domain_rms_matches_the_frequency_domain(unsteady_runs, U)
     (0.6 % on an RMS) and the rational approximation within 0.05 % of the forces. The
     ratios and standard errors are printed."""
     fd, records = unsteady_runs[U]
-    for c in ("h", "p", "alpha"):
-        td = np.sqrt(np.mean([np.var(rec[c]) for rec in records]))
-        se = float(fd.rms_relative_error(c, 3000.0)[0]) / np.sqrt(len(records))
-        ratio = td / fd.rms[c][0]
-        print(f"U {U} {c}: unsteady time / frequency domain RMS {ratio:.3f}, standard error {se:.3f}")
-        assert abs(ratio - 1.0) <= 3.0 * se + 0.01, (c, ratio, se)
+    check_rms(fd, records, 3000.0, f"unsteady, U {U}", allowance=0.01)
 
 
 @pytest.mark.parametrize(
