@@ -143,9 +143,11 @@ def deck_aero_modal_forces(run, q, qd, turbulence: bool) -> np.ndarray:
 
     ``turbulence`` False: the mean wind only. In motion-only mode the still-deck forces
     are removed. With the unsteady deck model, its linear forces with the lag states at
-    rest and the admittance filter at rest on its input (chi(0) = 1: the buffeting loads
-    as they are): Omega^2 q_ref + K_se (q - q_ref) + C_se q' + Q_b (its M_se q'' is
-    :func:`_start_accelerations`'). Returns Q [N / sqrt(kg)] per mode.
+    rest, Omega^2 q_ref + K_se (q - q_ref) + C_se q' + Q_b (its M_se q'' is
+    :func:`_start_accelerations`'), the lift's and moment's part of Q_b through the
+    admittance filter's start state (its stationary state on a whole record; at rest on
+    its input, chi(0) = 1, otherwise), as the kernel's first step reads it. Returns Q
+    [N / sqrt(kg)] per mode.
     """
     Q = np.zeros(run.model.n_modes)
     if run.aero_mode == AeroMode.OFF:
@@ -157,7 +159,11 @@ def deck_aero_modal_forces(run, q, qd, turbulence: bool) -> np.ndarray:
         if turbulence:
             col = run.wind_column()
             uw = np.stack([run.wind_u[:, col], run.wind_w[:, col]])
-            Q = Q + np.einsum("cmk,ck->m", tda.G_direct + tda.G_filtered, uw)
+            filtered = np.einsum("cmk,ck->m", tda.G_filtered, uw)
+            st = run._bridge_st
+            if st.adm_started[0]:
+                filtered = tda.admittance_direct * filtered + st.adm.sum(axis=0)
+            Q = Q + np.einsum("cmk,ck->m", tda.G_direct, uw) + filtered
         return Q
     if turbulence and run.aero_mode == AeroMode.FULL:
         col = run.wind_column()
