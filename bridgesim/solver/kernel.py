@@ -380,7 +380,8 @@ class BridgeState(NamedTuple):
     lag: np.ndarray  # (lags, modes) r_l: the rational approximation's lag states [sqrt(kg) m]
     adm: np.ndarray  # (filter states, modes) y_p: the admittance filter's states [N/sqrt(kg)]
     adm_input: np.ndarray  # (modes,) the filter's input at the state's time [N/sqrt(kg)]
-    adm_started: np.ndarray  # (1,) int64: the filter's states hold a run's input (0: set at the first substep)
+    adm_started: np.ndarray  # (1,) int64: the filter's states are set (0: at rest on the first substep's input;
+    #   a whole record's run sets them stationary before its first step, coupling.CoupledRun._stationary_filter)
 
 
 class Wind(NamedTuple):
