@@ -442,7 +442,7 @@ def cmd_buffeting(args) -> int:
     if unsteady is not None:
         forces = (
             f"self-excited forces from {args.self_excited} flutter derivatives, buffeting with admittance "
-            f"{args.admittance}"
+            f"{args.admittance} (lift, moment) and {args.drag_admittance} (drag)"
         )
     return _print_table(
         table,
@@ -469,12 +469,12 @@ def _unsteady_forces(args, aero):
     (None: both at their quasi-steady defaults, the solver's own path)."""
     from .bridge.buffeting import UnsteadyForces
 
-    if args.self_excited == "quasi-steady" and args.admittance == "none":
+    if args.self_excited == "quasi-steady" and args.admittance == "none" and args.drag_admittance == "none":
         return None
     derivatives = None
     if args.self_excited != "quasi-steady":
         derivatives = _derivatives("--self-excited", args.self_excited, aero)
-    return UnsteadyForces(derivatives=derivatives, admittance=args.admittance)
+    return UnsteadyForces(derivatives=derivatives, admittance=args.admittance, drag_admittance=args.drag_admittance)
 
 
 def _numbers(flag: str, text: str, unit: str, example: str, symbol: str, hi: float, allow_zero: bool) -> list:
@@ -1521,6 +1521,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bu.add_argument(
         "--admittance", choices=("none", "liepmann"), default="none", help="the lift's and moment's admittance"
+    )
+    bu.add_argument(
+        "--drag-admittance",
+        choices=("none", "liepmann"),
+        default="none",
+        help="the drag's admittance (none: quasi-steady, the default; liepmann: the band's other end)",
     )
     bu.add_argument("--format", choices=("table", "json"), default="table", help="output format")
     bu.set_defaults(func=cmd_buffeting)

@@ -328,6 +328,24 @@ def test_liepmann_s_admittance_is_one_in_slow_gusts_and_cuts_the_lift_s_fast_one
     print({c: round(float(ad.rms[c][0] / qs.rms[c][0]), 3) for c in ("h", "p", "alpha")})
 
 
+def test_the_drag_s_admittance_cuts_the_lateral_spectrum_by_liepmann_s(greatbelt_20):
+    """The drag through Liepmann's admittance as well (the other end of the drag's band):
+    at the first lateral mode's frequency the lateral spectrum is the drag-quasi-steady
+    one times |chi|^2 within 5 % (the lateral modes' torsional content keeps its own
+    path); the vertical RMS moves by under 1 %, since the drag barely drives it."""
+    from bridgesim.bridge.buffeting import UnsteadyForces
+
+    model, _, run = greatbelt_20
+    lift = run(UnsteadyForces(admittance="liepmann"))
+    both = run(UnsteadyForces(admittance="liepmann", drag_admittance="liepmann"))
+    f_l = model.f_hz[list(model.kind).index("lateral")]
+    i = int(np.argmin(np.abs(lift.f - f_l)))
+    chi2 = FD.liepmann_admittance(lift.f[i], 20.0, P.DECK_WIDTH_M)
+    assert both.psd["p"][i, 0] / lift.psd["p"][i, 0] == pytest.approx(chi2, rel=0.05)
+    assert both.rms["h"][0] / lift.rms["h"][0] == pytest.approx(1.0, abs=0.01)
+    print({c: round(float(both.rms[c][0] / lift.rms[c][0]), 3) for c in ("h", "p", "alpha")})
+
+
 @pytest.mark.parametrize("U, what", [(95.0, "divergence at 90"), (110.0, "divergence at 90")])
 def test_the_unsteady_solver_refuses_a_wind_past_divergence_or_flutter(greatbelt_20, U, what):
     """Between the flat plate's divergence (90.2 m/s) and its flutter (102 m/s) the deck is

@@ -89,14 +89,19 @@ class UnsteadyForces:
         (:func:`bridgesim.bridge.flutter_derivatives.liepmann_admittance`), the drag's
         left quasi-steady (its admittance for a box is near 1 at these reduced
         frequencies, [A]).
+    drag_admittance : str
+        "none" (the drag quasi-steady, the default) or "liepmann": the drag through the
+        same admittance, the other end of the band of that assumption (docs/flutter.md).
     """
 
     derivatives: object = None
     admittance: str = "none"
+    drag_admittance: str = "none"
 
     def __post_init__(self):
-        if self.admittance not in ("none", "liepmann"):
-            raise BuffetingError(f"admittance {self.admittance!r}: use 'none' or 'liepmann'")
+        for name in ("admittance", "drag_admittance"):
+            if getattr(self, name) not in ("none", "liepmann"):
+                raise BuffetingError(f"{name} {getattr(self, name)!r}: use 'none' or 'liepmann'")
 
 
 class BuffetingError(ValueError):
@@ -459,7 +464,8 @@ def _unsteady_spectra(model, U, turbulence, aero, x_wind, f, unsteady):
             f"mean wind {U:g} m/s: with these flutter derivatives the deck is not damped there ({what} at "
             f"{limit:.4g} m/s), so it has no stationary buffeting response"
         )
-    rows = _row_projections(model, U, aero, x_wind) if unsteady.admittance == "liepmann" else None
+    filtered = unsteady.admittance == "liepmann" or unsteady.drag_admittance == "liepmann"
+    rows = _row_projections(model, U, aero, x_wind) if filtered else None
     Cs, Ks = np.diag(2.0 * model.zeta * omega), np.diag(omega**2)
     S_qq = np.empty((f.size, nm, nm), dtype=complex)
     # frequencies in chunks, as the quasi-steady path: the coherent projection is linear in
@@ -478,9 +484,11 @@ def _unsteady_spectra(model, U, turbulence, aero, x_wind, f, unsteady):
                 GL = _coherent_projection(G, fc, x, turbulence.decay(comp), U)
             else:
                 chi = np.sqrt(liepmann_admittance(fc, U, B))[:, None, None]
+                chi_lm = chi if unsteady.admittance == "liepmann" else 1.0
+                chi_d = chi if unsteady.drag_admittance == "liepmann" else 1.0
                 drag = _coherent_projection(rows[0, c], fc, x, turbulence.decay(comp), U)
                 lift_moment = _coherent_projection(rows[1, c] + rows[2, c], fc, x, turbulence.decay(comp), U)
-                GL = drag + chi * lift_moment
+                GL = chi_d * drag + chi_lm * lift_moment
             S_QQ += spectrum[:, None, None] * (GL @ np.swapaxes(GL, 1, 2))
         Z = np.empty((fc.size, nm, nm), dtype=complex)
         for i, (fi, wi) in enumerate(zip(fc, w)):
