@@ -189,8 +189,8 @@ def time_domain_aero(
     Raises
     ------
     UnsteadyError
-        A wind speed that is not positive, an unknown admittance, or a set that does not
-        reach the modes' reduced frequencies.
+        A wind speed that is not positive, an unknown admittance, or a set the rational
+        fit cannot take (a tabulated set is held above its range, not refused).
     """
     from .buffeting import section_matrices
 

@@ -339,8 +339,9 @@ def stationary_start(pl: Plan, aero, unsteady=None):
     is integrated on a coarser frequency grid than the user-facing solver's and on at most
     ``buffeting.START_MAX_WIND_POINTS`` wind points, which keeps it near a second a
     realisation (both choices argued there). With the unsteady deck model, the frequency
-    domain's response with the same derivatives and admittance (its lag and filter states
-    start at rest: the little transient that leaves decays within the run-up)."""
+    domain's response with the same derivatives and admittance (the time domain's lag
+    states start at rest and its filter in its stationary state on a whole record: what
+    that leaves decays within the run-up)."""
     from ..bridge.buffeting import (
         START_MAX_WIND_POINTS,
         BuffetingError,
