@@ -1118,13 +1118,13 @@ def cmd_flutter(args) -> int:
         )
     table = pd.DataFrame(rows)
     # the time domain's form of these derivatives over the modes' reduced frequencies at
-    # these winds: how well three lags hold them (Roger's rational functions)
+    # these winds: how well the time domain's lags hold them (Roger's rational functions)
     omega = model.omega[model.omega > 0]
     K_fit = np.geomspace(B * omega.min() / winds[-1], B * omega.max() / winds[0], 40)
     try:
-        fit = FD.rational_fit(derivatives, K_fit, n_lags=3)
+        fit = FD.rational_fit(derivatives, K_fit, n_lags=P.UNSTEADY_RATIONAL_LAGS)
         fit_line = (
-            f"rational-function fit (Roger, 3 lags {', '.join(f'{d:.3g}' for d in fit.lags)}) over K = "
+            f"rational-function fit (Roger, {fit.lags.size} lags {', '.join(f'{d:.3g}' for d in fit.lags)}) over K = "
             f"{K_fit[0]:.3g}-{K_fit[-1]:.3g}: largest error {max(fit.error.values()):.2%}"
         )
     except FD.DerivativesError as err:

@@ -27,12 +27,16 @@ def midspan_records(scenario, realisations: int) -> list[dict]:
     return records
 
 
-def check_rms(fd, records, record_s: float, label: str, allowance: float = 0.0) -> None:
-    """Pooled RMS of ``records`` at midspan within 3 standard errors (plus ``allowance``,
-    a fraction) of the frequency domain's ``fd``; each ratio and error printed."""
+def rms_misses(fd, records, record_s: float, label: str, allowance: float = 0.0) -> list:
+    """The components whose pooled RMS of ``records`` at midspan lies further than 3
+    standard errors (plus ``allowance``, a fraction) from the frequency domain's ``fd``,
+    as (component, ratio, standard error); each ratio and error printed."""
+    misses = []
     for c in COMPONENTS:
         td = np.sqrt(np.mean([np.var(rec[c]) for rec in records]))
         se = float(fd.rms_relative_error(c, record_s)[0]) / np.sqrt(len(records))
         ratio = td / fd.rms[c][0]
         print(f"{label} {c}: time / frequency domain RMS {ratio:.3f}, standard error {se:.3f}")
-        assert abs(ratio - 1.0) <= 3.0 * se + allowance, (c, ratio, se)
+        if not abs(ratio - 1.0) <= 3.0 * se + allowance:
+            misses.append((c, ratio, se))
+    return misses

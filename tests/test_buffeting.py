@@ -25,7 +25,7 @@ from bridgesim.bridge.buffeting import (
 )
 from bridgesim.bridge.turbulence import TurbulenceParameters
 
-from midspan_records import check_rms, midspan_records
+from midspan_records import midspan_records, rms_misses
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -161,7 +161,7 @@ def test_time_domain_rms_matches_the_frequency_domain(time_domain_runs, U):
     for that record length (BuffetingResult.rms_relative_error / sqrt(4)). The standard
     errors are printed: about 2 % for h, 7 % for p and 6 % for alpha at 20 m/s."""
     fd, records = time_domain_runs[U]
-    check_rms(fd, records, 3000.0, f"U {U}")
+    assert rms_misses(fd, records, 3000.0, f"U {U}") == []
 
 
 @pytest.mark.parametrize("U", [15.0, 20.0, 25.0])

@@ -305,6 +305,15 @@ def test_the_unsteady_path_with_quasi_steady_derivatives_is_the_quasi_steady_sol
         np.testing.assert_allclose(us.psd[c], qs.psd[c], rtol=1e-8, atol=1e-12 * qs.psd[c].max())
 
 
+def _spectrum_ratio_at_first(model, kind: str, component: str, result, base):
+    """At the frequency of the grid nearest the first mode of ``kind``: the spectrum of
+    ``component`` in ``result`` over that in ``base``, and Liepmann's |chi|^2 there (20 m/s)."""
+    f_mode = model.f_hz[list(model.kind).index(kind)]
+    i = int(np.argmin(np.abs(base.f - f_mode)))
+    chi2 = FD.liepmann_admittance(base.f[i], 20.0, P.DECK_WIDTH_M)
+    return result.psd[component][i, 0] / base.psd[component][i, 0], chi2
+
+
 def test_liepmann_s_admittance_is_one_in_slow_gusts_and_cuts_the_lift_s_fast_ones(greatbelt_20):
     """With Liepmann's admittance on lift and moment, the spectra are the quasi-steady ones
     times 1 / (1 + 2 pi k) where lift and moment drive them: at the lowest frequency
@@ -320,10 +329,8 @@ def test_liepmann_s_admittance_is_one_in_slow_gusts_and_cuts_the_lift_s_fast_one
     chi2_low = FD.liepmann_admittance(qs.f[0], 20.0, P.DECK_WIDTH_M)
     for c in ("h", "alpha"):
         assert ad.psd[c][0, 0] / qs.psd[c][0, 0] == pytest.approx(chi2_low, rel=1e-3)
-    f_t = model.f_hz[list(model.kind).index("torsional")]
-    i = int(np.argmin(np.abs(qs.f - f_t)))
-    chi2 = FD.liepmann_admittance(qs.f[i], 20.0, P.DECK_WIDTH_M)
-    assert ad.psd["alpha"][i, 0] / qs.psd["alpha"][i, 0] == pytest.approx(chi2, rel=0.05)
+    ratio, chi2 = _spectrum_ratio_at_first(model, "torsional", "alpha", ad, qs)
+    assert ratio == pytest.approx(chi2, rel=0.05)
     assert ad.rms["p"][0] / qs.rms["p"][0] == pytest.approx(1.0, abs=0.02)
     print({c: round(float(ad.rms[c][0] / qs.rms[c][0]), 3) for c in ("h", "p", "alpha")})
 
@@ -338,10 +345,8 @@ def test_the_drag_s_admittance_cuts_the_lateral_spectrum_by_liepmann_s(greatbelt
     model, _, run = greatbelt_20
     lift = run(UnsteadyForces(admittance="liepmann"))
     both = run(UnsteadyForces(admittance="liepmann", drag_admittance="liepmann"))
-    f_l = model.f_hz[list(model.kind).index("lateral")]
-    i = int(np.argmin(np.abs(lift.f - f_l)))
-    chi2 = FD.liepmann_admittance(lift.f[i], 20.0, P.DECK_WIDTH_M)
-    assert both.psd["p"][i, 0] / lift.psd["p"][i, 0] == pytest.approx(chi2, rel=0.05)
+    ratio, chi2 = _spectrum_ratio_at_first(model, "lateral", "p", both, lift)
+    assert ratio == pytest.approx(chi2, rel=0.05)
     assert both.rms["h"][0] / lift.rms["h"][0] == pytest.approx(1.0, abs=0.01)
     print({c: round(float(both.rms[c][0] / lift.rms[c][0]), 3) for c in ("h", "p", "alpha")})
 

@@ -22,7 +22,7 @@ import pytest
 from bridgesim import parameters as P
 from bridgesim.bridge.admittance import AdmittanceError, fit_liepmann, liepmann_modulus_squared
 
-from midspan_records import check_rms, midspan_records
+from midspan_records import midspan_records, rms_misses
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -354,7 +354,7 @@ def test_unsteady_time_domain_rms_matches_the_frequency_domain(unsteady_runs, U)
     (0.6 % on an RMS) and the rational approximation within 0.05 % of the forces. The
     ratios and standard errors are printed."""
     fd, records = unsteady_runs[U]
-    check_rms(fd, records, 3000.0, f"unsteady, U {U}", allowance=0.01)
+    assert rms_misses(fd, records, 3000.0, f"unsteady, U {U}", allowance=0.01) == []
 
 
 @pytest.mark.parametrize(

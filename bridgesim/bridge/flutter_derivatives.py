@@ -198,12 +198,17 @@ def quasi_steady_values(K: float, c0, c1, offsets) -> dict:
     return out
 
 
+def _sectional_set(source: str, values, c0, c1, offsets) -> FlutterDerivatives:
+    """A closed-form set ``values(K, c0, c1, offsets)`` of a section's static coefficients
+    ``c0``, slopes ``c1`` and reference ``offsets``, taken as plain tuples once."""
+    c0, c1, offsets = tuple(float(v) for v in c0), tuple(float(v) for v in c1), tuple(offsets)
+    return closed_form_set(source, lambda K: values(K, c0, c1, offsets))
+
+
 def quasi_steady(c0, c1, offsets) -> FlutterDerivatives:
     """:func:`quasi_steady_values` as a set at any reduced frequency."""
-    c0, c1, offsets = tuple(float(v) for v in c0), tuple(float(v) for v in c1), tuple(offsets)
-    return closed_form_set(
-        "quasi-steady: the linearised static coefficients (bridgesim.bridge.aero)",
-        lambda K: quasi_steady_values(K, c0, c1, offsets),
+    return _sectional_set(
+        "quasi-steady: the linearised static coefficients (bridgesim.bridge.aero)", quasi_steady_values, c0, c1, offsets
     )
 
 
@@ -232,10 +237,12 @@ def scaled_flat_plate_values(K: float, c0, c1, offsets) -> dict:
 
 def scaled_flat_plate(c0, c1, offsets) -> FlutterDerivatives:
     """:func:`scaled_flat_plate_values` as a set at any reduced frequency."""
-    c0, c1, offsets = tuple(float(v) for v in c0), tuple(float(v) for v in c1), tuple(offsets)
-    return closed_form_set(
+    return _sectional_set(
         "the flat plate scaled to the section's static slopes, drag quasi-steady [A]",
-        lambda K: scaled_flat_plate_values(K, c0, c1, offsets),
+        scaled_flat_plate_values,
+        c0,
+        c1,
+        offsets,
     )
 
 
