@@ -13,23 +13,27 @@ a core's cache, and reads in a row overlap). Then per substep:
 1. ``_wind_at_points``: turbulence at the wind points at time t (linear in time);
 2. ``_expand``: deck fields from the modal state (wind points: h, p, alpha; stations:
    h, h', alpha);
-3. ``_vehicle_kinematics`` and ``_vehicle_predictor``: each vehicle's position and speed
+3. ``predict_vehicles``: ``_vehicle_kinematics`` and ``_vehicle_predictor``, each vehicle's position and speed
    at the substep (cubic Hermite between traffic frames), its wheels' road and deck
    geometry, and its Newmark state without this step's tyre forces; with vehicle
    aerodynamics ``_vehicle_aero_loads`` adds the relative wind's loads to that state and
    the side forces to the wind points;
-4. fixed-point passes: ``_deck_aero_forces`` (quasi-steady forces with the trial deck
+4. fixed-point passes: ``substep_deck_forces`` (quasi-steady forces with the trial deck
    motion, projected onto the modes: ``_bare_deck_forces``; with traffic in the deck's
    wind ``_traffic_increment_forces`` adds the occupancy-weighted coefficient increments,
    from the same relative flow per point when drag, lift and moment share a reference
    point),
-   ``_tyre_forces_and_lumping`` (every wheel's road
+   ``tyre_pass`` (``_tyre_forces_and_lumping``: every wheel's road
    input and tyre force, with unilateral contact ``_release_lifted_wheels`` for a vehicle
    whose tyre would pull, lumped onto the station fields and projected),
    ``_modal_update`` (the diagonal modal equations) with the a-posteriori error estimate;
-5. step acceptance: ``_accept_bridge``, ``_accept_vehicles`` (with the per-vehicle and
+5. step acceptance: ``_accept_bridge``, ``accept_vehicles`` (with the per-vehicle and
    per-wheel records: ``_safety_records``, ``_seat_comfort``, ``_wheel_records``),
    ``_envelopes``.
+
+The steps named without a leading underscore are compiled apart from ``advance`` (once
+each, which shortens the first compile; ``_kernel_step``) and called only from it; the
+others are inlined at numba's level.
 
 The multi-rate deck step (``Wind.multirate``, ``solver.deck_aero_step = "multirate"``)
 replaces the deck's part of 1, 2 and 4: ``_still_deck_loads_at`` interpolates the modal
@@ -114,6 +118,26 @@ from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, m
 from ..vehicles.roughness import road_bracket, road_point_bracketed
 from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 
+#: the decorator of the vehicles' steps and the substep scheme's deck forces, compiled
+#: apart from :func:`advance` and called only from it. numba's passes see each once, not
+#: within advance's whole body as with numba's own inlining (``inline="always"``), and
+#: LLVM inlines it back (``forceinline``: its ``alwaysinline``), so the step costs no call:
+#: a call passes every bundle by value, each array's fields one by one, about 2 us
+#: (measured: the W step 0.76x with these steps called). With advance's flags (a step
+#: inlined at numba's level takes its caller's) and no entry from Python (no CPython or C
+#: wrapper to generate, optimise and emit). The deck steps compiled apart before
+#: (``multirate_*``, ``unsteady_*``) keep their plain form: LLVM calls the larger of them,
+#: and inlined they made the unsteady model's W step 0.7x.
+_kernel_step = numba.njit(
+    cache=True,
+    error_model="numpy",
+    nogil=True,
+    _nrt=False,
+    forceinline=True,
+    no_cpython_wrapper=True,
+    no_cfunc_wrapper=True,
+)
+
 #: padding of the vehicle pool: the largest vehicle's DOFs and wheels (15: an articulated
 #: truck whose fifth wheel is not rigid in roll; each vehicle's arrays are packed at its
 #: own size, so the padding changes no number)
@@ -151,7 +175,7 @@ class Status(enum.IntEnum):
 
 # ---------------------------------------------------------------------------------------
 # Per-vehicle records: one row each. A new record is a row here plus the kernel lines (in
-# _accept_vehicles) or Python lines (CoupledRun.advance) that compute it.
+# accept_vehicles) or Python lines (CoupledRun.advance) that compute it.
 # ---------------------------------------------------------------------------------------
 class VehicleRecord(NamedTuple):
     """One per-vehicle record, reduced over the vehicle's time on the deck."""
@@ -1341,8 +1365,8 @@ def _motion_only_and_weights(wind, sc):
         sc.M[k] *= wt[k]
 
 
-@numba.njit(cache=True, inline="always")
-def _deck_aero_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
+@_kernel_step
+def substep_deck_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
     """Quasi-steady forces at the wind points with the trial deck motion (its rate from
     Newmark's relation), weighted by the tributary lengths and projected: Q += ..."""
     _expand(wind.points, q_new, sc.hw, sc.pw, sc.aw)
@@ -1919,8 +1943,8 @@ def _wheel_off(ws, i, w, unilateral):
     return ws.fc[i, w] < 0.0
 
 
-@numba.njit(cache=True, inline="always")
-def _accept_vehicles(veh, veh_in, veh_st, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc, va, wind_mode):
+@_kernel_step
+def accept_vehicles(veh, veh_in, veh_st, ws, a0, a1, dt, unilateral, t, mu, aerodynamic, cf, sc, va, wind_mode):
     """Newmark update of every vehicle, u_new = u_pred + A^-1 B_t g_w, and its records;
     False when a state is non-finite."""
     for i in range(veh_in.active.size):
@@ -2148,6 +2172,32 @@ def _envelopes(g, env, q, acc):
     _envelope(g.cT, g.modes_c, q, env.lo[2], env.hi[2], acc)
 
 
+@_kernel_step
+def predict_vehicles(
+    veh, veh_in, veh_st, road, xs, wind, wind_in, va, sc, ws, hermite, dt_traffic, tau, s, a0, a1, dt, aerodynamic,
+    wind_bracket, qd,
+):  # fmt: skip
+    """Step 3 of a substep for every vehicle in the model: kinematics and wheel geometry,
+    the Newmark predictor and, with vehicle aerodynamics, the relative wind's loads."""
+    for i in range(veh_in.active.size):
+        if not veh_in.active[i]:
+            continue
+        _vehicle_kinematics(veh, veh_in, road, xs, sc, ws, i, hermite, dt_traffic, tau, s)
+        _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
+        if aerodynamic and not veh_st.force_only[i]:
+            _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, road.deck_length, wind_bracket, qd)
+
+
+@_kernel_step
+def tyre_pass(veh, veh_in, veh_st, sc, ws, a1, unilateral):
+    """Every vehicle's tyre forces of a fixed-point pass, lumped onto the station fields;
+    False when a vehicle's contact problem has no solution."""
+    for i in range(veh_in.active.size):
+        if veh_in.active[i] and not _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
+            return False
+    return True
+
+
 # ---------------------------------------------------------------------------------------
 # nogil: SUMO may step in another thread meanwhile (bridgesim.traffic.sumo.SteppedAhead).
 # _nrt=False: the kernel allocates nothing (its scratch comes in preallocated), so it needs
@@ -2247,13 +2297,10 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             for k in range(sc.Dv.size):
                 sc.Dv[k] = 0.0
                 sc.Mv[k] = 0.0
-        for i in range(nv):
-            if not veh_in.active[i]:
-                continue
-            _vehicle_kinematics(veh, veh_in, road, bridge.xs, sc, ws, i, hermite, dt_traffic, tau, s)
-            _vehicle_predictor(veh, veh_st, sc, ws, i, a0, a1, dt)
-            if num.vehicle_aero and not veh_st.force_only[i]:
-                _vehicle_aero_loads(veh, wind, wind_in, va, sc, ws, i, road.deck_length, wind_bracket, qd)
+        predict_vehicles(
+            veh, veh_in, veh_st, road, bridge.xs, wind, wind_in, va, sc, ws, hermite, dt_traffic, tau, s, a0, a1, dt,
+            num.vehicle_aero, wind_bracket, qd,
+        )  # fmt: skip
         if wind.mode != 0 and wind.multirate:  # the explicit loads, once a substep
             multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr_wind, with_vehicle_loads)
         # bridge predictor
@@ -2275,16 +2322,15 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
                 if wind.unsteady:
                     unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt)
             elif wind.mode != 0:
-                _deck_aero_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
+                substep_deck_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
             if n_active > 0:
                 _expand(bridge.stations, sc.q_new, sc.H, sc.G, sc.A)
                 for k in range(sc.FH.size):
                     sc.FH[k] = 0.0
                     sc.FG[k] = 0.0
                     sc.FA[k] = 0.0
-            for i in range(nv):
-                if veh_in.active[i] and not _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, num.unilateral):
-                    return Status.CONTACT_NOT_SOLVED, s, it_max
+            if not tyre_pass(veh, veh_in, veh_st, sc, ws, a1, num.unilateral):
+                return Status.CONTACT_NOT_SOLVED, s, it_max
             if n_active > 0:
                 _lump(bridge.stations, sc.FH, sc.FG, sc.FA, sc.Q, sc.Q_acc)
             change, scale = _modal_update(bridge, sc)
@@ -2312,7 +2358,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             unsteady_accept(wind, ds, bridge_st, sc.q_new, dt)
         if not _accept_bridge(bridge_st, sc, a0, a1, dt, num.q_limit):
             return Status.DIVERGED, s, it_max
-        if not _accept_vehicles(
+        if not accept_vehicles(
             veh, veh_in, veh_st, ws, a0, a1, dt, num.unilateral, t, va.mu, num.vehicle_aero, cf, sc, va, wind.mode
         ):
             return Status.DIVERGED, s, it_max

@@ -24,7 +24,7 @@ wind-tunnel studies of decks with vehicles do; the vehicles' own loads are
   Both the full and the linearised quasi-steady forces of :mod:`bridgesim.bridge.aero` are linear
   in the coefficients, so the deck's forces become the bare deck's plus, per side, phi times
   the forces of a deck whose coefficients are the increments: that is how the kernel adds
-  them (:func:`bridgesim.solver.kernel._deck_aero_forces`), without touching the bare-deck path.
+  them (:func:`bridgesim.solver.kernel.substep_deck_forces`), without touching the bare-deck path.
 
 Occupancy is taken at the middle of each traffic step (vehicles move < 4 m in 0.1 s,
 under a tributary length of 5 m) and held over its structural substeps. One lane lined end
