@@ -14,9 +14,16 @@ The compile time is (2) - (3); the first-run overhead (1) - (3). Also prints how
 compiled specialisations the run left in the process (functions x signatures), the
 figure that "fewer specialisations" would lower.
 
+``--against REV[,REV...]`` measures the compile time, (2) - (3), of those git revisions
+(temporary worktrees) and of this tree in turns, ``--repeat`` turns, and prints each
+one's compile time turn by turn and its ratio to the one before it (median and range):
+the machine's speed drifts by a third between invocations minutes apart, so a change's
+effect on the compile is measured only so.
+
 Usage::
 
     python benchmarks/bench_compile.py [--scenario scenarios/case3.toml]
+    python benchmarks/bench_compile.py --against REV [--repeat 3]
 """
 
 from __future__ import annotations
@@ -35,8 +42,10 @@ from targets import every_mechanism, target_line
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def child(scenario: str) -> dict:
+def child(scenario: str, root: str | None = None) -> dict:
     t0 = time.perf_counter()
+    if root is not None:  # another revision's code (its worktree), ahead of the installed one
+        sys.path.insert(0, root)
     import bridgesim  # first: it points numba's cache at the user cache before numba reads its config
     from bridgesim.config import load_scenario
     from bridgesim.studies.realisation import run_realisation
@@ -59,28 +68,82 @@ def child(scenario: str) -> dict:
     return {"wall_s": wall, "specialisations": specialisations}
 
 
-def spawn(scenario: str, env: dict) -> dict:
-    """One child run with ``env`` over this process's environment (a value None: unset)."""
+def spawn(scenario: str, env: dict, root: Path = ROOT) -> dict:
+    """One child run with ``env`` over this process's environment (a value None: unset),
+    with the code of ``root``."""
     environ = {k: v for k, v in {**os.environ, **env}.items() if v is not None}
     proc = subprocess.run(
-        [sys.executable, __file__, "--child", "--scenario", scenario],
+        [sys.executable, __file__, "--child", "--scenario", scenario, "--root", str(root)],
         capture_output=True,
         text=True,
         env=environ,
-        cwd=ROOT,
+        cwd=root,
     )
     if proc.returncode != 0:
         raise SystemExit(f"run failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def compile_time(scenario: str, root: Path, tmp: Path) -> float:
+    """(2) - (3) for the code of ``root``: a run with an empty numba cache, then one with
+    the cache it filled [s]."""
+    numba_dir = str(tempfile.mkdtemp(prefix="numba-", dir=tmp))
+    cold = spawn(scenario, {"NUMBA_CACHE_DIR": numba_dir}, root)
+    warm = spawn(scenario, {"NUMBA_CACHE_DIR": numba_dir}, root)
+    return cold["wall_s"] - warm["wall_s"]
+
+
+def against(scenario: str, revisions: list[str], repeat: int) -> None:
+    """The compile time of each revision and of this tree, in turns (see the module's doc)."""
+    import numpy as np
+
+    with tempfile.TemporaryDirectory(prefix="bridgesim-bench-compile-") as tmp:
+        trees = {}
+        try:
+            for k, rev in enumerate(revisions):
+                trees[rev] = Path(tmp) / f"rev{k}"
+                git = ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(trees[rev]), rev]
+                subprocess.run(git, check=True)
+            trees["this tree"] = ROOT
+            for tree in trees.values():  # the bridge model and network of each code in the user cache
+                spawn(scenario, {}, tree)
+            times = {code: [] for code in trees}
+            for _ in range(repeat):
+                for code, tree in trees.items():
+                    times[code].append(compile_time(scenario, tree, Path(tmp)))
+        finally:
+            for code, tree in trees.items():
+                if code != "this tree":
+                    subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
+    print(f"compile time of a 10 s WT realisation ({Path(scenario).name}, every new mechanism on), {repeat} turns:")
+    for code, t in times.items():
+        print(f"  {code:>12s}: " + ", ".join(f"{x:5.1f}" for x in t) + " s")
+    codes = list(times)
+    for before, after in zip(codes[:-1], codes[1:]):
+        r = np.array(times[after]) / np.array(times[before])
+        print(
+            f"  {before} -> {after}: {np.median(r):.2f}x the compile time ({r.min():.2f}-{r.max():.2f}, turn by turn)"
+        )
+    print(f"RESULT compile_s {min(times['this tree']):.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "case3.toml"))
+    ap.add_argument(
+        "--against",
+        default=None,
+        help="git revisions (comma-separated, oldest first) whose compile time to measure in turns with this tree's",
+    )
+    ap.add_argument("--repeat", type=int, default=3, help="turns with --against")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--root", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        print(json.dumps(child(args.scenario)))
+        print(json.dumps(child(args.scenario, args.root)))
+        return
+    if args.against:
+        against(args.scenario, args.against.split(","), args.repeat)
         return
     spawn(args.scenario, {})  # the user cache holds the bridge model and network (numba's own folder aside)
     with tempfile.TemporaryDirectory(prefix="bridgesim-bench-compile-") as tmp:

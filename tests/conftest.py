@@ -55,7 +55,7 @@ def pytest_sessionstart(session):
 
     numba writes its cache files under a temporary name and renames them, so workers that
     compile the same function at once cannot damage the cache, but each would spend the
-    whole compile (about a minute on two cores) on it. The controller compiles first, in a
+    whole compile (a minute or two on two cores) on it. The controller compiles first, in a
     child process (it imports no simulation itself), only when the cache is cold.
     """
     if not _xdist_controller(session.config) or session.config.option.collectonly:

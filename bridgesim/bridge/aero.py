@@ -41,6 +41,13 @@ import numpy as np
 
 from .. import parameters as P
 
+#: the decorator of this module's compiled functions: ``forceinline=False`` set, so that a
+#: function first compiled from one of the kernel's steps marked ``forceinline``
+#: (bridgesim.solver.kernel._kernel_step) does not take that flag on (numba passes a
+#: caller's flag to a callee that does not set it, and keys neither its dispatcher nor its
+#: cache by flags): what LLVM inlines then does not depend on which caller compiled first
+_compiled = numba.njit(cache=True, forceinline=False)
+
 
 class AeroError(ValueError):
     """A coefficient table or aerodynamic input that cannot be used."""
@@ -310,7 +317,7 @@ def _forces_point(lo, t, qB, cphi, sphi, B, cd, cl, cm):
     return f_d * cphi - f_l * sphi, f_l * cphi + f_d * sphi, qB * B * _at(lo, t, cm)
 
 
-@numba.njit(cache=True)
+@_compiled
 def inflow_state(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m, alpha_s, grid, lo, t, qB, cphi, sphi):
     """The relative flow at each point once, for several coefficient tables on one grid
     (the bare deck's and the traffic increments', bridgesim.traffic.traffic_aero), when drag, lift
@@ -330,7 +337,7 @@ def inflow_state(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m, alpha_s, gr
         lo[k], t[k] = _bracket_near(angle, grid, lo[k])
 
 
-@numba.njit(cache=True)
+@_compiled
 def forces_from_inflow(lo, t, qB, cphi, sphi, B, cd, cl, cm, out_D, out_L, out_M):
     """Drag, lift [N/m] and moment [N m/m] at each point from :func:`inflow_state`'s
     relative flow and the coefficient tables cd, cl, cm (in place)."""
@@ -338,7 +345,7 @@ def forces_from_inflow(lo, t, qB, cphi, sphi, B, cd, cl, cm, out_D, out_L, out_M
         out_D[k], out_L[k], out_M[k] = _forces_point(lo[k], t[k], qB[k], cphi[k], sphi[k], B, cd, cl, cm)
 
 
-@numba.njit(cache=True)
+@_compiled
 def quasi_steady_forces(
     U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_L, m_M, alpha_s, grid, cd, cl, cm, out_D, out_L, out_M
 ):
@@ -399,7 +406,7 @@ def quasi_steady_forces(
         out_L[k] = f_l * vy * inv_l + f_d * vz_d * inv_d
 
 
-@numba.njit(cache=True)
+@_compiled
 def linearised_forces(U, u, w, h_dot, p_dot, alpha, alpha_dot, rho, B, m_D, m_L, m_M, c0, c1, out_D, out_L, out_M):
     """First-order quasi-steady forces about the mean state (in place).
 
@@ -432,7 +439,7 @@ def _value_and_slope(lo, t, held, grid, values):
     return _at(lo, t, values), (values[lo + 1] - values[lo]) / (grid[lo + 1] - grid[lo])
 
 
-@numba.njit(cache=True)
+@_compiled
 def motion_jacobian(U, u, w, alpha, rho, B, m_D, m_L, m_M, alpha_s, grid, cd, cl, cm, out):
     """The derivatives of the non-linear quasi-steady forces with respect to the deck's
     motion, at a still deck twisted by ``alpha`` in the flow U + u, w (in place).

@@ -13,9 +13,10 @@ a core's cache, and reads in a row overlap). Then per substep:
 1. ``_wind_at_points``: turbulence at the wind points at time t (linear in time);
 2. ``_expand``: deck fields from the modal state (wind points: h, p, alpha; stations:
    h, h', alpha);
-3. ``predict_vehicles``: ``_vehicle_kinematics`` and ``_vehicle_predictor``, each vehicle's position and speed
-   at the substep (cubic Hermite between traffic frames), its wheels' road and deck
-   geometry, and its Newmark state without this step's tyre forces; with vehicle
+3. ``predict_vehicles``: ``_vehicle_kinematics`` and ``_vehicle_predictor``, each
+   vehicle's position and speed at the substep (cubic Hermite between traffic frames),
+   its wheels' road and deck geometry, and its Newmark state without this step's tyre
+   forces; with vehicle
    aerodynamics ``_vehicle_aero_loads`` adds the relative wind's loads to that state and
    the side forces to the wind points;
 4. fixed-point passes: ``substep_deck_forces`` (quasi-steady forces with the trial deck
@@ -31,9 +32,11 @@ a core's cache, and reads in a row overlap). Then per substep:
    per-wheel records: ``_safety_records``, ``_seat_comfort``, ``_wheel_records``),
    ``_envelopes``.
 
-The steps named without a leading underscore are compiled apart from ``advance`` (once
-each, which shortens the first compile; ``_kernel_step``) and called only from it; the
-others are inlined at numba's level.
+``predict_vehicles``, ``tyre_pass``, ``accept_vehicles`` and ``substep_deck_forces`` are
+compiled apart from ``advance`` and inlined back by LLVM (``_kernel_step``: a shorter first
+compile); the multi-rate and unsteady deck steps below are compiled apart as plain
+functions; the steps named with a leading underscore are inlined at numba's level, except
+the contact solve (``_release_lifted_wheels``, ``_solve_dense``).
 
 The multi-rate deck step (``Wind.multirate``, ``solver.deck_aero_step = "multirate"``)
 replaces the deck's part of 1, 2 and 4: ``_still_deck_loads_at`` interpolates the modal
@@ -118,20 +121,22 @@ from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, m
 from ..vehicles.roughness import road_bracket, road_point_bracketed
 from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 
-#: the decorator of the vehicles' steps and the substep scheme's deck forces, compiled
-#: apart from :func:`advance` and called only from it. numba's passes see each once, not
-#: within advance's whole body as with numba's own inlining (``inline="always"``), and
-#: LLVM inlines it back (``forceinline``: its ``alwaysinline``), so the step costs no call:
-#: a call passes every bundle by value, each array's fields one by one, about 2 us
-#: (measured: the W step 0.76x with these steps called). With advance's flags (a step
-#: inlined at numba's level takes its caller's) and no entry from Python (no CPython or C
-#: wrapper to generate, optimise and emit). The deck steps compiled apart before
-#: (``multirate_*``, ``unsteady_*``) keep their plain form: LLVM calls the larger of them,
-#: and inlined they made the unsteady model's W step 0.7x.
+#: the decorator of the vehicles' steps and the substep scheme's deck forces (of 3, 4 and
+#: 5 in the module's docstring). Each is compiled apart from advance, so numba's passes see
+#: it once instead of within advance's whole body, as with numba's own inlining
+#: (``inline="always"``). LLVM inlines it back (``forceinline``: LLVM's ``alwaysinline``),
+#: so it costs no call: a call passes every bundle by value, array field by array field,
+#: about 2 us a call (measured: the W step took 1.3 times as long with these steps
+#: called). The flags are advance's (a step inlined at numba's level takes its caller's).
+#: There is no CPython or C wrapper to generate, optimise and emit, so these functions
+#: cannot be called from Python (a call would crash the interpreter, not raise). The
+#: functions they call set ``forceinline=False``, so that they do not take the flag on
+#: (numba passes it to a callee that does not set it). The deck steps compiled apart
+#: before (``multirate_*``, ``unsteady_*``) keep their plain form: with ``forceinline``
+#: the unsteady model's W step took 1.3 times as long (best of two).
 _kernel_step = numba.njit(
     cache=True,
     error_model="numpy",
-    nogil=True,
     _nrt=False,
     forceinline=True,
     no_cpython_wrapper=True,
@@ -1797,7 +1802,7 @@ def _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
     return True
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False, forceinline=False)
 def _solve_dense(a, b, n):
     """Solve the n x n system a x = b in place (row-major a; x returned in b), Gaussian
     elimination with partial pivoting. Returns False for a singular matrix."""
@@ -1832,7 +1837,7 @@ def _solve_dense(a, b, n):
     return True
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False, forceinline=False)
 def _release_lifted_wheels(veh, sc, ws, i, a1):
     """Unilateral tyre contact of vehicle i for this pass: which wheels leave the road.
 

@@ -4,8 +4,8 @@
   (:func:`kernels_cold`), one line on stderr says the first run compiles them, once per
   process.
 - :class:`StepBar`: a tqdm bar over a realisation's traffic steps that shows neither rate
-  nor ETA until the first step is done: that step compiles the kernel (about a minute on a new
-  machine), and an ETA from it would read hours.
+  nor ETA until the first step is done: that step compiles the kernel (a minute or two on a
+  new machine), and an ETA from it would read hours.
 - :class:`StudyBars`: a study on a process pool draws, in the main process, one bar over
   the runs and one bar per running realisation (a slot per worker), and a line per finished
   run. Workers draw nothing themselves: their realisations' bars (:func:`step_bar` in a
@@ -35,12 +35,12 @@ __all__ = [
     "step_bar",
 ]
 
-COMPILE_NOTICE = "bridgesim: compiling the numerical kernels for this machine (once, about a minute)..."
+COMPILE_NOTICE = "bridgesim: compiling the numerical kernels for this machine (once, a minute or two)..."
 
 #: the notice when numba's cache cannot be written (``{folder}``: ``NUMBA_CACHE_DIR``): the
 #: kernels it lacks are compiled for this process only, on every run
 READ_ONLY_COMPILE_NOTICE = (
-    "bridgesim: compiling the numerical kernels in memory for this process (about a minute, on every run): "
+    "bridgesim: compiling the numerical kernels in memory for this process (a minute or two, on every run): "
     "the kernel cache {folder} is read-only and holds none for this version and machine; to compile once, "
     "set NUMBA_CACHE_DIR (or XDG_CACHE_HOME) to a writable folder"
 )

@@ -48,6 +48,13 @@ import numpy as np
 
 from .. import parameters as P
 
+#: the decorator of this module's compiled functions: ``forceinline=False`` set, so that a
+#: function first compiled from one of the kernel's steps marked ``forceinline``
+#: (bridgesim.solver.kernel._kernel_step) does not take that flag on (numba passes a
+#: caller's flag to a callee that does not set it, and keys neither its dispatcher nor its
+#: cache by flags): what LLVM inlines then does not depend on which caller compiled first
+_compiled = numba.njit(cache=True, forceinline=False)
+
 #: the coefficient rows of a table, in order
 COEFFICIENTS = ("C_S", "C_L", "C_R", "C_P")
 
@@ -217,7 +224,7 @@ def scenario_tables(vehicles) -> dict:
     )
 
 
-@numba.njit(cache=True)
+@_compiled
 def coefficients_at(yaw_grid, values, psi):
     """(C_S, C_L, C_R, C_P) at yaw angle psi [rad], linear in the table; odd rows (S, R)
     carry the sign of psi, and |psi| > pi/2 (a wind from behind) reads the mirror angle."""
@@ -240,7 +247,7 @@ def coefficients_at(yaw_grid, values, psi):
     return cs, cl, cr, cp
 
 
-@numba.njit(cache=True)
+@_compiled
 def relative_wind(crosswind, along_span, deck_lateral_rate, direction, speed):
     """(V_r [m/s], psi [rad]) of the relative wind at a vehicle.
 
