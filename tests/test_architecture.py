@@ -21,7 +21,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "bridgesim"
 
 #: the layers, lowest first: each a name and the subpackages or top-level modules in it
 LAYERS = (
-    ("foundation", {"parameters", "mechanisms", "cache", "numba_cache", "seeds", "_version", "provenance"}),
+    ("foundation", {"parameters", "mechanisms", "cache", "numba_cache", "compiled", "seeds", "_version", "provenance"}),
     ("bridge", {"bridge"}),
     ("vehicles", {"vehicles"}),
     ("scenario", {"config"}),

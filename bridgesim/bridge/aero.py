@@ -40,13 +40,10 @@ import numba
 import numpy as np
 
 from .. import parameters as P
+from ..compiled import plain_njit
 
-#: the decorator of this module's compiled functions: ``forceinline=False`` set, so that a
-#: function first compiled from one of the kernel's steps marked ``forceinline``
-#: (bridgesim.solver.kernel._kernel_step) does not take that flag on (numba passes a
-#: caller's flag to a callee that does not set it, and keys neither its dispatcher nor its
-#: cache by flags): what LLVM inlines then does not depend on which caller compiled first
-_compiled = numba.njit(cache=True, forceinline=False)
+#: this module's compiled functions (never force-inlined: bridgesim.compiled)
+_compiled = plain_njit()
 
 
 class AeroError(ValueError):

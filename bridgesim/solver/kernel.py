@@ -118,6 +118,7 @@ import numba
 import numpy as np
 
 from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, motion_jacobian, quasi_steady_forces
+from ..compiled import plain_njit
 from ..vehicles.roughness import road_bracket, road_point_bracketed
 from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 
@@ -130,8 +131,8 @@ from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 #: called). The flags are advance's (a step inlined at numba's level takes its caller's).
 #: There is no CPython or C wrapper to generate, optimise and emit, so these functions
 #: cannot be called from Python (a call would crash the interpreter, not raise). The
-#: functions they call set ``forceinline=False``, so that they do not take the flag on
-#: (numba passes it to a callee that does not set it). The deck steps compiled apart
+#: functions they call are ``bridgesim.compiled.plain_njit``'s, so that they do not take
+#: the flag on (numba passes it to a callee that does not set it). The deck steps compiled apart
 #: before (``multirate_*``, ``unsteady_*``) keep their plain form: with ``forceinline``
 #: the unsteady model's W step took 1.3 times as long (best of two).
 _kernel_step = numba.njit(
@@ -1802,7 +1803,7 @@ def _tyre_forces_and_lumping(veh, veh_st, sc, ws, i, a1, unilateral):
     return True
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False, forceinline=False)
+@plain_njit(error_model="numpy", nogil=True, _nrt=False)
 def _solve_dense(a, b, n):
     """Solve the n x n system a x = b in place (row-major a; x returned in b), Gaussian
     elimination with partial pivoting. Returns False for a singular matrix."""
@@ -1837,7 +1838,7 @@ def _solve_dense(a, b, n):
     return True
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False, forceinline=False)
+@plain_njit(error_model="numpy", nogil=True, _nrt=False)
 def _release_lifted_wheels(veh, sc, ws, i, a1):
     """Unilateral tyre contact of vehicle i for this pass: which wheels leave the road.
 

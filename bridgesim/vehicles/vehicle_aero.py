@@ -43,17 +43,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from .. import parameters as P
+from ..compiled import plain_njit
 
-#: the decorator of this module's compiled functions: ``forceinline=False`` set, so that a
-#: function first compiled from one of the kernel's steps marked ``forceinline``
-#: (bridgesim.solver.kernel._kernel_step) does not take that flag on (numba passes a
-#: caller's flag to a callee that does not set it, and keys neither its dispatcher nor its
-#: cache by flags): what LLVM inlines then does not depend on which caller compiled first
-_compiled = numba.njit(cache=True, forceinline=False)
+#: this module's compiled functions (never force-inlined: bridgesim.compiled)
+_compiled = plain_njit()
 
 #: the coefficient rows of a table, in order
 COEFFICIENTS = ("C_S", "C_L", "C_R", "C_P")
