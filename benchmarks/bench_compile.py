@@ -37,9 +37,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from targets import every_mechanism, target_line
-
-ROOT = Path(__file__).resolve().parent.parent
+from targets import ROOT, every_mechanism, revision_trees, target_line
 
 
 def child(scenario: str, root: str | None = None) -> dict:
@@ -97,24 +95,13 @@ def against(scenario: str, revisions: list[str], repeat: int) -> None:
     """The compile time of each revision and of this tree, in turns (see the module's doc)."""
     import numpy as np
 
-    with tempfile.TemporaryDirectory(prefix="bridgesim-bench-compile-") as tmp:
-        trees = {}
-        try:
-            for k, rev in enumerate(revisions):
-                trees[rev] = Path(tmp) / f"rev{k}"
-                git = ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(trees[rev]), rev]
-                subprocess.run(git, check=True)
-            trees["this tree"] = ROOT
-            for tree in trees.values():  # the bridge model and network of each code in the user cache
-                spawn(scenario, {}, tree)
-            times = {code: [] for code in trees}
-            for _ in range(repeat):
-                for code, tree in trees.items():
-                    times[code].append(compile_time(scenario, tree, Path(tmp)))
-        finally:
+    with tempfile.TemporaryDirectory(prefix="bridgesim-bench-compile-") as tmp, revision_trees(revisions, tmp) as trees:
+        for tree in trees.values():  # the bridge model and network of each code in the user cache
+            spawn(scenario, {}, tree)
+        times = {code: [] for code in trees}
+        for _ in range(repeat):
             for code, tree in trees.items():
-                if code != "this tree":
-                    subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
+                times[code].append(compile_time(scenario, tree, Path(tmp)))
     print(f"compile time of a 10 s WT realisation ({Path(scenario).name}, every new mechanism on), {repeat} turns:")
     for code, t in times.items():
         print(f"  {code:>12s}: " + ", ".join(f"{x:5.1f}" for x in t) + " s")

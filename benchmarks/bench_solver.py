@@ -31,7 +31,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from targets import every_mechanism
+from targets import every_mechanism, revision_trees
 
 ROOT = Path(__file__).resolve().parent.parent
 FIELDS = ("vehicle_id", "vclass", "direction", "lane", "y", "x", "speed")
@@ -229,13 +229,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bridgesim-bench-solver-") as tmp:
         frames = Path(tmp) / "frames.npz"
         record(args.scenario, args.duration, frames)
-        trees = {}
-        try:
-            for k, rev in enumerate(args.against.split(",") if args.against else []):
-                trees[rev] = Path(tmp) / f"rev{k}"
-                git = ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(trees[rev]), rev]
-                subprocess.run(git, check=True)
-            trees["this tree"] = ROOT
+        with revision_trees(args.against.split(",") if args.against else [], tmp) as trees:
             # the revisions take turns, one replay of each variant a turn, and each
             # variant's fastest counts: a slow spell of the machine costs them alike
             once = argparse.Namespace(**{**vars(args), "repeat": 1})
@@ -248,10 +242,6 @@ def main() -> None:
                     for variant, r in res.items():
                         if r["us_per_step"] < best[variant]["us_per_step"]:
                             best[variant] = r
-        finally:
-            for code, tree in trees.items():
-                if code != "this tree":
-                    subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
     print(
         f"coupled solver on recorded traffic: {Path(args.scenario).name}, {args.duration:.0f} s + run-up, "
         f"best of {args.repeat}"

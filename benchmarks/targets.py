@@ -7,6 +7,12 @@ into one table, met or not (``make bench``).
 
 from __future__ import annotations
 
+import contextlib
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
 #: name -> upper limit
 TARGETS = {
     # a 600 s Case 3 WT realisation against SUMO alone on the same demand and seed
@@ -46,3 +52,22 @@ def every_mechanism() -> dict:
 def target_line(name: str, value: float) -> str:
     """The line ``run_all.py`` reads: ``TARGET name value <= limit``."""
     return f"TARGET {name} {value:.2f} <= {TARGETS[name]:g}"
+
+
+@contextlib.contextmanager
+def revision_trees(revisions: list[str], folder: Path):
+    """Temporary git worktrees of ``revisions`` (oldest first) in ``folder``, then this
+    tree: a dict name -> root, in that order, the worktrees removed afterwards (how the
+    ``--against`` benchmarks compare revisions in one invocation)."""
+    trees = {}
+    try:
+        for k, rev in enumerate(revisions):
+            trees[rev] = Path(folder) / f"rev{k}"
+            git = ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(trees[rev]), rev]
+            subprocess.run(git, check=True)
+        trees["this tree"] = ROOT
+        yield trees
+    finally:
+        for code, tree in trees.items():
+            if code != "this tree":
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False)
