@@ -1,19 +1,125 @@
-"""The decorator of compiled functions that the kernel's inlined steps call.
+"""How the kernel's functions are compiled: their decorators and their compiler pipeline.
 
-The kernel's steps compiled apart from ``advance`` (``bridgesim.solver.kernel._kernel_step``)
-carry numba's ``forceinline`` (LLVM's ``alwaysinline``). numba passes a caller's flag on to
-a callee that does not set it, and keys neither a dispatcher nor its cache by flags, so a
-function they call would be force-inlined or not depending on which caller compiled it
-first. :func:`plain_njit` sets ``forceinline=False``, so that what LLVM inlines does not
-depend on that history.
+- :func:`plain_njit`: the decorator of compiled functions that the kernel's inlined steps
+  call. The kernel's steps compiled apart from ``advance``
+  (``bridgesim.solver.kernel._kernel_step``) carry numba's ``forceinline`` (LLVM's
+  ``alwaysinline``). numba passes a caller's flag on to a callee that does not set it, and
+  keys neither a dispatcher nor its cache by flags, so a function they call would be
+  force-inlined or not depending on which caller compiled it first. :func:`plain_njit`
+  sets ``forceinline=False``, so that what LLVM inlines does not depend on that history.
+- :func:`called_only`: the same, for a function that only compiled code calls: numba
+  generates no CPython or C wrapper for it. A wrapper unboxes every argument, array by
+  array: for the kernel's bundles (up to about 80 arrays each) it is thousands of lines
+  of LLVM IR to optimise and emit. Such a function cannot be called from Python (the call
+  would crash the interpreter, not raise).
+- :class:`KernelCompiler`: numba's nopython pipeline with :class:`ForwardCopies` after
+  type inference, for every function above and ``advance``.
+
+Why :class:`ForwardCopies`. A helper inlined at numba's level (``inline="always"``) binds
+each parameter to a new variable, a copy of the caller's argument. For a bundle, a
+:class:`typing.NamedTuple` of arrays, that variable is a struct of up to about 80 array
+structs; numba gives each variable used across blocks its own stack slot, zero-filled at
+entry and again when it dies. LLVM removes all of it (the optimised code is the same),
+but only after working through it: the copies were 45 of ``advance``'s 71 bundle-typed
+variables and 37 of ``predict_vehicles``' 52. Forwarding them before lowering leaves LLVM
+less to undo; the compiled code does not change.
 """
 
 from __future__ import annotations
 
 import numba
+from numba.core import ir, types
+from numba.core.compiler import CompilerBase, DefaultPassBuilder
+from numba.core.compiler_machinery import FunctionPass, register_pass
+from numba.core.ir_utils import replace_vars
+from numba.core.typed_passes import NopythonTypeInference
+
+__all__ = ["ForwardCopies", "KernelCompiler", "called_only", "plain_njit"]
+
+
+def _assignment_counts(blocks) -> dict:
+    counts: dict = {}
+    for block in blocks.values():
+        for stmt in block.body:
+            if isinstance(stmt, ir.Assign):
+                counts[stmt.target.name] = counts.get(stmt.target.name, 0) + 1
+    return counts
+
+
+def _forwardable(stmt, counts: dict, typemap: dict) -> bool:
+    """``stmt`` is ``target = source`` between two variables assigned once each, of one
+    tuple or array type (values numba never changes in place: an array's elements change,
+    its struct does not)."""
+    if not (isinstance(stmt, ir.Assign) and isinstance(stmt.value, ir.Var)):
+        return False
+    target, source = stmt.target.name, stmt.value.name
+    kind = typemap.get(target)
+    return (
+        counts.get(target) == 1
+        and counts.get(source) == 1
+        and isinstance(kind, (types.BaseTuple, types.Array))
+        and kind == typemap.get(source)
+    )
+
+
+@register_pass(mutates_CFG=False, analysis_only=False)
+class ForwardCopies(FunctionPass):
+    """Replace every use of a variable that only copies another (``b = a``, both assigned
+    once, of one tuple or array type) by the variable it copies, and drop the copy.
+
+    Sound after numba's SSA reconstruction, which this pass follows (it runs after type
+    inference, before the phi nodes are stripped): ``a``'s one assignment dominates
+    ``b = a``, which dominates every use of ``b``, so ``a`` holds the same value at each of
+    them. Chains (``c = b = a``) go to their root."""
+
+    _name = "forward_copies"
+
+    def __init__(self):
+        FunctionPass.__init__(self)
+
+    def run_pass(self, state):
+        blocks, typemap = state.func_ir.blocks, state.typemap
+        counts = _assignment_counts(blocks)
+        copies = {}
+        for block in blocks.values():
+            for stmt in block.body:
+                if _forwardable(stmt, counts, typemap):
+                    copies[stmt.target.name] = stmt.value
+        if not copies:
+            return False
+
+        def root(var):
+            while var.name in copies:
+                var = copies[var.name]
+            return var
+
+        forward = {name: root(var) for name, var in copies.items()}
+        for block in blocks.values():
+            block.body = [s for s in block.body if not (isinstance(s, ir.Assign) and s.target.name in forward)]
+        replace_vars(blocks, forward)
+        for name in forward:
+            state.func_ir._definitions.pop(name, None)
+        return True
+
+
+class KernelCompiler(CompilerBase):
+    """numba's nopython pipeline with :class:`ForwardCopies` after type inference."""
+
+    def define_pipelines(self):
+        pipeline = DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pipeline.add_pass_after(ForwardCopies, NopythonTypeInference)
+        pipeline.finalize()
+        return [pipeline]
 
 
 def plain_njit(**flags):
-    """``numba.njit(cache=True, forceinline=False, **flags)``: a cached compiled function
-    that never takes ``forceinline`` on from its caller."""
-    return numba.njit(cache=True, forceinline=False, **flags)
+    """``numba.njit(cache=True, forceinline=False, **flags)`` through
+    :class:`KernelCompiler`: a cached compiled function that never takes ``forceinline``
+    on from its caller."""
+    return numba.njit(cache=True, forceinline=False, pipeline_class=KernelCompiler, **flags)
+
+
+def called_only(**flags):
+    """:func:`plain_njit` without the CPython and C wrappers: for a function that only
+    compiled code calls."""
+    return plain_njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **flags)

@@ -34,12 +34,15 @@ a core's cache, and reads in a row overlap). Then per substep:
 
 ``predict_vehicles``, ``tyre_pass``, ``accept_vehicles`` and ``substep_deck_forces`` are
 compiled apart from ``advance`` and inlined back by LLVM (``_kernel_step``: a shorter first
-compile); the multi-rate and unsteady deck steps below are compiled apart as plain
-functions; the steps named with a leading underscore are inlined at numba's level, except
-the contact solve (``_release_lifted_wheels``, ``_solve_dense``).
+compile); the multi-rate and unsteady deck steps below are compiled apart and called
+(``_deck_step``); the steps named with a leading underscore are inlined at numba's level,
+except the contact solve (``_release_lifted_wheels``, ``_solve_dense``) and the still
+deck's loads at a record sample (``_still_deck_at_sample``, called once a sample). Every
+function here compiles through ``bridgesim.compiled.KernelCompiler``, which forwards the
+copies of bundles that numba's inlining makes before LLVM sees them.
 
 The multi-rate deck step (``Wind.multirate``, ``solver.deck_aero_step = "multirate"``)
-replaces the deck's part of 1, 2 and 4: ``_still_deck_loads_at`` interpolates the modal
+replaces the deck's part of 1, 2 and 4: ``multirate_still_loads`` interpolates the modal
 loads of the still deck (at the mean state's twist, no motion) between the record's
 samples, each sample's computed once by ``_still_deck_at_sample`` (the non-linear forces,
 and the turbulence's change of their motion derivatives, ``motion_jacobian``);
@@ -118,7 +121,7 @@ import numba
 import numpy as np
 
 from ..bridge.aero import forces_from_inflow, inflow_state, linearised_forces, motion_jacobian, quasi_steady_forces
-from ..compiled import plain_njit
+from ..compiled import KernelCompiler, called_only, plain_njit
 from ..vehicles.roughness import road_bracket, road_point_bracketed
 from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 
@@ -133,7 +136,7 @@ from ..vehicles.vehicle_aero import coefficients_at, relative_wind
 #: cannot be called from Python (a call would crash the interpreter, not raise). The
 #: functions they call are ``bridgesim.compiled.plain_njit``'s, so that they do not take
 #: the flag on (numba passes it to a callee that does not set it). The deck steps compiled apart
-#: before (``multirate_*``, ``unsteady_*``) keep their plain form: with ``forceinline``
+#: before (``multirate_*``, ``unsteady_*``) are called (``_deck_step``): with ``forceinline``
 #: the unsteady model's W step took 1.3 times as long (best of two).
 _kernel_step = numba.njit(
     cache=True,
@@ -142,7 +145,13 @@ _kernel_step = numba.njit(
     forceinline=True,
     no_cpython_wrapper=True,
     no_cfunc_wrapper=True,
+    pipeline_class=KernelCompiler,
 )
+
+#: the decorator of the deck steps compiled apart from advance and called (once a substep
+#: or less): advance's flags, no wrappers (only compiled code calls them), and no
+#: ``forceinline`` taken on from a caller (``bridgesim.compiled.called_only``)
+_deck_step = called_only(error_model="numpy", nogil=True, _nrt=False)
 
 #: padding of the vehicle pool: the largest vehicle's DOFs and wheels (15: an articulated
 #: truck whose fifth wheel is not rigid in roll; each vehicle's arrays are packed at its
@@ -1392,7 +1401,7 @@ def substep_deck_forces(wind, wind_in, sc, q_new, a1, with_vehicles):
     _lump(wind.points, sc.L, sc.D, sc.M, sc.Q, sc.Q_acc)
 
 
-@numba.njit(cache=True, inline="always")
+@_deck_step
 def _still_deck_at_sample(wind, wind_in, sc, sample, b):
     """At record sample ``sample``, for slot b of the kept pair: sc.Qs_bare[b] = the
     generalised loads of the bare still deck (at its mean twist alpha_ref, no motion) in
@@ -1459,12 +1468,13 @@ def _combine_occupancy(wind, wind_in, sc, b):
     sc.combined[b] = 1
 
 
-@numba.njit(cache=True, inline="always")
-def _still_deck_loads_at(wind, wind_in, sc, t):
-    """sc.Q_still = the still deck's generalised loads at time t, linear between the record's
-    samples (each sample's computed once and kept while it brackets a substep). Returns the
-    weight of the later sample, or -1 when t is outside the record held (as
-    :func:`_wind_at_points`)."""
+@_deck_step
+def multirate_still_loads(wind, wind_in, sc, t):
+    """sc.Q_still = the still deck's generalised loads at time t (the substep's end), linear
+    between the record's samples (each sample's computed once, :func:`_still_deck_at_sample`,
+    and kept while it brackets a substep). Returns the weight of the later sample, or -1
+    when t is outside the record held (as :func:`_wind_at_points`). Compiled apart and
+    called from advance once a substep, like the step's other deck parts below."""
     i0, i1, fr = _record_bracket(wind, wind_in, t)
     if i0 < 0:
         return -1.0
@@ -1579,18 +1589,11 @@ def _second_order_forces(wind, alpha, p_dot, h_dot, alpha_dot, twist_rate, F):
         F[2, k] += half * B * k_m
 
 
-# The multi-rate step's once-a-substep work is compiled once and called, not inlined into
-# advance: inlined, it made advance's compile 1.8 times as long (41 against 22 s; measured
-# with numba's compile events on this project's machine, docs/performance-log.md).
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
-def multirate_still_loads(wind, wind_in, ds, t):
-    """The still deck's loads of the substep ending at t into ds.Q_still
-    (:func:`_still_deck_loads_at`); returns the later sample's weight, or -1 outside the
-    record held."""
-    return _still_deck_loads_at(wind, wind_in, ds, t)
-
-
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+# The multi-rate step's once-a-substep work (multirate_still_loads above and
+# multirate_explicit_loads) is compiled once and called, not inlined into advance:
+# inlined, it made advance's compile 1.8 times as long (41 against 22 s; measured with
+# numba's compile events on this project's machine, docs/performance-log.md).
+@_deck_step
 def multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr, with_vehicles):
     """ds.Q_explicit = the substep's explicit loads (:func:`_explicit_deck_loads`) and, with
     vehicle aerodynamics, the vehicles' side forces at road level (ds.Dv, ds.Mv) projected."""
@@ -1652,7 +1655,7 @@ def _unsteady_sample(wind, wind_in, ds, sample, b):
 @numba.njit(cache=True, inline="always")
 def _unsteady_inputs_at(wind, wind_in, ds, t):
     """ds.x_direct, ds.x_filtered = the loads at time t, linear between the kept samples
-    (each computed once, as :func:`_still_deck_loads_at` keeps its own); False when t is
+    (each computed once, as :func:`multirate_still_loads` keeps its own); False when t is
     outside the record held."""
     i0, i1, fr = _record_bracket(wind, wind_in, t)
     if i0 < 0:
@@ -1674,7 +1677,7 @@ def _unsteady_inputs_at(wind, wind_in, ds, t):
     return True
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+@_deck_step
 def unsteady_still_loads(wind, wind_in, ds, bridge_st, t, dt):
     """ds.Q_still = the unsteady model's still-deck loads of the substep ending at t: the
     mean loads and the buffeting loads passed directly, plus a_0 x + sum_p y_p of the
@@ -1703,7 +1706,7 @@ def unsteady_still_loads(wind, wind_in, ds, bridge_st, t, dt):
     return True
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+@_deck_step
 def unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt):
     """sc.Q += the self-excited forces' terms beyond C_q q' + K_q (q - q_ref) for the trial
     state sc.q_new: M_se q'' with Newmark's acceleration, less its diagonal (which
@@ -1733,7 +1736,7 @@ def unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt):
         sc.Q[j] += acc
 
 
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+@_deck_step
 def unsteady_accept(wind, ds, bridge_st, q_new, dt):
     """Take the accepted step's aerodynamic states (before the modal state moves on): the
     lag states of the converged q_new, the admittance filter's states and input."""
@@ -1838,7 +1841,7 @@ def _solve_dense(a, b, n):
     return True
 
 
-@plain_njit(error_model="numpy", nogil=True, _nrt=False)
+@called_only(error_model="numpy", nogil=True, _nrt=False)
 def _release_lifted_wheels(veh, sc, ws, i, a1):
     """Unilateral tyre contact of vehicle i for this pass: which wheels leave the road.
 
@@ -2210,7 +2213,9 @@ def tyre_pass(veh, veh_in, veh_st, sc, ws, a1, unilateral):
 # no reference counting; with it, numba counts a reference up and down for every array
 # taken out of a bundle inside the loops, which made the step 3.5 times dearer (measured
 # with benchmarks/bench_solver.py: 348 against 97 us per step with 106 vehicles).
-@numba.njit(cache=True, error_model="numpy", nogil=True, _nrt=False)
+@numba.njit(
+    cache=True, error_model="numpy", nogil=True, _nrt=False, no_cfunc_wrapper=True, pipeline_class=KernelCompiler
+)
 def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf, ds):
     """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
 

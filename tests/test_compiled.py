@@ -1,0 +1,112 @@
+"""bridgesim.compiled: the kernel's compiler pipeline changes how much LLVM sees, not what
+the code computes.
+
+:class:`~bridgesim.compiled.ForwardCopies` is checked against numba's own pipeline on a
+small bundle-passing function shaped like the kernel's (a :class:`typing.NamedTuple` of
+arrays through helpers inlined at numba's level, loops, a bundle chosen at run time):
+results equal bit for bit, the copies numba's inlining made are gone from the typed IR,
+and a copy it must keep (a variable assigned on two paths) is kept. The whole kernel's
+results with and without it are compared by ``benchmarks/bench_solver.py --against``
+(docs/performance-log.md).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba.core import ir, types
+
+from bridgesim.compiled import KernelCompiler, called_only
+
+
+class Bundle(NamedTuple):
+    a: np.ndarray
+    b: np.ndarray
+    scale: float
+
+
+@numba.njit(inline="always")
+def _scaled_sum(bundle, i):
+    return bundle.scale * (bundle.a[i] + bundle.b[i])
+
+
+@numba.njit(inline="always")
+def _accumulate(bundle, out):
+    for i in range(out.size):
+        out[i] += _scaled_sum(bundle, i)
+
+
+def _kernel(first, second, pick_second, out):
+    _accumulate(first, out)
+    chosen = second if pick_second else first  # two assignments: not a copy to forward
+    for _ in range(2):
+        _accumulate(chosen, out)
+    return out.sum()
+
+
+plain = numba.njit(_kernel)
+forwarded = numba.njit(pipeline_class=KernelCompiler)(_kernel)
+
+
+def _bundles():
+    rng = np.random.default_rng(7)
+    return Bundle(rng.random(9), rng.random(9), 0.3), Bundle(rng.random(9), rng.random(9), 1.7)
+
+
+def _bundle_copies(dispatcher) -> tuple[list, dict]:
+    """The typed IR's assignments of one bundle variable to another, and how many times
+    each variable is assigned."""
+    (overload,) = dispatcher.overloads.values()
+    annotation = overload.type_annotation
+    statements = [s for block in annotation.blocks.values() for s in block.body if isinstance(s, ir.Assign)]
+    counts: dict = {}
+    for stmt in statements:
+        counts[stmt.target.name] = counts.get(stmt.target.name, 0) + 1
+    copies = [
+        s
+        for s in statements
+        if isinstance(s.value, ir.Var) and isinstance(annotation.typemap[s.target.name], types.BaseTuple)
+    ]
+    return copies, counts
+
+
+def test_forwarding_keeps_results_bit_identical():
+    first, second = _bundles()
+    for pick_second in (False, True):
+        out_plain, out_forwarded = np.zeros(9), np.zeros(9)
+        total_plain = plain(first, second, pick_second, out_plain)
+        total_forwarded = forwarded(first, second, pick_second, out_forwarded)
+        np.testing.assert_array_equal(out_forwarded, out_plain)
+        assert total_forwarded == total_plain
+
+
+def test_forwarding_removes_the_inlined_copies_and_keeps_the_rest():
+    first, second = _bundles()
+    plain(first, second, True, np.zeros(9))
+    forwarded(first, second, True, np.zeros(9))
+    before, before_counts = _bundle_copies(plain)
+    after, after_counts = _bundle_copies(forwarded)
+    # each inlined helper binds its bundle parameter to a copy: 3 calls of _accumulate,
+    # each with a nested _scaled_sum
+    assert sum(before_counts[s.target.name] == 1 for s in before) >= 6
+    # what is left are the two paths' assignments of the bundle chosen at run time
+    assert after and all(after_counts[s.target.name] > 1 for s in after), [str(s) for s in after]
+    assert len(after) < len(before)
+
+
+@called_only()
+def _doubled(x):
+    return 2.0 * x
+
+
+@numba.njit
+def _calls_doubled(x):
+    return _doubled(x)
+
+
+def test_called_only_function_runs_from_compiled_code_without_wrappers():
+    assert _calls_doubled(1.25) == 2.5
+    (overload,) = _doubled.overloads.values()
+    assert overload.fndesc.llvm_cpython_wrapper_name not in overload.library.get_llvm_str()
