@@ -46,7 +46,7 @@ replaces the deck's part of 1, 2 and 4: ``multirate_still_loads`` interpolates t
 loads of the still deck (at the mean state's twist, no motion) between the record's
 samples, each sample's computed once by ``_still_deck_at_sample`` (the non-linear forces,
 and the turbulence's change of their motion derivatives, ``motion_jacobian``);
-``_explicit_deck_loads`` adds, once a substep at the state extrapolated to its end, that
+``multirate_explicit_loads`` adds, once a substep at the state extrapolated to its end, that
 change of the derivatives times the motion, the mean-wind second-order terms
 (``_second_order_forces``) and the traffic increments' derivatives; each fixed-point
 pass then costs two modal matrix products (``_multirate_deck_forces``: C_q q' + K_q (q -
@@ -1509,54 +1509,6 @@ def multirate_still_loads(wind, wind_in, sc, t):
 
 
 @numba.njit(cache=True, inline="always")
-def _explicit_deck_loads(wind, wind_in, sc, q, qd, qdd, dt, fr):
-    """sc.Q_explicit = the multi-rate step's small deck-motion terms, explicit at the state
-    extrapolated to the substep's end (q + dt q' + dt^2/2 q'', q' + dt q''; second order,
-    like the step): the turbulence's change of the motion derivatives (interpolated between
-    the kept samples with weight fr) and the traffic increments' derivatives weighted by the
-    occupancy, times the deck's twist from q_ref and its rates at the wind points."""
-    nm = sc.Q_explicit.size
-    for j in range(nm):
-        sc.q_ext[j] = q[j] + dt * qd[j] + 0.5 * dt * dt * qdd[j] - wind.q_ref[j]
-        sc.qd_ext[j] = qd[j] + dt * qdd[j]
-    P = wind.points
-    _project(P.cT, P.modes_c, sc.q_ext, sc.aw)
-    _project(P.aT, P.modes_a, sc.qd_ext, sc.hdw)
-    _project(P.bT, P.modes_b, sc.qd_ext, sc.pdw)
-    twist_rate = wind.offsets[0] != 0.0 or wind.offsets[1] != 0.0 or wind.offsets[2] != 0.0
-    if twist_rate:  # else the twist rate's derivatives are zero: nothing of it enters
-        _project(P.cT, P.modes_c, sc.qd_ext, sc.adw)
-    motion = (sc.aw, sc.pdw, sc.hdw, sc.adw)  # in the derivatives' column order
-    n_motion = 4 if twist_rate else 3
-    F = sc.F_ext
-    for r_ in range(3):
-        f = F[r_]
-        for k in range(f.size):
-            f[k] = 0.0
-        if wind.turbulent_jacobian:  # (1 - fr) J_0 + fr J_1, column by column
-            g = 1.0 - fr
-            for c_ in range(n_motion):
-                j0, j1, m = sc.Js[0, r_, c_], sc.Js[1, r_, c_], motion[c_]
-                for k in range(f.size):
-                    f[k] += (g * j0[k] + fr * j1[k]) * m[k]
-        if wind.traffic:
-            for s_ in range(2):
-                phi = wind_in.occupancy[s_]
-                for c_ in range(n_motion):
-                    jt, m = wind.J_traffic[s_, r_, c_], motion[c_]
-                    for k in range(f.size):
-                        f[k] += phi[k] * jt[k] * m[k]
-    if wind.second_order:  # the non-linear forces' second-order terms
-        _second_order_forces(wind, sc.aw, sc.pdw, sc.hdw, sc.adw, twist_rate, F)
-    wt = wind.weights
-    for k in range(wt.size):
-        sc.D[k] = F[0, k] * wt[k]
-        sc.L[k] = F[1, k] * wt[k]
-        sc.M[k] = F[2, k] * wt[k]
-    _lump(P, sc.L, sc.D, sc.M, sc.Q_explicit, sc.Q_acc)
-
-
-@numba.njit(cache=True, inline="always")
 def _second_order_forces(wind, alpha, p_dot, h_dot, alpha_dot, twist_rate, F):
     """F += the non-linear forces' terms of second order in the deck's motion, about the
     still deck in the mean wind (the multi-rate step's explicit part): rows D, L, M
@@ -1595,12 +1547,57 @@ def _second_order_forces(wind, alpha, p_dot, h_dot, alpha_dot, twist_rate, F):
 # numba's compile events on this project's machine, docs/performance-log.md).
 @_deck_step
 def multirate_explicit_loads(wind, wind_in, ds, q, qd, qdd, dt, fr, with_vehicles):
-    """ds.Q_explicit = the substep's explicit loads (:func:`_explicit_deck_loads`) and, with
-    vehicle aerodynamics, the vehicles' side forces at road level (ds.Dv, ds.Mv) projected."""
+    """ds.Q_explicit = the substep's explicit loads and, with vehicle aerodynamics, the
+    vehicles' side forces at road level (ds.Dv, ds.Mv) projected.
+
+    The explicit loads are the multi-rate step's small deck-motion terms, explicit at the
+    state extrapolated to the substep's end (q + dt q' + dt^2/2 q'', q' + dt q''; second
+    order, like the step): the turbulence's change of the motion derivatives (interpolated
+    between the kept samples with weight fr) and the traffic increments' derivatives
+    weighted by the occupancy, times the deck's twist from q_ref and its rates at the wind
+    points; with ``wind.second_order`` the mean wind's second-order terms."""
     for j in range(ds.Q_explicit.size):
         ds.Q_explicit[j] = 0.0
     if wind.turbulent_jacobian or wind.second_order or wind.traffic:
-        _explicit_deck_loads(wind, wind_in, ds, q, qd, qdd, dt, fr)
+        nm = ds.Q_explicit.size
+        for j in range(nm):
+            ds.q_ext[j] = q[j] + dt * qd[j] + 0.5 * dt * dt * qdd[j] - wind.q_ref[j]
+            ds.qd_ext[j] = qd[j] + dt * qdd[j]
+        P = wind.points
+        _project(P.cT, P.modes_c, ds.q_ext, ds.aw)
+        _project(P.aT, P.modes_a, ds.qd_ext, ds.hdw)
+        _project(P.bT, P.modes_b, ds.qd_ext, ds.pdw)
+        twist_rate = wind.offsets[0] != 0.0 or wind.offsets[1] != 0.0 or wind.offsets[2] != 0.0
+        if twist_rate:  # else the twist rate's derivatives are zero: nothing of it enters
+            _project(P.cT, P.modes_c, ds.qd_ext, ds.adw)
+        motion = (ds.aw, ds.pdw, ds.hdw, ds.adw)  # in the derivatives' column order
+        n_motion = 4 if twist_rate else 3
+        F = ds.F_ext
+        for r_ in range(3):
+            f = F[r_]
+            for k in range(f.size):
+                f[k] = 0.0
+            if wind.turbulent_jacobian:  # (1 - fr) J_0 + fr J_1, column by column
+                g = 1.0 - fr
+                for c_ in range(n_motion):
+                    j0, j1, m = ds.Js[0, r_, c_], ds.Js[1, r_, c_], motion[c_]
+                    for k in range(f.size):
+                        f[k] += (g * j0[k] + fr * j1[k]) * m[k]
+            if wind.traffic:
+                for s_ in range(2):
+                    phi = wind_in.occupancy[s_]
+                    for c_ in range(n_motion):
+                        jt, m = wind.J_traffic[s_, r_, c_], motion[c_]
+                        for k in range(f.size):
+                            f[k] += phi[k] * jt[k] * m[k]
+        if wind.second_order:  # the non-linear forces' second-order terms
+            _second_order_forces(wind, ds.aw, ds.pdw, ds.hdw, ds.adw, twist_rate, F)
+        wt = wind.weights
+        for k in range(wt.size):
+            ds.D[k] = F[0, k] * wt[k]
+            ds.L[k] = F[1, k] * wt[k]
+            ds.M[k] = F[2, k] * wt[k]
+        _lump(P, ds.L, ds.D, ds.M, ds.Q_explicit, ds.Q_acc)
     if with_vehicles:
         _accumulate(wind.points.b, wind.points.modes_b, ds.Dv, ds.Q_explicit, ds.Q_acc)
         _accumulate(wind.points.c, wind.points.modes_c, ds.Mv, ds.Q_explicit, ds.Q_acc)
