@@ -12,8 +12,8 @@
   array: for the kernel's bundles (up to about 80 arrays each) it is thousands of lines
   of LLVM IR to optimise and emit. Such a function cannot be called from Python (the call
   would crash the interpreter, not raise).
-- :class:`KernelCompiler`: numba's nopython pipeline with :class:`ForwardCopies` after
-  type inference, for every function above and ``advance``.
+- :class:`KernelCompiler`: numba's nopython pipeline with :class:`ForwardCopies` before
+  lowering, for every function above, ``advance`` and the kernel's steps.
 
 Why :class:`ForwardCopies`. A helper inlined at numba's level (``inline="always"``) binds
 each parameter to a new variable, a copy of the caller's argument. For a bundle, a
@@ -32,12 +32,13 @@ from numba.core import ir, types
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
 from numba.core.compiler_machinery import FunctionPass, register_pass
 from numba.core.ir_utils import replace_vars
-from numba.core.typed_passes import NopythonTypeInference
+from numba.core.typed_passes import PreLowerStripPhis
 
 __all__ = ["ForwardCopies", "KernelCompiler", "called_only", "plain_njit"]
 
 
 def _assignment_counts(blocks) -> dict:
+    """How many times each variable is assigned in ``blocks`` (a function's IR)."""
     counts: dict = {}
     for block in blocks.values():
         for stmt in block.body:
@@ -48,8 +49,10 @@ def _assignment_counts(blocks) -> dict:
 
 def _forwardable(stmt, counts: dict, typemap: dict) -> bool:
     """``stmt`` is ``target = source`` between two variables assigned once each, of one
-    tuple or array type (values numba never changes in place: an array's elements change,
-    its struct does not)."""
+    tuple or array type: values numba never changes in place (an array's elements change,
+    its struct does not), so the two names hold the same value wherever both are live.
+    Scalars are left alone: numba keeps a scalar used in one block as a value, not a stack
+    slot, so forwarding one saves nothing."""
     if not (isinstance(stmt, ir.Assign) and isinstance(stmt.value, ir.Var)):
         return False
     target, source = stmt.target.name, stmt.value.name
@@ -67,10 +70,16 @@ class ForwardCopies(FunctionPass):
     """Replace every use of a variable that only copies another (``b = a``, both assigned
     once, of one tuple or array type) by the variable it copies, and drop the copy.
 
-    Sound after numba's SSA reconstruction, which this pass follows (it runs after type
-    inference, before the phi nodes are stripped): ``a``'s one assignment dominates
-    ``b = a``, which dominates every use of ``b``, so ``a`` holds the same value at each of
-    them. Chains (``c = b = a``) go to their root."""
+    It runs after numba's phi nodes are stripped (``PreLowerStripPhis``): a phi's target is
+    then assigned once in each predecessor, so it is never taken for a copy, and the
+    assignments the stripping placed keep their places. (Run before it, the pass renamed
+    the phis' incoming values, and the stripping then placed a loop-carried copy where the
+    value it copies is defined, before the loop body's uses of the old value: a lagged or
+    swapped pair of arrays gave wrong numbers; tests/test_compiled.py.) Sound: ``a``'s one
+    assignment dominates ``b = a``, which dominates every use of ``b``, so no path from
+    ``b = a`` to a use runs through ``a``'s assignment again (it would give a path from
+    the entry to that use avoiding ``b = a``), and ``a`` holds the same value at each use.
+    Chains (``c = b = a``) go to their root."""
 
     _name = "forward_copies"
 
@@ -78,6 +87,7 @@ class ForwardCopies(FunctionPass):
         FunctionPass.__init__(self)
 
     def run_pass(self, state):
+        """Forward the copies of ``state.func_ir``; True when any was found."""
         blocks, typemap = state.func_ir.blocks, state.typemap
         counts = _assignment_counts(blocks)
         copies = {}
@@ -103,11 +113,13 @@ class ForwardCopies(FunctionPass):
 
 
 class KernelCompiler(CompilerBase):
-    """numba's nopython pipeline with :class:`ForwardCopies` after type inference."""
+    """numba's nopython pipeline with :class:`ForwardCopies` after the phi nodes are
+    stripped (numba's ``PreLowerStripPhis``), before lowering."""
 
     def define_pipelines(self):
+        """The one nopython pipeline, :class:`ForwardCopies` in it."""
         pipeline = DefaultPassBuilder.define_nopython_pipeline(self.state)
-        pipeline.add_pass_after(ForwardCopies, NopythonTypeInference)
+        pipeline.add_pass_after(ForwardCopies, PreLowerStripPhis)
         pipeline.finalize()
         return [pipeline]
 

@@ -5,8 +5,9 @@ the code computes.
 small bundle-passing function shaped like the kernel's (a :class:`typing.NamedTuple` of
 arrays through helpers inlined at numba's level, loops, a bundle chosen at run time):
 results equal bit for bit, the copies numba's inlining made are gone from the typed IR,
-and a copy it must keep (a variable assigned on two paths) is kept. The whole kernel's
-results with and without it are compared by ``benchmarks/bench_solver.py --against``
+and a copy it must keep (a variable assigned on two paths) is kept; values carried round
+a loop by copies keep their values. The whole kernel's results before and after the
+change that brought the pass in are compared by ``benchmarks/bench_solver.py --against``
 (docs/performance-log.md).
 """
 
@@ -91,9 +92,41 @@ def test_forwarding_removes_the_inlined_copies_and_keeps_the_rest():
     # each inlined helper binds its bundle parameter to a copy: 3 calls of _accumulate,
     # each with a nested _scaled_sum
     assert sum(before_counts[s.target.name] == 1 for s in before) >= 6
-    # what is left are the two paths' assignments of the bundle chosen at run time
-    assert after and all(after_counts[s.target.name] > 1 for s in after), [str(s) for s in after]
+    # what is left are the two paths' assignments of the bundle chosen at run time and its
+    # copy: a variable assigned more than once on one side of each
+    assert after, "the copies of a variable assigned on two paths were dropped"
+    for stmt in after:
+        assert max(after_counts[stmt.target.name], after_counts[stmt.value.name]) > 1, str(stmt)
     assert len(after) < len(before)
+
+
+def _lagged(rows, n):
+    current = rows[0]
+    total = 0.0
+    for i in range(1, n):
+        following = rows[i]
+        total += current[0]  # the row before i: a copy carried round the loop
+        current = following
+    return total
+
+
+def _swapped(a, b, n):
+    total = 0.0
+    for i in range(n):
+        total += a[0] * (i + 1)
+        a, b = b, a
+    return total
+
+
+def test_forwarding_keeps_loop_carried_copies():
+    """Values carried round a loop by copies (a lagged row, a swapped pair): numba's phi
+    nodes for them must keep their places (run before the phis were stripped, the pass
+    gave 15 and 10 here)."""
+    rows = np.arange(6.0).reshape(6, 1)
+    a, b = np.array([1.0]), np.array([10.0])
+    assert numba.njit(pipeline_class=KernelCompiler)(_lagged)(rows, 6) == numba.njit(_lagged)(rows, 6) == 10.0
+    swapped = numba.njit(pipeline_class=KernelCompiler)(_swapped)(a, b, 4)
+    assert swapped == numba.njit(_swapped)(a, b, 4) == 1.0 * 1 + 10.0 * 2 + 1.0 * 3 + 10.0 * 4
 
 
 @called_only()
@@ -108,5 +141,7 @@ def _calls_doubled(x):
 
 def test_called_only_function_runs_from_compiled_code_without_wrappers():
     assert _calls_doubled(1.25) == 2.5
-    (overload,) = _doubled.overloads.values()
-    assert overload.fndesc.llvm_cpython_wrapper_name not in overload.library.get_llvm_str()
+    options = _doubled.targetoptions
+    assert options["no_cpython_wrapper"] and options["no_cfunc_wrapper"]
+    assert options["forceinline"] is False
+    assert _doubled._compiler.pipeline_class is KernelCompiler

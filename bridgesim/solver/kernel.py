@@ -37,9 +37,10 @@ compiled apart from ``advance`` and inlined back by LLVM (``_kernel_step``: a sh
 compile); the multi-rate and unsteady deck steps below are compiled apart and called
 (``_deck_step``); the steps named with a leading underscore are inlined at numba's level,
 except the contact solve (``_release_lifted_wheels``, ``_solve_dense``) and the still
-deck's loads at a record sample (``_still_deck_at_sample``, called once a sample). Every
-function here compiles through ``bridgesim.compiled.KernelCompiler``, which forwards the
-copies of bundles that numba's inlining makes before LLVM sees them.
+deck's loads at a record sample (``_still_deck_at_sample``, called once a sample).
+``advance``, the steps compiled apart and the contact solve compile through
+``bridgesim.compiled.KernelCompiler``, which forwards the copies of bundles that numba's
+inlining makes before LLVM sees them.
 
 The multi-rate deck step (``Wind.multirate``, ``solver.deck_aero_step = "multirate"``)
 replaces the deck's part of 1, 2 and 4: ``multirate_still_loads`` interpolates the modal
@@ -1469,8 +1470,8 @@ def _combine_occupancy(wind, wind_in, sc, b):
 
 
 @_deck_step
-def multirate_still_loads(wind, wind_in, sc, t):
-    """sc.Q_still = the still deck's generalised loads at time t (the substep's end), linear
+def multirate_still_loads(wind, wind_in, ds, t):
+    """ds.Q_still = the still deck's generalised loads at time t (the substep's end), linear
     between the record's samples (each sample's computed once, :func:`_still_deck_at_sample`,
     and kept while it brackets a substep). Returns the weight of the later sample, or -1
     when t is outside the record held (as :func:`_wind_at_points`). Compiled apart and
@@ -1480,31 +1481,31 @@ def multirate_still_loads(wind, wind_in, sc, t):
         return -1.0
     for b in range(2):  # the pair of samples around t, kept; one call site (compile time)
         sample = i0 + wind_in.first_sample if b == 0 else i1 + wind_in.first_sample
-        if sc.qs_index[b] == sample:
+        if ds.qs_index[b] == sample:
             continue
-        if b == 0 and sc.qs_index[1] == sample:  # the step moved on by one sample
-            for j in range(sc.Q_still.size):
-                sc.Qs[0, j] = sc.Qs[1, j]
-                sc.Qs_bare[0, j] = sc.Qs_bare[1, j]
-            sc.combined[0] = sc.combined[1]
+        if b == 0 and ds.qs_index[1] == sample:  # the step moved on by one sample
+            for j in range(ds.Q_still.size):
+                ds.Qs[0, j] = ds.Qs[1, j]
+                ds.Qs_bare[0, j] = ds.Qs_bare[1, j]
+            ds.combined[0] = ds.combined[1]
             if wind.turbulent_jacobian:
                 for r_ in range(3):
                     for c_ in range(4):
-                        for k in range(sc.uw.size):
-                            sc.Js[0, r_, c_, k] = sc.Js[1, r_, c_, k]
+                        for k in range(ds.uw.size):
+                            ds.Js[0, r_, c_, k] = ds.Js[1, r_, c_, k]
             if wind.traffic:
                 for s_ in range(2):
                     for r_ in range(3):
-                        for k in range(sc.uw.size):
-                            sc.F_traffic[0, s_, r_, k] = sc.F_traffic[1, s_, r_, k]
+                        for k in range(ds.uw.size):
+                            ds.F_traffic[0, s_, r_, k] = ds.F_traffic[1, s_, r_, k]
         else:
-            _still_deck_at_sample(wind, wind_in, sc, sample, b)
-        sc.qs_index[b] = sample
+            _still_deck_at_sample(wind, wind_in, ds, sample, b)
+        ds.qs_index[b] = sample
     for b in range(2):
-        if sc.combined[b] == 0:
-            _combine_occupancy(wind, wind_in, sc, b)
-    for j in range(sc.Q_still.size):
-        sc.Q_still[j] = sc.Qs[0, j] * (1 - fr) + sc.Qs[1, j] * fr
+        if ds.combined[b] == 0:
+            _combine_occupancy(wind, wind_in, ds, b)
+    for j in range(ds.Q_still.size):
+        ds.Q_still[j] = ds.Qs[0, j] * (1 - fr) + ds.Qs[1, j] * fr
     return fr
 
 
