@@ -693,6 +693,13 @@ class SolverConfig(_Section):
     #: every substep and pass) or "multirate" (the still deck's forces at the wind's samples
     #: and the motion's part linearised at every pass; bridgesim.parameters.DECK_AERO_STEP)
     deck_aero_step: Literal["substep", "multirate"] = P.DECK_AERO_STEP
+    #: how a step couples the deck and the vehicles: "iterated" (fixed-point passes until
+    #: ``tolerance``) or "staggered" (one pass, the tolerance unchecked;
+    #: bridgesim.parameters.COUPLING_SCHEME, docs/staggered.md)
+    coupling: Literal["iterated", "staggered"] = P.COUPLING_SCHEME
+    #: the staggered coupling refuses a fixed point that contracts less than this (measured
+    #: on the first substep of every traffic step; bridgesim.parameters.STAGGERED_MAX_CONTRACTION)
+    staggered_max_contraction: Annotated[float, Field(gt=0.0, lt=1.0)] = P.STAGGERED_MAX_CONTRACTION
 
 
 class OutputConfig(_Section):

@@ -346,6 +346,52 @@ def test_time_step_refinement_converges_at_second_order(greatbelt):
     assert order == pytest.approx(2.0, abs=0.3)
 
 
+def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(greatbelt):
+    """The staggered coupling (one pass a step) against the iterated fixed point at the
+    same step, on the short WT case of the second-order test: its error per step is the
+    second pass's correction (the contraction times the first pass's change, itself the
+    Newmark predictor's O(dt^2) miss), so over a fixed time it falls at first order at
+    least; the fitted order must be at least 0.8 (0.2 below that bound, the fit's scatter
+    over three halvings), the difference at dt = 0.01 s below 1e-3 of the response (what
+    the default study's comparison rests on, docs/staggered.md); and a contraction limit
+    below the case's own stops the run, naming the key."""
+    fleet = _fleet()
+    x = np.linspace(0, P.DECK_LENGTH_M, 40)
+    wind = generate_wind(x, 22.0, 20.0, 0.1, np.random.default_rng(5))
+    frames = constant_speed_frames(-20.0, 25.0, 10.0, 0.1, y=P.LANE_CENTRE_Y_M[0][0], n=3, spacing=40.0, vclass=4)
+
+    def end_state(dt, coupling, limit=P.STAGGERED_MAX_CONTRACTION):
+        s = Cp.SolverSettings(dt=dt, min_steps_per_period=2, coupling=coupling, staggered_max_contraction=limit)
+        road = RoadSurface.flat(-300, 3000)
+        run = Cp.CoupledRun(greatbelt, s, 0.1, fleet, road, wind=wind, aero=DeckAerodynamics(), wind_t0=0.0, n_ids=3)
+        static_start.initialise(run, frames[0])
+        for a, b in zip(frames[:-1], frames[1:]):
+            run.sync(a, b)
+            run.advance()
+        slot = run.fleet.slot_of_id[0]
+        return np.concatenate([run.q, run.fleet.u[slot, :14] * 1e-3])
+
+    dts = np.array([0.01, 0.005, 0.0025])
+    errs, scale = [], None
+    for dt in dts:
+        iterated = end_state(dt, "iterated")
+        staggered = end_state(dt, "staggered")
+        scale = np.abs(iterated).max() if scale is None else scale
+        errs.append(np.max(np.abs(staggered - iterated)))
+    errs = np.array(errs)
+    order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    print(f"staggered - iterated at dt {dts}: {errs / scale} of the response, fitted order {order:.2f}")
+    assert errs[0] < 1e-3 * scale
+    assert order >= 0.8
+    with pytest.raises(Cp.DivergenceError, match="solver.staggered_max_contraction = 1e-06"):
+        end_state(0.01, "staggered", limit=1e-6)
+
+
+def test_coupling_scheme_must_be_one_of_the_two():
+    with pytest.raises(ValueError, match="coupling = 'loose': allowed 'iterated', 'staggered'"):
+        Cp.SolverSettings(coupling="loose")
+
+
 def test_too_coarse_time_step_is_refused():
     with pytest.raises(Cp.TimeStepError, match="too coarse for the vehicles"):
         Cp.check_time_step(0.02, 0.1, _fleet())

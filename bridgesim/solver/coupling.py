@@ -19,7 +19,10 @@ onto the modes, and the diagonal modal equations give the next trial; the step i
 accepted when the estimated remaining error is below ``tolerance`` relative to the
 largest modal coordinate. Because the vehicles' mass is small next to the bridge's modal
 mass at the structural step, each pass contracts the error by about 5e-4 (measured on
-Case 3), so two passes reach 1e-10. The compiled step is :func:`bridgesim.solver.kernel.advance`.
+Case 3), so two passes reach 1e-10. The staggered coupling (``coupling = "staggered"``)
+accepts every step after its first pass instead: the tyre and aerodynamic forces of the
+predicted deck motion, the deck's response to them (docs/staggered.md). The compiled step
+is :func:`bridgesim.solver.kernel.advance`.
 
 Vehicle kinematics: SUMO gives front-bumper position and speed every traffic step; the
 solver runs one traffic step behind and interpolates both with cubic Hermite polynomials
@@ -188,6 +191,12 @@ class SolverSettings:
         "substep": the deck's non-linear forces at every substep and pass; "multirate": the
         still deck's forces at the wind's samples and the motion's part linearised at every
         pass (bridgesim.parameters.DECK_AERO_STEP).
+    coupling : str
+        "iterated": fixed-point passes until ``tolerance``; "staggered": every step accepted
+        after one pass but the first of each traffic step, which iterates and measures the
+        contraction (bridgesim.parameters.COUPLING_SCHEME).
+    staggered_max_contraction : float
+        The largest contraction the staggered coupling accepts.
     """
 
     dt: float = P.DT_STRUCTURE_S
@@ -202,6 +211,16 @@ class SolverSettings:
     unilateral_contact: bool = P.UNILATERAL_TYRE_CONTACT
     vehicle_aero: bool = P.VEHICLE_AERODYNAMICS
     deck_aero_step: str = P.DECK_AERO_STEP
+    coupling: str = P.COUPLING_SCHEME
+    staggered_max_contraction: float = P.STAGGERED_MAX_CONTRACTION
+
+    def __post_init__(self):
+        for key, value, allowed in (
+            ("deck_aero_step", self.deck_aero_step, ("substep", "multirate")),
+            ("coupling", self.coupling, ("iterated", "staggered")),
+        ):
+            if value not in allowed:
+                raise ValueError(f"SolverSettings.{key} = {value!r}: allowed {', '.join(map(repr, allowed))}")
 
 
 def check_time_step(dt: float, dt_traffic: float, vehicle_models, min_steps: float = P.MIN_STEPS_PER_PERIOD) -> int:
@@ -661,6 +680,8 @@ class CoupledRun:
             q_limit=float(self.q_limit),
             unilateral=bool(s.unilateral_contact),
             vehicle_aero=bool(s.vehicle_aero),
+            staggered=s.coupling == "staggered",
+            staggered_max_contraction=float(s.staggered_max_contraction),
         )
         self._bridge = K.Bridge(
             omega=np.ascontiguousarray(m.omega),
@@ -986,6 +1007,12 @@ class CoupledRun:
             raise DivergenceError(
                 f"the response diverged at t = {t_fail:.3f} s: non-finite or "
                 f"modal displacement beyond the limit (deck motion > {s.divergence_displacement_m} m)"
+            )
+        if status == Status.COUPLING_TOO_STIFF:
+            raise DivergenceError(
+                f"step at t = {t_fail:.3f} s: the fixed point contracted by more than "
+                f"solver.staggered_max_contraction = {s.staggered_max_contraction:g} a pass, too weakly "
+                'for the staggered coupling (solver.coupling = "staggered"): use solver.coupling = "iterated"'
             )
         if status == Status.CONTACT_NOT_SOLVED:
             raise DivergenceError(

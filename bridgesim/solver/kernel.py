@@ -187,6 +187,8 @@ class Status(enum.IntEnum):
     WIND_OUT_OF_RECORD = 3
     #: the unilateral contact problem of a vehicle found no consistent set of lifted wheels
     CONTACT_NOT_SOLVED = 4
+    #: the staggered coupling measured a fixed point contracting too weakly for one pass a step
+    COUPLING_TOO_STIFF = 5
 
 
 # ---------------------------------------------------------------------------------------
@@ -386,7 +388,7 @@ class Projection(NamedTuple):
 
 
 class Numerics(NamedTuple):
-    """Step sizes and the fixed point's stopping rule."""
+    """Step sizes and the fixed point's stopping rule (or the staggered coupling's one pass)."""
 
     n_sub: int  # structural steps per traffic step
     dt: float  # structural step [s]
@@ -396,6 +398,8 @@ class Numerics(NamedTuple):
     q_limit: float  # |q| beyond which the response counts as diverged
     unilateral: bool  # tyres cannot pull (a wheel leaves the road instead)
     vehicle_aero: bool  # aerodynamic loads on the vehicles from the relative wind
+    staggered: bool  # one pass a step but the first of each traffic step (solver.coupling = "staggered")
+    staggered_max_contraction: float  # the largest contraction the staggered coupling accepts
 
 
 class Bridge(NamedTuple):
@@ -2323,6 +2327,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         # 4. fixed-point passes
         converged = False
         change_prev = np.inf
+        one_pass = num.staggered and s > 0  # the first substep iterates: it measures the contraction
         for it in range(num.max_iterations):
             for j in range(omega.size):
                 sc.Q[j] = 0.0
@@ -2352,12 +2357,20 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             # earlier step was tried and rejected: at tolerance 1e-8 it moved a 180 s Case 3
             # response by 5e-4 relative, far beyond what the tolerance promises, while this
             # rule stays within 1e-8 of a 1e-13 solution; so every step measures its own.
+            # The staggered coupling (num.staggered) accepts the first pass, its error the
+            # splitting error that the second pass would correct (docs/staggered.md), but
+            # for the first substep, whose passes measure the contraction it relies on.
             remaining = change
             if it > 0 and change < change_prev:
                 contraction = change / change_prev
                 remaining = change * contraction / (1.0 - contraction)
+            # the staggered coupling's guard: the first correction's contraction (the second
+            # pass's change over the first's, which was above the tolerance: later passes of
+            # a tight tolerance reach round-off, whose ratios say nothing)
+            if num.staggered and it == 1 and change > num.staggered_max_contraction * change_prev:
+                return Status.COUPLING_TOO_STIFF, s, it_max
             change_prev = change
-            if remaining <= num.tolerance * scale:
+            if one_pass or remaining <= num.tolerance * scale:
                 converged = True
                 break
         if not converged:

@@ -245,6 +245,8 @@ def solver_settings(scenario: Scenario, has_wind: bool, has_traffic: bool = True
         aero_mode=AeroMode.FULL if has_wind else AeroMode.OFF,
         min_steps_per_period=s.min_steps_per_period,
         deck_aero_step=s.deck_aero_step,
+        coupling=s.coupling,
+        staggered_max_contraction=s.staggered_max_contraction,
         **solver_flags(scenario.mechanisms, has_traffic),
     )
 
