@@ -694,12 +694,23 @@ class SolverConfig(_Section):
     #: and the motion's part linearised at every pass; bridgesim.parameters.DECK_AERO_STEP)
     deck_aero_step: Literal["substep", "multirate"] = P.DECK_AERO_STEP
     #: how a step couples the deck and the vehicles: "iterated" (fixed-point passes until
-    #: ``tolerance``) or "staggered" (one pass, the tolerance unchecked;
+    #: ``tolerance``) or "staggered" (one pass a substep, the tolerance met only by the
+    #: first substep of every traffic step, which iterates and measures the contraction;
     #: bridgesim.parameters.COUPLING_SCHEME, docs/staggered.md)
     coupling: Literal["iterated", "staggered"] = P.COUPLING_SCHEME
-    #: the staggered coupling refuses a fixed point that contracts less than this (measured
-    #: on the first substep of every traffic step; bridgesim.parameters.STAGGERED_MAX_CONTRACTION)
+    #: the staggered coupling stops a run whose fixed point's contraction (the second pass's
+    #: change over the first's, on the first substep of every traffic step) exceeds this
+    #: (bridgesim.parameters.STAGGERED_MAX_CONTRACTION)
     staggered_max_contraction: Annotated[float, Field(gt=0.0, lt=1.0)] = P.STAGGERED_MAX_CONTRACTION
+
+    @model_validator(mode="after")
+    def _staggered_needs_two_passes(self):
+        if self.coupling == "staggered" and self.max_iterations < 2:
+            raise ValueError(
+                f'solver.max_iterations = {self.max_iterations}: with solver.coupling = "staggered" it must be '
+                "at least 2 (the first substep of every traffic step iterates and measures the contraction)"
+            )
+        return self
 
 
 class OutputConfig(_Section):

@@ -84,6 +84,8 @@ def inputs(tmp_path_factory):
     (d / "bad_coefficients.csv").write_text("class,yaw_deg,C_S,C_L,C_R,C_P\ncar,0,0,0.1,0,0\ncar,45,abc,0.3,0.2,0\n")
     _toml(d, "bad_coefficients", smoke + f'\n[vehicles]\naero_coefficients_file = "{d}/bad_coefficients.csv"\n')
     _toml(d, "icy", smoke + '\n[vehicles]\nroad_surface = "icy"\n')
+    _toml(d, "loose", smoke.replace("[solver]\n", '[solver]\ncoupling = "loose"\n'))
+    _toml(d, "staggered_once", smoke.replace("[solver]\n", '[solver]\ncoupling = "staggered"\nmax_iterations = 1\n'))
     _toml(
         d,
         "mechanism_conflict",
@@ -254,6 +256,8 @@ BAD = [
     (["crosswind", "{tmp}/no_coefficients.toml"], "aero_coefficients_file: {tmp}/nope.csv: coefficient file not found"),
     (["crosswind", "{tmp}/bad_coefficients.toml"], "class 'car' holds a value that is not a number"),
     (["crosswind", "{tmp}/icy.toml"], "vehicles.road_surface: Input should be 'dry' or 'wet' (got 'icy')"),
+    (["run", "{tmp}/loose.toml"], "solver.coupling: Input should be 'iterated' or 'staggered' (got 'loose')"),
+    (["run", "{tmp}/staggered_once.toml"], 'solver.max_iterations = 1: with solver.coupling = "staggered"'),
     (["crosswind", "{tmp}/odd_coefficients.toml"], "class 'van': C_S and C_R must be 0 at yaw 0"),
     (["safety", "{tmp}/results"], "no T or WT run (safety statistics need traffic)"),
     (["safety", "{tmp}/results", "--by", "lane"], "--by lane: unknown key 'lane'"),

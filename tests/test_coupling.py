@@ -352,9 +352,12 @@ def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(great
     second pass's correction (the contraction times the first pass's change, itself the
     Newmark predictor's O(dt^2) miss), so over a fixed time it falls at first order at
     least; the fitted order must be at least 0.8 (0.2 below that bound, the fit's scatter
-    over three halvings), the difference at dt = 0.01 s below 1e-3 of the response (what
-    the default study's comparison rests on, docs/staggered.md); and a contraction limit
-    below the case's own stops the run, naming the key."""
+    over three halvings). At dt = 0.01 s the difference must lie between 1e-6 and 1e-3 of
+    the response: above 1e-6, because a second pass on every substep would leave only the
+    contraction (about 5e-4) squared times the change, some 1e-7 here, so a staggered run
+    that still took two passes fails; below 1e-3, a tenth of a per cent, far inside the
+    few per cent that a study's statistics know across realisations. And a contraction
+    limit below the case's own stops the run, naming the key."""
     fleet = _fleet()
     x = np.linspace(0, P.DECK_LENGTH_M, 40)
     wind = generate_wind(x, 22.0, 20.0, 0.1, np.random.default_rng(5))
@@ -381,7 +384,7 @@ def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(great
     errs = np.array(errs)
     order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
     print(f"staggered - iterated at dt {dts}: {errs / scale} of the response, fitted order {order:.2f}")
-    assert errs[0] < 1e-3 * scale
+    assert 1e-6 * scale < errs[0] < 1e-3 * scale
     assert order >= 0.8
     with pytest.raises(Cp.DivergenceError, match="solver.staggered_max_contraction = 1e-06"):
         end_state(0.01, "staggered", limit=1e-6)
@@ -390,6 +393,10 @@ def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(great
 def test_coupling_scheme_must_be_one_of_the_two():
     with pytest.raises(ValueError, match="coupling = 'loose': allowed 'iterated', 'staggered'"):
         Cp.SolverSettings(coupling="loose")
+    with pytest.raises(ValueError, match="staggered_max_contraction = 1.5: allowed 0 < x < 1"):
+        Cp.SolverSettings(coupling="staggered", staggered_max_contraction=1.5)
+    with pytest.raises(ValueError, match="max_iterations = 1: the staggered coupling"):
+        Cp.SolverSettings(coupling="staggered", max_iterations=1)
 
 
 def test_too_coarse_time_step_is_refused():

@@ -221,6 +221,15 @@ class SolverSettings:
         ):
             if value not in allowed:
                 raise ValueError(f"SolverSettings.{key} = {value!r}: allowed {', '.join(map(repr, allowed))}")
+        if not 0.0 < self.staggered_max_contraction < 1.0:
+            raise ValueError(
+                f"SolverSettings.staggered_max_contraction = {self.staggered_max_contraction!r}: allowed 0 < x < 1"
+            )
+        if self.coupling == "staggered" and self.max_iterations < 2:
+            raise ValueError(
+                f"SolverSettings.max_iterations = {self.max_iterations}: the staggered coupling's first substep "
+                "of every traffic step iterates and measures the contraction, so at least 2 are needed"
+            )
 
 
 def check_time_step(dt: float, dt_traffic: float, vehicle_models, min_steps: float = P.MIN_STEPS_PER_PERIOD) -> int:
@@ -1010,9 +1019,10 @@ class CoupledRun:
             )
         if status == Status.COUPLING_TOO_STIFF:
             raise DivergenceError(
-                f"step at t = {t_fail:.3f} s: the fixed point contracted by more than "
-                f"solver.staggered_max_contraction = {s.staggered_max_contraction:g} a pass, too weakly "
-                'for the staggered coupling (solver.coupling = "staggered"): use solver.coupling = "iterated"'
+                f"step at t = {t_fail:.3f} s: the fixed point's contraction (the second pass's change over "
+                f"the first's) exceeded solver.staggered_max_contraction = {s.staggered_max_contraction:g}: "
+                "the deck and the vehicles are coupled too strongly for the staggered coupling (solver.coupling = "
+                '"staggered"); use solver.coupling = "iterated"'
             )
         if status == Status.CONTACT_NOT_SOLVED:
             raise DivergenceError(

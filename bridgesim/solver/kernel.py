@@ -177,6 +177,13 @@ class DivergenceError(RuntimeError):
     """The integration produced non-finite or runaway values, or a step did not converge."""
 
 
+#: the smallest first change, times the staggered coupling's largest contraction and
+#: relative to the largest modal coordinate, whose second change the guard reads: a
+#: thousand times the double's round-off, so that round-off in the second change reads as
+#: at most a thousandth of the limit
+_CONTRACTION_NOISE_FLOOR = 1e3 * 2.220446049250313e-16
+
+
 class Status(enum.IntEnum):
     """Outcome of :func:`advance`."""
 
@@ -2364,10 +2371,16 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             if it > 0 and change < change_prev:
                 contraction = change / change_prev
                 remaining = change * contraction / (1.0 - contraction)
-            # the staggered coupling's guard: the first correction's contraction (the second
-            # pass's change over the first's, which was above the tolerance: later passes of
-            # a tight tolerance reach round-off, whose ratios say nothing)
-            if num.staggered and it == 1 and change > num.staggered_max_contraction * change_prev:
+            # the staggered coupling's guard: the first correction's contraction, the second
+            # pass's change over the first's, read only where the first change is far enough
+            # above round-off (a tight tolerance lets it come close: the second change is
+            # then round-off, whose ratio says nothing)
+            if (
+                num.staggered
+                and it == 1
+                and change_prev > _CONTRACTION_NOISE_FLOOR * scale / num.staggered_max_contraction
+                and change > num.staggered_max_contraction * change_prev
+            ):
                 return Status.COUPLING_TOO_STIFF, s, it_max
             change_prev = change
             if one_pass or remaining <= num.tolerance * scale:

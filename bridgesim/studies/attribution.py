@@ -471,8 +471,9 @@ def force_coherence(
             }
         )
         # the forces at every wind point of a converged pass exist in the substep scheme; the
-        # multi-rate step forms the still deck's loads on the modes (docs/multirate.md)
-        solver = scenario.solver.model_copy(update={"deck_aero_step": "substep"})
+        # multi-rate step forms the still deck's loads on the modes (docs/multirate.md); and
+        # a converged pass is the iterated coupling's (docs/staggered.md)
+        solver = scenario.solver.model_copy(update={"deck_aero_step": "substep", "coupling": "iterated"})
         rec = _DeckForceRecorder()
         run_realisation(
             scenario.model_copy(update={"mechanisms": mech, "solver": solver}), "WT", realisation, recorders=[rec]
