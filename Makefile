@@ -173,7 +173,7 @@ bench-solver: $(STAMP)
 
 # every benchmark in turn, then one table of their headline figures
 bench: $(STAMP)
-	$(PY) benchmarks/run_all.py bench_traffic.py:--access bench_wind.py bench_solver.py bench_realisation.py bench_compile.py \
+	$(PY) benchmarks/run_all.py bench_traffic.py:--access bench_wind.py bench_solver.py bench_coupling.py bench_realisation.py bench_compile.py \
 	    bench_scaling.py bench_study.py:--workers,$(WORKERS) bench_dask.py
 
 clean:

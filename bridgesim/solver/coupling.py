@@ -20,8 +20,9 @@ accepted when the estimated remaining error is below ``tolerance`` relative to t
 largest modal coordinate. Because the vehicles' mass is small next to the bridge's modal
 mass at the structural step, each pass contracts the error by about 5e-4 (measured on
 Case 3), so two passes reach 1e-10. The staggered coupling (``coupling = "staggered"``)
-accepts every step after its first pass instead: the tyre and aerodynamic forces of the
-predicted deck motion, the deck's response to them (docs/staggered.md). The compiled step
+accepts a step after its first pass instead (the tyre and aerodynamic forces of the
+predicted deck motion, the deck's response to them), but for the first substep of every
+traffic step, which iterates and measures the contraction (docs/staggered.md). The compiled step
 is :func:`bridgesim.solver.kernel.advance`.
 
 Vehicle kinematics: SUMO gives front-bumper position and speed every traffic step; the
