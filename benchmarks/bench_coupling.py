@@ -20,7 +20,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from bench_solver import load_frames, record, replay_once
+from bench_solver import load_frames, record, replay_once, us_per_step
 from targets import every_mechanism
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,7 +51,7 @@ def main() -> None:
         us = {}
         for name in order:
             totals, run = replay_once(schemes[name], "WT", frames, n_ids)
-            us[name] = 1e6 * totals.solve_s / (totals.steps * run.n_sub)
+            us[name] = us_per_step(totals, run)
             del run  # (a run holds its wind record)
         ratios.append(us["iterated"] / us["staggered"])
         print(f"pair {k + 1}: iterated {us['iterated']:.1f} us, staggered {us['staggered']:.1f} us, {ratios[-1]:.3f}x")

@@ -7,7 +7,8 @@ so the figure is the solver's own cost, free of SUMO's and the output's noise: t
 and W (aerodynamics) on the same frames, WT with traffic in the deck's wind
 (WT+deck, its cost over WT), W and WT on the unsteady deck model (W/unsteady,
 WT/unsteady: flutter derivatives with lag states and the admittance filter), and WT, W and
-WT+all with the staggered coupling (``/staggered``: one fixed-point pass a step).
+WT+all with the staggered coupling (``/staggered``: one fixed-point pass on nine substeps
+in ten; ``bench_coupling.py`` measures its saving in many alternating pairs).
 
 ``--against REV[,REV...]`` replays the same frames with the code of those git revisions as
 well (temporary worktrees, each replayed by its own copy of this script, so each uses its
@@ -99,6 +100,11 @@ def load_frames(frames_path) -> tuple[list, int]:
     return frames, int(data["n_ids"])
 
 
+def us_per_step(totals, run) -> float:
+    """The solver's time per structural step [us] of a replay (:func:`replay_once`'s pair)."""
+    return 1e6 * totals.solve_s / (totals.steps * run.n_sub)
+
+
 def replay_once(scenario, name: str, frames: list, n_ids: int):
     """One realisation ``name`` of ``scenario`` (a loaded Scenario) through the realisation's
     own steps (prepare_inputs, build_run, integrate) on recorded ``frames`` (none for W).
@@ -168,12 +174,11 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
         for variant, (name, scenario) in variants.items():
             totals, run = run_once(name, scenario)
             vehicles = totals.vehicle_steps / totals.steps
-            substeps = totals.steps * run.n_sub
             figures = {
                 "solve_s": totals.solve_s,
                 "sync_s": totals.sync_s,
-                "us_per_step": 1e6 * totals.solve_s / substeps,
-                "us_per_vehicle_step": 1e6 * totals.solve_s / substeps / vehicles if vehicles else float("nan"),
+                "us_per_step": us_per_step(totals, run),
+                "us_per_vehicle_step": us_per_step(totals, run) / vehicles if vehicles else float("nan"),
                 "vehicles": vehicles,
                 # the whole end state (older copies of this script kept q[:3]; compared on that)
                 "q_end": run.q[:3].tolist() + run.q[3:].tolist() + run.qd.tolist(),
