@@ -40,9 +40,11 @@ def main() -> None:
         path = Path(tmp) / "frames.npz"
         record(args.scenario, args.duration, path)
         frames, n_ids = load_frames(path)
-    iterated = load_scenario(args.scenario, overrides={"duration_s": args.duration, "mechanisms": every_mechanism()})
-    staggered = iterated.model_copy(update={"solver": iterated.solver.model_copy(update={"coupling": "staggered"})})
-    schemes = {"iterated": iterated, "staggered": staggered}
+    scenario = load_scenario(args.scenario, overrides={"duration_s": args.duration, "mechanisms": every_mechanism()})
+    schemes = {  # each named, whichever is the default
+        coupling: scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"coupling": coupling})})
+        for coupling in ("iterated", "staggered")
+    }
     for scenario in schemes.values():  # the kernel is loaded or compiled on a short run first
         replay_once(scenario.model_copy(update={"duration_s": 2.0}), "WT", frames, n_ids)
     ratios = []

@@ -7,8 +7,9 @@ so the figure is the solver's own cost, free of SUMO's and the output's noise: t
 and W (aerodynamics) on the same frames, WT with traffic in the deck's wind
 (WT+deck, its cost over WT), W and WT on the unsteady deck model (W/unsteady,
 WT/unsteady: flutter derivatives with lag states and the admittance filter), and WT, W and
-WT+all with the staggered coupling (``/staggered``: one fixed-point pass on nine substeps
-in ten; ``bench_coupling.py`` measures its saving in many alternating pairs).
+WT+all with the other coupling beside the scenario's (``/iterated`` beside the default
+staggered coupling, which takes one fixed-point pass on nine substeps in ten;
+``bench_coupling.py`` measures the saving in many alternating pairs).
 
 ``--against REV[,REV...]`` replays the same frames with the code of those git revisions as
 well (temporary worktrees, each replayed by its own copy of this script, so each uses its
@@ -146,23 +147,25 @@ def replay(scenario: str, duration: float, frames_path: str, repeat: int) -> dic
             if "W" in variant:
                 solver = scenario.solver.model_copy(update={"deck_aero_step": other})
                 variants[f"{variant}/{other}"] = (name, scenario.model_copy(update={"solver": solver}))
-    if "coupling" in type(sc.solver).model_fields:  # the staggered coupling (one pass a step)
+    coupled = ""  # the other coupling beside the scenario's (one pass a step, or the fixed point)
+    if "coupling" in type(sc.solver).model_fields:
+        coupled = "iterated" if sc.solver.coupling == "staggered" else "staggered"
         for variant in ("WT", "W", "WT+all"):
             name, scenario = variants[variant]
-            solver = scenario.solver.model_copy(update={"coupling": "staggered"})
-            variants[f"{variant}/staggered"] = (name, scenario.model_copy(update={"solver": solver}))
+            solver = scenario.solver.model_copy(update={"coupling": coupled})
+            variants[f"{variant}/{coupled}"] = (name, scenario.model_copy(update={"solver": solver}))
     if "model" in type(sc.aero).model_fields:  # the unsteady deck model (scaled plate, Liepmann's admittance)
         aero = sc.aero.model_copy(
             update={"model": "unsteady", "flutter_derivatives": "scaled-flat-plate", "admittance": "liepmann"}
         )
         for variant in ("W", "WT"):
             variants[f"{variant}/unsteady"] = (variant, sc.model_copy(update={"aero": aero}))
-    # a staggered variant replays right after its iterated one: their ratio turn by turn is
-    # then taken seconds apart, not minutes
-    order = [v for v in variants if not v.endswith("/staggered")]
+    # the other coupling's variant replays right after the scenario's: their ratio turn by
+    # turn is then taken seconds apart, not minutes
+    order = [v for v in variants if not (coupled and v.endswith(f"/{coupled}"))]
     for base in list(order):
-        if f"{base}/staggered" in variants:
-            order.insert(order.index(base) + 1, f"{base}/staggered")
+        if coupled and f"{base}/{coupled}" in variants:
+            order.insert(order.index(base) + 1, f"{base}/{coupled}")
     variants = {v: variants[v] for v in order}
     out = {}
     for name, scenario in variants.values():
@@ -296,19 +299,20 @@ def main() -> None:
                 f"the scenario's deck step against {scheme} (solver.deck_aero_step; above 1: faster than {scheme}): "
                 + ", ".join(f"{b} {last[v]['us_per_step'] / last[b]['us_per_step']:.2f}x" for b, v in zip(base, others))
             )
-    staggered = [v for v in last if v.endswith("/staggered")]
-    if staggered:
-        import numpy as np
+    for other in ("staggered", "iterated"):  # the other coupling, replayed beside the scenario's
+        pairs = [(v.rsplit("/", 1)[0], v) for v in last if v.endswith(f"/{other}")]
+        if pairs:
+            import numpy as np
 
-        parts = []
-        for v in staggered:
-            base = v.rsplit("/", 1)[0]
-            r = np.array([t[base]["us_per_step"] / t[v]["us_per_step"] for t in turns["this tree"]])
-            parts.append(f"{base} {np.median(r):.2f}x ({r.min():.2f}-{r.max():.2f})")
-        print(
-            "the staggered coupling against the iterated (solver.coupling; above 1: faster; "
-            "turn by turn, each pair replayed back to back, median and range): " + ", ".join(parts)
-        )
+            parts = []
+            for base, v in pairs:
+                iterated, staggered = (base, v) if other == "staggered" else (v, base)
+                r = np.array([t[iterated]["us_per_step"] / t[staggered]["us_per_step"] for t in turns["this tree"]])
+                parts.append(f"{base} {np.median(r):.2f}x ({r.min():.2f}-{r.max():.2f})")
+            print(
+                "the staggered coupling against the iterated (solver.coupling; above 1: faster; "
+                "turn by turn, each pair replayed back to back, median and range): " + ", ".join(parts)
+            )
     for code, res in results.items():
         if code != "this tree":
             shared = [v for v in res if v in last]

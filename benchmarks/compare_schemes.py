@@ -37,6 +37,9 @@ SWITCHES = {
     "deck_aero_step": (("substep", "multirate"), ("W", "WT")),
     "coupling": (("iterated", "staggered"), ("W", "T", "WT")),
 }
+#: the other switches held at the values each comparison was made with (docs/multirate.md:
+#: the deck step was compared with the iterated coupling, the default then)
+HELD = {"deck_aero_step": {"coupling": "iterated"}, "coupling": {}}
 
 
 def main() -> None:
@@ -61,7 +64,7 @@ def main() -> None:
     (base, faster), runs = SWITCHES[args.switch]
 
     def scenarios(value: str):
-        over = {"duration_s": args.duration, "solver": {args.switch: value}}
+        over = {"duration_s": args.duration, "solver": {**HELD[args.switch], args.switch: value}}
         if args.mechanisms == "all":
             over["mechanisms"] = every_mechanism()
         return [load_scenario(ROOT / "scenarios" / f"case{c}.toml", overrides=over) for c in (1, 2, 3)]

@@ -874,24 +874,29 @@ MIN_STEPS_PER_PERIOD = 8.0
 COUPLING_TOLERANCE = 1e-10
 #: Largest number of fixed-point iterations in one step before the run stops. [A]
 COUPLING_MAX_ITERATIONS = 50
-#: How a structural step couples the deck and the vehicles [A, numerics]: "iterated" passes
-#: the deck's and the tyres' forces back and forth until the fixed point's estimated
-#: remaining error is below COUPLING_TOLERANCE (two passes a step at the default tolerance,
-#: the contraction being about 5e-4); "staggered" accepts every step after its first pass:
-#: the tyre forces from the predicted deck motion, the deck's response to them (a loosely
-#: coupled, staggered scheme, whose error per step is the second pass's correction,
-#: contraction times the first pass's change). The tolerance is then not met, nor checked,
-#: except on the first substep of every traffic step, which iterates to the tolerance and
-#: measures the contraction (STAGGERED_MAX_CONTRACTION): docs/staggered.md shows what the
-#: scheme does to the default study's statistics and time.
-COUPLING_SCHEME = "iterated"
+#: How a structural step couples the deck and the vehicles [A, numerics]: "staggered" (the
+#: default since 2026-12-25) accepts every step after its first pass: the tyre forces from
+#: the predicted deck motion, the deck's response to them (a loosely coupled, staggered
+#: scheme, whose error per step is the second pass's correction, contraction times the
+#: first pass's change). The tolerance is then not met, nor checked, except on the first
+#: substep of every traffic step, which iterates to COUPLING_TOLERANCE and measures the
+#: contraction (STAGGERED_MAX_CONTRACTION). "iterated", the scheme before, passes the deck's
+#: and the tyres' forces back and forth until the fixed point's estimated remaining error is
+#: below COUPLING_TOLERANCE (two passes a step at the default tolerance, the contraction
+#: being about 5e-4). With the multi-rate deck step the staggered scheme solves the deck's
+#: linear aeroelastic terms with the modes (one dense modal system a step), so its one pass
+#: leaves out only the vehicles' part. docs/staggered.md shows what it does to the default
+#: study's statistics (every RMS and extreme within 4e-5 of its standard error) and time.
+COUPLING_SCHEME = "staggered"
 #: Largest contraction of the fixed point the staggered coupling accepts [-]. [A] The
 #: coupling's error per step is the contraction times the step's correction; the first
 #: substep of every traffic step iterates and measures it, and a larger one stops the run
-#: with its time named (use the iterated coupling there). 0.01: twenty times Case 3's
-#: measured 5e-4 (the vehicles' mass next to the modes' at the step), so that the default
-#: bridge and traffic pass with margin while a coupling stiff enough to make one pass
-#: a step lose a per cent of each correction is refused.
+#: with its time named (use the iterated coupling there). 0.01: sixty times the largest
+#: measured on Case 3 (1.6e-4 over 90 s of WT, with the scenario's mechanisms and with every
+#: mechanism: the vehicles' mass next to the modes' at the step; the deck's aeroelastic
+#: terms, solved with the modes, are not in it), so that the default bridge and traffic
+#: pass with margin while a coupling stiff enough to make one pass a step lose a per cent
+#: of each correction is refused.
 STAGGERED_MAX_CONTRACTION = 0.01
 #: How the deck's aerodynamic forces are stepped [A, numerics]: "substep" evaluates the
 #: non-linear quasi-steady forces at every structural substep and fixed-point pass, with the

@@ -308,9 +308,12 @@ def test_the_stationary_start_gives_stationary_records_from_the_start():
 def test_time_domain_free_decay_is_the_frequency_domain_system():
     """Turbulence off, linearised forces, the bridge started from a modal displacement: the
     time-domain record equals the free response exp(A t) x0 of the frequency domain's
-    system (K_s - K_q, C_s - C_q) to 1e-4 of the start amplitude over 60 s. Both sides'
-    aerodynamic damping and stiffness (every coupling term) are then the same; the
-    remaining difference is Newmark's period error at dt = 0.02 s."""
+    system (K_s - K_q, C_s - C_q) to 1e-4 of the start amplitude over 60 s with the
+    iterated coupling. Both sides' aerodynamic damping and stiffness (every coupling term)
+    are then the same; the remaining difference is Newmark's period error at the step
+    (measured 1.0e-5), and the same with the staggered coupling (the default), which solves
+    the deck with these terms directly (measured 1.0e-5; 4.4e-4 when they were taken at
+    Newmark's predicted state instead)."""
     import dataclasses
 
     from scipy.linalg import expm
@@ -332,15 +335,21 @@ def test_time_domain_free_decay_is_the_frequency_domain_system():
     dq = np.zeros(nm)
     dq[[0, 1, 2, 4]] = [0.5, 0.3, 0.2, 0.1]
     inputs = dataclasses.replace(inputs, start_state=(dq, np.zeros(nm)))
-    run, history = build_run(inputs, 1), ModalHistory(1)
-    integrate(run, NoTraffic(sc.traffic.dt_s), inputs, [history])
-    t, q, _ = history.arrays()
+    records = {}
+    for coupling in ("iterated", "staggered"):
+        settings = dataclasses.replace(inputs.settings, coupling=coupling)
+        run, history = build_run(dataclasses.replace(inputs, settings=settings), 1), ModalHistory(1)
+        integrate(run, NoTraffic(sc.traffic.dt_s), inputs, [history])
+        records[coupling] = history.arrays()
+    t, q, _ = records["iterated"]
     m = aerodynamic_matrices(model, U, aerodynamics(sc), np.linspace(0.0, model.x[-1], sc.turbulence.n_points))
     C = np.diag(2 * model.zeta * model.omega) - m["C_q"]
     K = np.diag(model.omega**2) - m["K_q"]
     A = np.block([[np.zeros((nm, nm)), np.eye(nm)], [-K, -C]])
     q_static = np.linalg.solve(K, m["Q_mean"])
     x0 = np.concatenate([q[0] - q_static, np.zeros(nm)])
-    for k in range(0, t.size, 50):
-        exact = expm(A * (t[k] - t[0])) @ x0
-        assert np.allclose(q[k] - q_static, exact[:nm], atol=1e-4 * np.abs(dq).max()), t[k]
+    exact = np.array([(expm(A * (t[k] - t[0])) @ x0)[:nm] for k in range(0, t.size, 50)])
+    assert np.allclose(q[::50] - q_static, exact, atol=1e-4 * np.abs(dq).max())
+    t_s, q_s, _ = records["staggered"]
+    assert np.array_equal(t_s, t)
+    assert np.allclose(q_s[::50] - q_static, exact, atol=1e-4 * np.abs(dq).max())

@@ -313,14 +313,16 @@ def test_linearity_invariant_with_linearised_aerodynamics(greatbelt):
 def test_time_step_refinement_converges_at_second_order(greatbelt):
     """Short WT case (non-linear aerodynamics, vehicles, smooth road so the forcing is
     smooth): the end state against a dt/2 reference at dt = 0.02 ... 0.0025 s; Newmark
-    average acceleration is second order, fitted order within 0.3 of 2."""
+    average acceleration is second order, fitted order within 0.3 of 2. The iterated
+    coupling, whose every step is the fixed point: the staggered one adds its first-order
+    splitting error (test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks)."""
     fleet = _fleet()
     x = np.linspace(0, P.DECK_LENGTH_M, 40)
     wind = generate_wind(x, 22.0, 20.0, 0.1, np.random.default_rng(5))
     frames = constant_speed_frames(-20.0, 25.0, 10.0, 0.1, y=P.LANE_CENTRE_Y_M[0][0], n=3, spacing=40.0, vclass=4)
     results = {}
     for dt in (0.02, 0.01, 0.005, 0.0025, 0.00125):
-        s = Cp.SolverSettings(dt=dt, tolerance=1e-13, min_steps_per_period=2)
+        s = Cp.SolverSettings(dt=dt, tolerance=1e-13, min_steps_per_period=2, coupling="iterated")
         run = Cp.CoupledRun(
             greatbelt,
             s,
@@ -346,27 +348,27 @@ def test_time_step_refinement_converges_at_second_order(greatbelt):
     assert order == pytest.approx(2.0, abs=0.3)
 
 
-def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(greatbelt):
-    """The staggered coupling (one pass a step) against the iterated fixed point at the
-    same step, on the short WT case of the second-order test: its error per step is the
-    second pass's correction (the contraction times the first pass's change, itself the
-    Newmark predictor's O(dt^2) miss), so over a fixed time it falls at first order at
-    least; the fitted order must be at least 0.8 (0.2 below that bound, the fit's scatter
-    over three halvings). At dt = 0.01 s the difference must lie between 1e-6 and 1e-3 of
-    the response: above 1e-6, because a second pass on every substep would leave only the
-    contraction (about 5e-4) squared times the change, some 1e-7 here, so a staggered run
-    that still took two passes fails; below 1e-3, a tenth of a per cent, far inside the
-    few per cent that a study's statistics know across realisations. And a contraction
-    limit below the case's own stops the run, naming the key."""
+def _staggered_against_iterated(model, deck_aero_step: str):
+    """The short WT case of the second-order test (three trucks, turbulent wind, smooth
+    road, 10 s) with the staggered coupling against the fixed point to a tight tolerance
+    (1e-13) at the same step, dt = 0.01, 0.005, 0.0025 s: (differences relative to the
+    response, fitted order, a function giving a run's end state)."""
     fleet = _fleet()
     x = np.linspace(0, P.DECK_LENGTH_M, 40)
     wind = generate_wind(x, 22.0, 20.0, 0.1, np.random.default_rng(5))
     frames = constant_speed_frames(-20.0, 25.0, 10.0, 0.1, y=P.LANE_CENTRE_Y_M[0][0], n=3, spacing=40.0, vclass=4)
 
     def end_state(dt, coupling, limit=P.STAGGERED_MAX_CONTRACTION):
-        s = Cp.SolverSettings(dt=dt, min_steps_per_period=2, coupling=coupling, staggered_max_contraction=limit)
+        s = Cp.SolverSettings(
+            dt=dt,
+            tolerance=1e-13,
+            min_steps_per_period=2,
+            coupling=coupling,
+            staggered_max_contraction=limit,
+            deck_aero_step=deck_aero_step,
+        )
         road = RoadSurface.flat(-300, 3000)
-        run = Cp.CoupledRun(greatbelt, s, 0.1, fleet, road, wind=wind, aero=DeckAerodynamics(), wind_t0=0.0, n_ids=3)
+        run = Cp.CoupledRun(model, s, 0.1, fleet, road, wind=wind, aero=DeckAerodynamics(), wind_t0=0.0, n_ids=3)
         static_start.initialise(run, frames[0])
         for a, b in zip(frames[:-1], frames[1:]):
             run.sync(a, b)
@@ -381,13 +383,46 @@ def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(great
         staggered = end_state(dt, "staggered")
         scale = np.abs(iterated).max() if scale is None else scale
         errs.append(np.max(np.abs(staggered - iterated)))
-    errs = np.array(errs)
+    errs = np.array(errs) / scale
     order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
-    print(f"staggered - iterated at dt {dts}: {errs / scale} of the response, fitted order {order:.2f}")
-    assert 1e-6 * scale < errs[0] < 1e-3 * scale
+    print(f"{deck_aero_step}: staggered - iterated at dt {dts}: {errs} of the response, fitted order {order:.2f}")
+    return errs, order, end_state
+
+
+def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(greatbelt):
+    """The staggered coupling (one pass a step, the deck solved directly with the
+    multi-rate step's linear aeroelastic terms) against the fixed point. Its error per step
+    is the second pass's correction of the vehicles' part of the coupling (the contraction
+    times the first pass's change, itself the Newmark predictor's O(dt^2) miss), so over a
+    fixed time it falls at first order at least: the fitted order must be at least 0.8
+    (0.2 below that bound, the fit's scatter over three halvings; measured 1.52). At
+    dt = 0.01 s the difference must lie between 1e-9 and 1e-6 of the response (measured
+    3.7e-8): above 1e-9, because a second pass on every substep would leave the
+    contraction times that, below 3.7e-10 as the guard holds the contraction below 0.01,
+    so a staggered run that still took two passes fails; below 1e-6, because the deck
+    motion's aerodynamic forces taken at Newmark's predicted state instead of solved with
+    the modes left 1.7e-4 (the scheme before the direct solve; the substep deck step's
+    test below), so a staggered run that lost the direct solve fails. And a contraction
+    limit below the case's own stops the run, naming the key."""
+    errs, order, end_state = _staggered_against_iterated(greatbelt, "multirate")
+    assert 1e-9 < errs[0] < 1e-6
     assert order >= 0.8
     with pytest.raises(Cp.DivergenceError, match="solver.staggered_max_contraction = 1e-06"):
         end_state(0.01, "staggered", limit=1e-6)
+
+
+def test_staggered_coupling_with_the_substep_deck_step_approaches_the_fixed_point(greatbelt):
+    """With the substep deck step (the non-linear forces at every pass: no linear form to
+    solve with the modes) the staggered coupling's one pass takes the deck motion's
+    aerodynamic forces at Newmark's predicted state as well as the tyres': its error is
+    that splitting's, first order at least (fitted order at least 0.8, as above; measured
+    0.94) and between 1e-6 and 1e-3 of the response at 0.01 s (measured 1.6e-4: above
+    1e-6, the vehicles' part alone being 3.7e-8, so it sees the deck's forces taken
+    explicitly; below 1e-3, a tenth of a per cent, far inside the few per cent a study's
+    statistics know across realisations)."""
+    errs, order, _ = _staggered_against_iterated(greatbelt, "substep")
+    assert 1e-6 < errs[0] < 1e-3
+    assert order >= 0.8
 
 
 def test_coupling_scheme_must_be_one_of_the_two():

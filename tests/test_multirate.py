@@ -51,13 +51,23 @@ def test_linearised_forces_give_the_substep_scheme_to_round_off():
     """With linearised forces the still deck's forces are linear in the turbulence (so
     interpolating them equals interpolating the turbulence) and the derivatives are the same
     in every flow (nothing is explicit): the two schemes are one set of equations, solved in
-    another order. Agreement within 1e-9 of each record's RMS (measured: 5e-12) checks the
-    modal aeroelastic matrices term by term and the still deck's sampling; the mean state
-    cancels from linear forces, so it is checked by the non-linear tests below."""
-    a = midspan(w_scenario(20.0, "substep", linearised=True))
-    b = midspan(w_scenario(20.0, "multirate", linearised=True))
+    another order. With the iterated coupling, agreement within 1e-9 of each record's RMS
+    (measured: 5e-12) checks the modal aeroelastic matrices term by term and the still
+    deck's sampling; the mean state cancels from linear forces, so it is checked by the
+    non-linear tests below. The staggered coupling (the default) solves those equations
+    directly (docs/staggered.md): against the substep scheme's fixed point at a tolerance
+    of 1e-14, within the same 1e-9 of the RMS (measured 3.3e-10, which is where that
+    reference stops: 1e-14 of the largest modal coordinate, the static sag of about 2.7e3
+    in mode 1, is 2e-10 of h's RMS; the fixed point at the default tolerance is 5e-7 off
+    the direct solve)."""
+    a = midspan(w_scenario(20.0, "substep", linearised=True, coupling="iterated"))
+    b = midspan(w_scenario(20.0, "multirate", linearised=True, coupling="iterated"))
     for c in a:
         assert np.max(np.abs(a[c] - b[c])) <= 1e-9 * np.std(a[c]), c
+    tight = midspan(w_scenario(20.0, "substep", linearised=True, coupling="iterated", tolerance=1e-14))
+    direct = midspan(w_scenario(20.0, "multirate", linearised=True, coupling="staggered"))
+    for c in a:
+        assert np.max(np.abs(direct[c] - tight[c])) <= 1e-9 * np.std(tight[c]), c
 
 
 def test_non_linear_forces_stay_close_to_the_substep_scheme():
@@ -73,7 +83,9 @@ def test_non_linear_forces_stay_close_to_the_substep_scheme():
     the samples themselves. That moves the lateral mean by about 1 % within a few
     minutes, a large share of a lateral response still building up from rest (17 % of
     p's 20 s RMS), and 0.2 % of the default study's lateral extremes (docs/multirate.md)."""
-    a, b = midspan(w_scenario(20.0, "substep")), midspan(w_scenario(20.0, "multirate"))
+    # the scheme the figures were measured in (docs/multirate.md): the iterated coupling
+    a = midspan(w_scenario(20.0, "substep", coupling="iterated"))
+    b = midspan(w_scenario(20.0, "multirate", coupling="iterated"))
     for c in ("h", "alpha"):
         diff = np.max(np.abs(a[c] - b[c]))
         assert diff <= 0.01 * np.std(a[c]), (c, diff / np.std(a[c]))
@@ -214,7 +226,7 @@ def test_every_mechanism_and_offset_reference_points_stay_close_to_the_substep_s
                 "scenarios": ["WT"],
                 "mechanisms": every_mechanism(),
                 "aero": {"reference_offsets": [0.05, -0.1, -0.2]},
-                "solver": {"run_up_s": 5.0, "deck_aero_step": step},
+                "solver": {"run_up_s": 5.0, "deck_aero_step": step, "coupling": "iterated"},
             },
         )
         history = ModalHistory(1)

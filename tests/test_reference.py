@@ -27,6 +27,31 @@ def test_smoke_results_are_bit_identical_to_the_reference_revision(smoke_study):
     )
 
 
+REFERENCE_ITERATED = Path(__file__).resolve().parent / "data" / "reference_smoke_iterated.json"
+
+
+@pytest.mark.verify
+def test_the_iterated_coupling_reproduces_the_numbers_before_the_staggered_default(tmp_path):
+    """With ``solver.coupling = "iterated"`` the smoke study (W, T, WT) is bit-identical
+    to the revision in tests/data/reference_smoke_iterated.json: the smoke reference of the
+    revisions before the staggered coupling became the default (written at 838c6d5, when
+    the multi-rate deck step became the default, and held unchanged up to dfa2d36): the
+    scheme is a switch."""
+    from bridgesim.config import load_scenario
+    from bridgesim.studies.study import run_study
+
+    sc = load_scenario(
+        Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml",
+        overrides={"solver": {"coupling": "iterated"}},
+    )
+    run_study([sc], ["W", "T", "WT"], [0], tmp_path, progress=False)
+    stored = json.loads(REFERENCE_ITERATED.read_text())
+    problems = compare(tmp_path, stored)
+    assert not problems, f"results moved against revision {reference_set(stored)['revision']}:\n" + "\n".join(
+        problems[:40]
+    )
+
+
 REFERENCE_SUBSTEP = Path(__file__).resolve().parent / "data" / "reference_smoke_substep.json"
 
 
@@ -41,7 +66,7 @@ def test_the_substep_deck_step_reproduces_the_numbers_before_the_multirate_defau
 
     sc = load_scenario(
         Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml",
-        overrides={"solver": {"deck_aero_step": "substep"}},
+        overrides={"solver": {"deck_aero_step": "substep", "coupling": "iterated"}},
     )
     run_study([sc], ["W", "T", "WT"], [0], tmp_path, progress=False)
     stored = json.loads(REFERENCE_SUBSTEP.read_text())
@@ -65,7 +90,10 @@ def test_the_deflection_theory_bridge_reproduces_the_numbers_before_the_cable_mo
 
     sc = load_scenario(
         Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml",
-        overrides={"bridge": {"structure": "deflection_theory"}, "solver": {"deck_aero_step": "substep"}},
+        overrides={
+            "bridge": {"structure": "deflection_theory"},
+            "solver": {"deck_aero_step": "substep", "coupling": "iterated"},
+        },
     )
     run_study([sc], ["W", "T", "WT"], [0], tmp_path, progress=False)
     stored = json.loads(REFERENCE_DEFLECTION_THEORY.read_text())
@@ -96,7 +124,7 @@ def test_bilateral_contact_and_the_previous_empty_truck_reproduce_earlier_number
         overrides={
             "mechanisms": {"unilateral_tyre_contact": False},
             "vehicles": {"overrides": {"truck_unloaded": P.TRUCK_UNLOADED_BEFORE_AIR_SPRINGS}},
-            "solver": {"start": "static", "deck_aero_step": "substep"},
+            "solver": {"start": "static", "deck_aero_step": "substep", "coupling": "iterated"},
             "turbulence": {"n_points": 135},
             "bridge": {"structure": "deflection_theory"},
         },
@@ -126,7 +154,7 @@ def test_the_static_start_reproduces_the_numbers_before_the_stationary_start(tmp
     sc = load_scenario(
         Path(__file__).resolve().parent.parent / "scenarios" / "smoke.toml",
         overrides={
-            "solver": {"start": "static", "deck_aero_step": "substep"},
+            "solver": {"start": "static", "deck_aero_step": "substep", "coupling": "iterated"},
             "turbulence": {"n_points": 135},
             "bridge": {"structure": "deflection_theory"},
         },

@@ -48,13 +48,15 @@ def scenario(U: float, duration_s: float, run_up_s: float, model: str, derivativ
     )
 
 
-def free_run(U: float, duration_s: float, dq, derivatives: str = "flat-plate", dqd=None):
+def free_run(U: float, duration_s: float, dq, derivatives: str = "flat-plate", dqd=None, coupling=None):
     """Turbulence off, the bridge started from its mean state moved by the modal
-    displacement ``dq`` and rate ``dqd`` (default none): the run (its unsteady model's
-    matrices) and the modal record."""
+    displacement ``dq`` and rate ``dqd`` (default none), with ``coupling`` (default the
+    scenario's): the run (its unsteady model's matrices) and the modal record."""
     from bridgesim.studies.realisation import ModalHistory, NoTraffic, build_run, integrate, prepare_inputs
 
     sc = scenario(U, duration_s, 0.0, "unsteady", derivatives, intensity_u=0.0)
+    if coupling is not None:
+        sc = sc.model_copy(update={"solver": sc.solver.model_copy(update={"coupling": coupling})})
     inputs = prepare_inputs(sc, "W", 0)
     nm = inputs.model.n_modes
     rate = np.zeros(nm) if dqd is None else np.asarray(dqd, dtype=float)
@@ -104,16 +106,21 @@ def test_free_response_is_the_rational_state_space_system():
     space, x = (q - q_ref, q', r_1 .. r_L) with
     (I - M_se) q'' = -(K_s - K_se) q - (C_s - C_se) q' + sum_l R_l r_l, r_l' = q' - beta_l r_l,
     to 1e-4 of the start amplitude over 60 s (Newmark's period error at dt = 0.01 s, as the
-    quasi-steady free decay of tests/test_buffeting.py): the kernel's lag states, mass term
-    and their coupling are that system. Against a plain replica of the same discrete scheme
-    (Newmark's average acceleration and the trapezoidal lag update, solved directly), to
-    2e-5 absolute (measured 9e-6): each step's fixed point stops within 1e-8 of the whole
-    q, 2.7e-5 here with the static sag of 2.7e3 included."""
+    quasi-steady free decay of tests/test_buffeting.py) with the iterated coupling: the
+    kernel's lag states, mass term and their coupling are that system. Against a plain
+    replica of the same discrete scheme (Newmark's average acceleration and the
+    trapezoidal lag update, solved directly), to 2e-5 absolute (measured 9e-6): each
+    step's fixed point stops within 1e-8 of the whole q, 2.7e-5 here with the static sag of
+    2.7e3 included. The staggered coupling (the default) solves that discrete scheme
+    directly (kernel._direct_deck_rhs, kernel._modal_solve; there is no vehicle to leave
+    out of its one pass): the same system to 1e-4 (measured 1.1e-5), and the replica to
+    1e-7 absolute (measured 1.3e-8, 5e-12 of the static sag the state carries: round-off
+    over 6000 steps)."""
     from scipy.linalg import expm
 
     dq = np.zeros(30)
     dq[[0, 1, 2, 4]] = [0.5, 0.3, 0.2, 0.1]
-    run, t, q = free_run(30.0, 60.0, dq)
+    run, t, q = free_run(30.0, 60.0, dq, coupling="iterated")
     tda, model = run.unsteady_aero, run.model
     nm, nl = model.n_modes, tda.lag_rate.size
     Minv = np.linalg.inv(np.eye(nm) - tda.M_se)
@@ -131,11 +138,14 @@ def test_free_response_is_the_rational_state_space_system():
         A[rows, rows] = -tda.lag_rate[ell] * np.eye(nm)
     x0 = np.zeros(n)
     x0[:nm] = q[0] - run.q_ref
-    for k in range(0, t.size, 50):
-        exact = expm(A * (t[k] - t[0])) @ x0
-        assert np.allclose(q[k] - run.q_ref, exact[:nm], atol=1e-4 * np.abs(dq).max()), t[k]
+    exact = np.array([(expm(A * (t[k] - t[0])) @ x0)[:nm] for k in range(0, t.size, 50)])
+    assert np.allclose(q[::50] - run.q_ref, exact, atol=1e-4 * np.abs(dq).max())
     replica = _discrete_replica(tda, model, q[0] - run.q_ref, run.settings.dt, t.size, run.n_sub)
     assert np.allclose(q - run.q_ref, replica, atol=2e-5)
+    _, t_s, q_s = free_run(30.0, 60.0, dq, coupling="staggered")
+    assert np.array_equal(t_s, t)
+    assert np.allclose(q_s[::50] - run.q_ref, exact, atol=1e-4 * np.abs(dq).max())
+    assert np.allclose(q_s - run.q_ref, replica, atol=1e-7)
 
 
 def _discrete_replica(tda, model, q0, dt, n_out, every):

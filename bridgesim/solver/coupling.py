@@ -19,11 +19,15 @@ onto the modes, and the diagonal modal equations give the next trial; the step i
 accepted when the estimated remaining error is below ``tolerance`` relative to the
 largest modal coordinate. Because the vehicles' mass is small next to the bridge's modal
 mass at the structural step, each pass contracts the error by about 5e-4 (measured on
-Case 3), so two passes reach 1e-10. The staggered coupling (``coupling = "staggered"``)
-accepts a step after its first pass instead (the tyre and aerodynamic forces of the
+Case 3), so two passes reach 1e-10. That is the iterated coupling (``coupling =
+"iterated"``). The staggered coupling, the default (``coupling = "staggered"``), solves
+the deck with the multi-rate step's linear aeroelastic terms directly (one dense modal
+system for the step's increment, its matrix inverted once a run: ``_direct_deck_fields``)
+and accepts a step after its first pass of the vehicles' coupling (the tyre forces of the
 predicted deck motion, the deck's response to them), but for the first substep of every
-traffic step, which iterates and measures the contraction (docs/staggered.md). The compiled step
-is :func:`bridgesim.solver.kernel.advance`.
+traffic step, which iterates and measures the contraction (docs/staggered.md). With the
+substep deck step its one pass takes the deck's aerodynamic forces at the predicted
+state too. The compiled step is :func:`bridgesim.solver.kernel.advance`.
 
 Vehicle kinematics: SUMO gives front-bumper position and speed every traffic step; the
 solver runs one traffic step behind and interpolates both with cubic Hermite polynomials
@@ -560,7 +564,31 @@ class CoupledRun:
             adm_direct=1.0,
             adm_gain=np.zeros(0),
             adm_rate=np.zeros(0),
+            S_inv=np.zeros((nm, nm)),
         )
+
+    def _direct_deck_fields(self, fields: dict) -> dict:
+        """The staggered coupling's direct solve of the deck with the multi-rate step's
+        linear aeroelastic terms (kernel._direct_deck_rhs, kernel._modal_solve): the
+        inverse of the step's modal matrix for the increment q_new - q,
+        S = diag(omega^2 + (1 - M_jj) a0 + 2 zeta omega a1) - a1 C_q - K_q - a0 M_off
+        - sum_l R_l / (1 + beta_l dt / 2) (M_off: M_se without its diagonal): Newmark's
+        effective modal stiffness with those terms, as tests/test_unsteady.py's discrete
+        replica solves it. Its diagonal, a0 = 4 / dt^2 = 4e4 1/s^2 at 0.01 s, dominates
+        the aerodynamic terms (a1 C_q and K_q of order 1-100, a0 M_off about 1.6e3 for a
+        flat plate's 4 % added mass), so S is far from singular. Zeros with the iterated
+        coupling, which does not use it."""
+        nm = self.model.n_modes
+        if self.settings.coupling != "staggered":
+            return dict(S_inv=np.zeros((nm, nm)))
+        dt, omega, zeta = self.settings.dt, self.model.omega, self.model.zeta
+        a0, a1 = 4.0 / dt**2, 2.0 / dt
+        M_se, R_lag, lag_rate = fields["M_se"], fields["R_lag"], fields["lag_rate"]
+        S = np.diag(omega**2 + (1.0 - np.diag(M_se)) * a0 + 2.0 * zeta * omega * a1)
+        S -= a1 * fields["C_q"] + fields["K_q"] + a0 * (M_se - np.diag(np.diag(M_se)))
+        for R, beta in zip(R_lag, lag_rate):
+            S -= R / (1.0 + 0.5 * beta * dt)
+        return dict(S_inv=np.ascontiguousarray(np.linalg.inv(S)))
 
     def _unsteady_fields(self, alpha_ref) -> dict:
         """The Wind bundle's part of the unsteady deck model at the mean state (its modal
@@ -635,6 +663,7 @@ class CoupledRun:
         )
         if self.unsteady is not None:
             fields.update(self._unsteady_fields(alpha_ref))
+        fields.update(self._direct_deck_fields(fields))
         return fields
 
     @staticmethod

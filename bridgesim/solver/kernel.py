@@ -28,6 +28,10 @@ a core's cache, and reads in a row overlap). Then per substep:
    input and tyre force, with unilateral contact ``_release_lifted_wheels`` for a vehicle
    whose tyre would pull, lumped onto the station fields and projected),
    ``_modal_update`` (the diagonal modal equations) with the a-posteriori error estimate;
+   with the staggered coupling and the multi-rate step the deck's linear aeroelastic
+   terms are on the modal equations' left-hand side instead (``_direct_deck_rhs`` once a
+   substep, ``_modal_solve`` each pass: S (q_new - q) = rhs + Q_tyres), and every substep
+   but the first of a traffic step is accepted after one pass (docs/staggered.md);
 5. step acceptance: ``_accept_bridge``, ``accept_vehicles`` (with the per-vehicle and
    per-wheel records: ``_safety_records``, ``_seat_comfort``, ``_wheel_records``),
    ``_envelopes``.
@@ -50,9 +54,12 @@ and the turbulence's change of their motion derivatives, ``motion_jacobian``);
 ``multirate_explicit_loads`` adds, once a substep at the state extrapolated to its end, that
 change of the derivatives times the motion, the mean-wind second-order terms
 (``_second_order_forces``) and the traffic increments' derivatives; each fixed-point
-pass then costs two modal matrix products (``_multirate_deck_forces``: C_q q' + K_q (q -
-q_ref), the derivatives in the mean wind projected once for the run). No table search or
-arctangent is left in a substep or pass.
+pass of the iterated coupling then costs two modal matrix products
+(``_multirate_deck_forces``: C_q q' + K_q (q - q_ref), the derivatives in the mean wind
+projected once for the run); the staggered coupling moves those terms to the modal
+equations' left-hand side instead (``_direct_deck_rhs`` once a substep, ``_modal_solve``
+each pass: one product with S^-1). No table search or arctangent is left in a substep or
+pass.
 
 The unsteady deck model (``Wind.unsteady``, ``aero.model = "unsteady"``;
 bridgesim.bridge.unsteady) rides on the multi-rate step: ``unsteady_still_loads`` forms
@@ -60,7 +67,8 @@ the mean loads and the linear buffeting loads at the wind's samples, interpolate
 the substep and steps the admittance filter on the lift's and moment's part;
 ``unsteady_pass_loads`` adds, each pass, the self-excited mass term (off its diagonal,
 which joins the modes' own mass in kb and rhs_b) and the lag states' loads to
-``_multirate_deck_forces``' C_q q' + K_q (q - q_ref), which then hold C_se and K_se;
+``_multirate_deck_forces``' C_q q' + K_q (q - q_ref), which then hold C_se and K_se
+(with the staggered coupling all of them are in S and ``_direct_deck_rhs`` instead);
 ``unsteady_accept`` takes the lag and filter states with the step.
 
 Bundles by role (each quantity declared once, in the bundle of its role, in the spirit of
@@ -106,6 +114,8 @@ Legend (one structural step ``dt``; modal mass 1)::
     M_se, R_l       the unsteady model's aerodynamic mass [-] and lag loads [1/s^2] (C_se, K_se in C_q, K_q)
     r_l, beta_l     its lag states [sqrt(kg) m] and their rates [1/s]: r_l' = q' - beta_l r_l
     y_p, a_p        the admittance filter's states [N/sqrt(kg)] and gains [-]: y_p' = rate_p (a_p x - y_p)
+    S               the modal matrix of a step with the deck's linear aeroelastic terms: diag(kb) -
+                    a1 C_q - K_q - a0 M_off - sum_l R_l / (1 + beta_l dt / 2) [1/s^2] (staggered coupling)
 
 Equations (see docs/architecture.md, "Numerical scheme"): bridge
 ``q'' + 2 zeta omega q' + omega^2 q = Q_aero(q, q', t) - sum_w Phi_w^T F_w``; vehicle
@@ -491,6 +501,9 @@ class Wind(NamedTuple):
     adm_direct: float  # a_0 [-]
     adm_gain: np.ndarray  # (filter states,) a_p [-]
     adm_rate: np.ndarray  # (filter states,) d_p U / B [1/s]
+    # the staggered coupling's direct solve of the deck with its linear aeroelastic terms
+    # (multi-rate step; :func:`_direct_deck_rhs`, :func:`_modal_solve`)
+    S_inv: np.ndarray  # (modes, modes) the inverse of the step's modal matrix S [s^2] (zeros: not used)
 
 
 class WindInputs(NamedTuple):
@@ -713,6 +726,8 @@ class DeckStepScratch(NamedTuple):
     adm_new: np.ndarray  # (filter states, modes)
     lag_new: np.ndarray  # (lags, modes)
     qdd_new: np.ndarray  # (modes,)
+    # the staggered coupling's direct deck solve: the substep's right-hand side
+    rhs_direct: np.ndarray  # (modes,)
     # shared with Scratch
     uw: np.ndarray
     ww: np.ndarray
@@ -863,6 +878,7 @@ def deck_step_scratch(sc: Scratch, multirate: bool, n_lags: int = 0, n_filter: i
         adm_new=np.zeros((n_filter, n_modes)),
         lag_new=np.zeros((n_lags, n_modes)),
         qdd_new=np.zeros(n_modes),
+        rhs_direct=np.zeros(n_modes),
         **shared,
     )
 
@@ -1723,7 +1739,9 @@ def unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt):
     small coupling terms only: 0.2 % a pass on the default bridge instead of the 4 % of
     the flat plate's added mass), and sum_l R_l r_l with each lag state stepped by the
     trapezoidal rule, r_l,new = ((1 - h) r_l + (q_new - q)) / (1 + h), h = beta_l dt / 2
-    (the integral of q' over the step is q_new - q), into ds.lag_new."""
+    (the integral of q' over the step is q_new - q), into ds.lag_new. The iterated
+    coupling's; the staggered one solves these terms with the modes
+    (:func:`_direct_deck_rhs`)."""
     q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
     nm = q.size
     for j in range(nm):
@@ -1929,6 +1947,73 @@ def _modal_update(bridge, sc):
     scale = 0.0
     for j in range(bridge.omega.size):
         qn = (sc.Q[j] + sc.rhs_b[j]) / sc.kb[j]
+        dlt = abs(qn - sc.q_new[j])
+        if dlt > change:
+            change = dlt
+        if abs(qn) > scale:
+            scale = abs(qn)
+        sc.q_new[j] = qn
+    return change, scale
+
+
+@_deck_step
+def _direct_deck_rhs(bridge, wind, ds, bridge_st, a0, a1, dt):
+    """ds.rhs_direct := the right-hand side of the step's modal equations for the increment
+    d = q_new - q with the deck's linear aeroelastic terms on their left, S d = rhs + Q
+    (the staggered coupling, multi-rate step; S in Wind.S_inv). With Newmark's
+    q_new' = a1 d - q', q_new'' = a0 d - 2 a1 q' - q'' and, for the unsteady model, the
+    trapezoidal lag update r_l,new = ((1 - h_l) r_l + d) / (1 + h_l), h_l = beta_l dt / 2,
+    the modal equations (1 - M_jj) q_new'' + 2 zeta omega q_new' + omega^2 q_new = loads,
+    the loads being the substep's still and explicit loads and those of
+    :func:`_multirate_deck_forces` and :func:`unsteady_pass_loads`,
+    C_q q_new' + K_q (q_new - q_ref) + M_off q_new'' + sum_l R_l r_l,new (M_off: M_se
+    without its diagonal), leave on the right what the step's start fixes:
+
+        (1 - M_jj) (2 a1 q' + q'') + 2 zeta omega q' - omega^2 q + Q_still + Q_explicit
+        - C_q q' + K_q (q - q_ref) - M_off (2 a1 q' + q'') + sum_l R_l (1 - h_l) r_l / (1 + h_l)
+
+    In the increment, not in q_new, so that the static sag (about 2.7e3 in mode 1) cancels
+    in none of the terms (tests/test_unsteady.py's discrete replica takes the same form).
+    Called once a substep (compiled apart from advance)."""
+    q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
+    omega, zeta = bridge.omega, bridge.zeta
+    nm = q.size
+    for j in range(nm):
+        m_jj = wind.M_se[j, j] if wind.unsteady else 0.0
+        acc = (1.0 - m_jj) * (2.0 * a1 * qd[j] + qdd[j]) + 2.0 * zeta[j] * omega[j] * qd[j] - omega[j] ** 2 * q[j]
+        acc += ds.Q_still[j] + ds.Q_explicit[j]
+        Cj, Kj = wind.C_q[j], wind.K_q[j]
+        for k in range(nm):
+            acc += Kj[k] * (q[k] - wind.q_ref[k]) - Cj[k] * qd[k]
+        if wind.unsteady:
+            m_row = wind.M_se[j]
+            for k in range(nm):
+                if k != j:
+                    acc -= m_row[k] * (2.0 * a1 * qd[k] + qdd[k])
+            for l_ in range(wind.lag_rate.size):
+                h = 0.5 * wind.lag_rate[l_] * dt
+                r_row = wind.R_lag[l_, j]
+                held = 0.0
+                for k in range(nm):
+                    held += r_row[k] * bridge_st.lag[l_, k]
+                acc += held * (1.0 - h) / (1.0 + h)
+        ds.rhs_direct[j] = acc
+
+
+@numba.njit(cache=True, inline="always")
+def _modal_solve(S_inv, rhs, q, sc):
+    """The modal equations with the deck's linear aeroelastic terms on their left:
+    q_new = q + S^-1 (rhs + Q) for the trial's tyre loads Q (rhs: :func:`_direct_deck_rhs`);
+    returns (largest change, largest |q_new|), as :func:`_modal_update`."""
+    change = 0.0
+    scale = 0.0
+    nm = sc.Q.size
+    for j in range(nm):
+        row = S_inv[j]
+        d = 0.0
+        for k in range(nm):
+            d += row[k] * (rhs[k] + sc.Q[k])
+        qn = q[j] + d
         dlt = abs(qn - sc.q_new[j])
         if dlt > change:
             change = dlt
@@ -2276,6 +2361,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         if veh_in.active[i]:
             n_active += 1
     it_max = 0
+    # the staggered coupling solves the deck with the multi-rate step's linear aeroelastic
+    # terms directly (S), so its one pass leaves out only the vehicles' part of the coupling
+    direct_deck = num.staggered and wind.mode != 0 and wind.multirate
     if wind.multirate and wind.traffic:  # the occupancy changed: the kept samples' loads with it
         ds.combined[0] = 0
         ds.combined[1] = 0
@@ -2331,6 +2419,8 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             for j in range(omega.size):
                 inertia = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j]
                 sc.rhs_b[j] = (1.0 - wind.M_se[j, j]) * inertia + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
+        if direct_deck:
+            _direct_deck_rhs(bridge, wind, ds, bridge_st, a0, a1, dt)
         # 4. fixed-point passes
         converged = False
         change_prev = np.inf
@@ -2338,7 +2428,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         for it in range(num.max_iterations):
             for j in range(omega.size):
                 sc.Q[j] = 0.0
-            if wind.mode != 0 and wind.multirate:
+            if direct_deck:
+                pass  # the deck's aerodynamic loads are in ds.rhs_direct and S
+            elif wind.mode != 0 and wind.multirate:
                 _multirate_deck_forces(wind, sc, ds, q, qd, a1)
                 if wind.unsteady:
                     unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt)
@@ -2354,7 +2446,10 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
                 return Status.CONTACT_NOT_SOLVED, s, it_max
             if n_active > 0:
                 _lump(bridge.stations, sc.FH, sc.FG, sc.FA, sc.Q, sc.Q_acc)
-            change, scale = _modal_update(bridge, sc)
+            if direct_deck:
+                change, scale = _modal_solve(wind.S_inv, ds.rhs_direct, q, sc)
+            else:
+                change, scale = _modal_update(bridge, sc)
             if it + 1 > it_max:
                 it_max = it + 1
             # a-posteriori error of a linearly contracting fixed point: with the contraction
