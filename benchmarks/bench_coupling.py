@@ -7,7 +7,7 @@ back to back and their order alternating from pair to pair, and each pair's rati
 iterated step's time to the staggered one's is printed, then their median and quartiles.
 The median of many short pairs is what resolves a saving of a few per cent on a machine
 whose speed drifts by a third within minutes: three turns of ``bench_solver.py``'s
-``/staggered`` variants read 1.32x in one invocation and 1.01x in another.
+variants of the other coupling read 1.32x in one invocation and 1.01x in another.
 
 Usage::
 

@@ -349,7 +349,7 @@ def test_time_domain_free_decay_is_the_frequency_domain_system():
     q_static = np.linalg.solve(K, m["Q_mean"])
     x0 = np.concatenate([q[0] - q_static, np.zeros(nm)])
     exact = np.array([(expm(A * (t[k] - t[0])) @ x0)[:nm] for k in range(0, t.size, 50)])
-    assert np.allclose(q[::50] - q_static, exact, atol=1e-4 * np.abs(dq).max())
+    assert np.allclose(q[::50] - q_static, exact, rtol=0.0, atol=1e-4 * np.abs(dq).max())
     t_s, q_s, _ = records["staggered"]
     assert np.array_equal(t_s, t)
-    assert np.allclose(q_s[::50] - q_static, exact, atol=1e-4 * np.abs(dq).max())
+    assert np.allclose(q_s[::50] - q_static, exact, rtol=0.0, atol=1e-4 * np.abs(dq).max())

@@ -401,8 +401,8 @@ def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(great
     contraction times that, below 3.7e-10 as the guard holds the contraction below 0.01,
     so a staggered run that still took two passes fails; below 1e-6, because the deck
     motion's aerodynamic forces taken at Newmark's predicted state instead of solved with
-    the modes left 1.7e-4 (the scheme before the direct solve; the substep deck step's
-    test below), so a staggered run that lost the direct solve fails. And a contraction
+    the modes left 1.7e-4 on this case (the scheme before the direct solve; the substep
+    deck step's test below measures 1.6e-4), so a staggered run that lost the direct solve fails. And a contraction
     limit below the case's own stops the run, naming the key."""
     errs, order, end_state = _staggered_against_iterated(greatbelt, "multirate")
     assert 1e-9 < errs[0] < 1e-6

@@ -139,13 +139,13 @@ def test_free_response_is_the_rational_state_space_system():
     x0 = np.zeros(n)
     x0[:nm] = q[0] - run.q_ref
     exact = np.array([(expm(A * (t[k] - t[0])) @ x0)[:nm] for k in range(0, t.size, 50)])
-    assert np.allclose(q[::50] - run.q_ref, exact, atol=1e-4 * np.abs(dq).max())
+    assert np.allclose(q[::50] - run.q_ref, exact, rtol=0.0, atol=1e-4 * np.abs(dq).max())
     replica = _discrete_replica(tda, model, q[0] - run.q_ref, run.settings.dt, t.size, run.n_sub)
-    assert np.allclose(q - run.q_ref, replica, atol=2e-5)
+    assert np.allclose(q - run.q_ref, replica, rtol=0.0, atol=2e-5)
     _, t_s, q_s = free_run(30.0, 60.0, dq, coupling="staggered")
     assert np.array_equal(t_s, t)
-    assert np.allclose(q_s[::50] - run.q_ref, exact, atol=1e-4 * np.abs(dq).max())
-    assert np.allclose(q_s - run.q_ref, replica, atol=1e-7)
+    assert np.allclose(q_s[::50] - run.q_ref, exact, rtol=0.0, atol=1e-4 * np.abs(dq).max())
+    assert np.allclose(q_s - run.q_ref, replica, rtol=0.0, atol=1e-7)
 
 
 def _discrete_replica(tda, model, q0, dt, n_out, every):

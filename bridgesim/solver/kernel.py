@@ -38,10 +38,11 @@ a core's cache, and reads in a row overlap). Then per substep:
 
 ``predict_vehicles``, ``tyre_pass``, ``accept_vehicles`` and ``substep_deck_forces`` are
 compiled apart from ``advance`` and inlined back by LLVM (``_kernel_step``: a shorter first
-compile); the multi-rate and unsteady deck steps below are compiled apart and called
-(``_deck_step``); the steps named with a leading underscore are inlined at numba's level,
-except the contact solve (``_release_lifted_wheels``, ``_solve_dense``) and the still
-deck's loads at a record sample (``_still_deck_at_sample``, called once a sample).
+compile); the multi-rate and unsteady deck steps below and the staggered coupling's
+``_direct_deck_rhs`` are compiled apart and called (``_deck_step``); the steps named with
+a leading underscore are inlined at numba's level, except the contact solve
+(``_release_lifted_wheels``, ``_solve_dense``), the still deck's loads at a record sample
+(``_still_deck_at_sample``, called once a sample) and ``_direct_deck_rhs``.
 ``advance``, the steps compiled apart and the contact solve compile through
 ``bridgesim.compiled.KernelCompiler``, which forwards the copies of bundles that numba's
 inlining makes before LLVM sees them.
@@ -1957,7 +1958,7 @@ def _modal_update(bridge, sc):
 
 
 @_deck_step
-def _direct_deck_rhs(bridge, wind, ds, bridge_st, a0, a1, dt):
+def _direct_deck_rhs(omega, zeta, wind, ds, bridge_st, a0, a1, dt):
     """ds.rhs_direct := the right-hand side of the step's modal equations for the increment
     d = q_new - q with the deck's linear aeroelastic terms on their left, S d = rhs + Q
     (the staggered coupling, multi-rate step; S in Wind.S_inv). With Newmark's
@@ -1974,9 +1975,9 @@ def _direct_deck_rhs(bridge, wind, ds, bridge_st, a0, a1, dt):
 
     In the increment, not in q_new, so that the static sag (about 2.7e3 in mode 1) cancels
     in none of the terms (tests/test_unsteady.py's discrete replica takes the same form).
-    Called once a substep (compiled apart from advance)."""
+    Called once a substep (compiled apart from advance); the modes' ``omega`` and ``zeta``
+    are passed as arrays, not the Bridge bundle, whose arrays a call passes one by one."""
     q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
-    omega, zeta = bridge.omega, bridge.zeta
     nm = q.size
     for j in range(nm):
         m_jj = wind.M_se[j, j] if wind.unsteady else 0.0
@@ -2420,7 +2421,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
                 inertia = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j]
                 sc.rhs_b[j] = (1.0 - wind.M_se[j, j]) * inertia + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
         if direct_deck:
-            _direct_deck_rhs(bridge, wind, ds, bridge_st, a0, a1, dt)
+            _direct_deck_rhs(omega, zeta, wind, ds, bridge_st, a0, a1, dt)
         # 4. fixed-point passes
         converged = False
         change_prev = np.inf
