@@ -6,8 +6,9 @@ The tiers (CONTRIBUTING.md, "Tests"): ``make test`` runs every test not marked `
 notebooks). Both run on two pytest-xdist workers. The session fixtures that run a study
 (``smoke_study``, ``smoke_search``, ``smoke_attribution``) run once per test session
 whichever worker asks first (:func:`_once_per_session`), and before the workers start the
-controller compiles the kernels into numba's cache (:func:`pytest_sessionstart`), so the
-workers load them instead of compiling them twice at once.
+controller compiles the kernels into numba's cache (:func:`pytest_sessionstart`), the
+coupled step's specialisation for each of the deck's paths included, so the workers load
+them instead of compiling them twice at once.
 """
 
 from __future__ import annotations
@@ -36,12 +37,19 @@ TEST_TIER_BUDGET_S = 30.0
 
 #: what the controller runs before the workers start when the kernels are not yet in numba's
 #: cache: the WT realisation of make test's short scenario (about 40 vehicles on the deck),
-#: which compiles the coupled step and the start's kernels for the default model's layouts
+#: which compiles the coupled step and the start's kernels for the default model's layouts,
+#: with ``overrides`` (a dict) on the scenario
 _WARM_KERNELS = """
 from bridgesim.config import load_scenario
 from bridgesim.studies.realisation import run_realisation
-run_realisation(load_scenario({tiny!r}), "WT", 0)
+run_realisation(load_scenario({tiny!r}, overrides={overrides!r}), "WT", 0)
 """
+
+#: the deck's paths that the default run does not take, each a specialisation of the coupled
+#: step of its own (bridgesim.solver.kernel.deck_paths): the tests of both tiers run them,
+#: so the controller compiles them after the default's, side by side, the steps they share
+#: with it then in the cache
+_OTHER_DECK_PATHS = ({"aero": {"model": "unsteady"}}, {"solver": {"deck_aero_step": "substep"}})
 
 
 def _xdist_controller(config) -> bool:
@@ -68,7 +76,15 @@ def pytest_sessionstart(session):
     say = reporter.write_line if reporter is not None else print
     say("conftest: compiling the kernels into numba's cache before the workers start")
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", _WARM_KERNELS.format(tiny=str(TINY))], check=True, cwd=ROOT)
+    warm = [sys.executable, "-c", _WARM_KERNELS.format(tiny=str(TINY), overrides={})]
+    subprocess.run(warm, check=True, cwd=ROOT)
+    others = [
+        subprocess.Popen([sys.executable, "-c", _WARM_KERNELS.format(tiny=str(TINY), overrides=o)], cwd=ROOT)
+        for o in _OTHER_DECK_PATHS
+    ]
+    failed = [o for o, p in zip(_OTHER_DECK_PATHS, others, strict=True) if p.wait() != 0]
+    if failed:
+        raise RuntimeError(f"conftest: compiling the kernels with {failed} failed (its output is above)")
     say(f"conftest: the first compile took {time.perf_counter() - start:.0f} s")
 
 

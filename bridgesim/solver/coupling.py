@@ -732,6 +732,7 @@ class CoupledRun:
         #: the deck's occupancy by traffic per side, rewritten every traffic step by :meth:`sync`
         self.occupancy = np.zeros((2, self.wind_x.size))
         self._wind = self._wind_bundle()
+        self._deck_paths = K.deck_paths(self._wind)
         n_lags, n_filter = self._wind.lag_rate.size, self._wind.adm_gain.size
         self._bridge_st = K.BridgeState(
             q=self.q,
@@ -1034,6 +1035,7 @@ class CoupledRun:
             self._vaero,
             self._comfort,
             self._deck_scratch,
+            *self._deck_paths,
         )
         self.iterations_max = max(self.iterations_max, its)
         t_fail = self.t + (sub + 1) * s.dt

@@ -72,6 +72,12 @@ which joins the modes' own mass in kb and rhs_b) and the lag states' loads to
 (with the staggered coupling all of them are in S and ``_direct_deck_rhs`` instead);
 ``unsteady_accept`` takes the lag and filter states with the step.
 
+The unsteady model and the substep deck step are compiled only into the runs that take
+them: ``advance``'s last two arguments (:func:`deck_paths`) are None for a path a run
+does not take, numba prunes the branches that test them before typing, and each
+combination of paths is a specialisation of its own (the default run's first compile
+0.64x of holding every path).
+
 Bundles by role (each quantity declared once, in the bundle of its role, in the spirit of
 OpenFAST's registry)::
 
@@ -2302,6 +2308,32 @@ def tyre_pass(veh, veh_in, veh_st, sc, ws, a1, unilateral):
     return True
 
 
+def deck_paths(wind):
+    """:func:`advance`'s last two arguments for ``wind``: ``(unsteady_deck, substep_deck)``.
+
+    Each is True where a run takes that path (the unsteady deck model; the substep deck
+    step) and None where it does not. numba compiles one specialisation of ``advance`` per
+    argument types and prunes a branch on an argument of type none before typing it
+    (``numba.core.analysis.dead_branch_prune``), so the default run (the quasi-steady
+    deck, the multi-rate step) compiles neither path's steps: a shorter first compile
+    (docs/performance-log.md, "The deck's paths compiled out"). A run that takes one
+    compiles its own specialisation once, the steps both share coming from numba's cache.
+
+    Parameters
+    ----------
+    wind : Wind
+        The run's deck aerodynamics.
+
+    Returns
+    -------
+    (unsteady_deck, substep_deck) : (True or None, True or None)
+    """
+    with_wind = wind.mode != 0
+    unsteady_deck = True if with_wind and wind.unsteady else None
+    substep_deck = True if with_wind and not wind.multirate else None
+    return unsteady_deck, substep_deck
+
+
 # ---------------------------------------------------------------------------------------
 # nogil: SUMO may step in another thread meanwhile (bridgesim.traffic.sumo.SteppedAhead).
 # _nrt=False: the kernel allocates nothing (its scratch comes in preallocated), so it needs
@@ -2311,7 +2343,10 @@ def tyre_pass(veh, veh_in, veh_st, sc, ws, a1, unilateral):
 @numba.njit(
     cache=True, error_model="numpy", nogil=True, _nrt=False, no_cfunc_wrapper=True, pipeline_class=KernelCompiler
 )
-def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf, ds):
+def advance(
+    t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st, road, env, sc, ws, va, cf, ds,
+    unsteady_deck, substep_deck,
+):  # fmt: skip
     """Advance the coupled system by ``num.n_sub`` steps of ``num.dt`` (one traffic step).
 
     Deck motion under the wheels and tyre loads on the modes both go through the station
@@ -2339,6 +2374,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         The ride-comfort weightings at the structural step.
     sc, ws, ds : Scratch, WheelScratch, DeckStepScratch
         Work arrays (``ds``: the multi-rate deck step's).
+    unsteady_deck, substep_deck : True or None
+        The deck's paths this run takes, from :func:`deck_paths`: the unsteady deck model;
+        the substep deck step. None compiles the path out of this specialisation.
 
     Returns
     -------
@@ -2354,7 +2392,10 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
     q, qd, qdd = bridge_st.q, bridge_st.qd, bridge_st.qdd
     for j in range(omega.size):
         sc.kb[j] = omega[j] * omega[j] + a0 + a1 * 2.0 * zeta[j] * omega[j]
-    if wind.mode != 0 and wind.unsteady:  # the aerodynamic mass's diagonal joins the modes' own
+    # the paths' tests start with their argument (unsteady_deck, substep_deck): numba prunes
+    # a branch on an argument of type none before typing, so a path this run does not take
+    # is not compiled into its specialisation (deck_paths)
+    if unsteady_deck is not None and wind.mode != 0 and wind.unsteady:  # the aerodynamic mass joins the modes' own
         for j in range(omega.size):
             sc.kb[j] = omega[j] * omega[j] + (1.0 - wind.M_se[j, j]) * a0 + a1 * 2.0 * zeta[j] * omega[j]
     n_active = 0
@@ -2378,7 +2419,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         # 1-2. wind at the points and the deck's start-of-step state where forces act
         with_vehicle_loads = num.vehicle_aero and wind.mode != 0 and n_active > 0
         fr_wind = 0.0
-        if wind.mode != 0 and wind.unsteady:  # the unsteady model's, through the admittance
+        if unsteady_deck is not None and wind.mode != 0 and wind.unsteady:  # the unsteady model's, by the admittance
             if not unsteady_still_loads(wind, wind_in, ds, bridge_st, t, dt):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
         elif wind.mode != 0 and wind.multirate:
@@ -2387,7 +2428,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
             fr_wind = multirate_still_loads(wind, wind_in, ds, t)
             if fr_wind < 0.0:
                 return Status.WIND_OUT_OF_RECORD, s, it_max
-        elif wind.mode != 0:
+        elif substep_deck is not None and wind.mode != 0:
             if not _wind_at_points(wind, wind_in, t, sc.uw, sc.ww, sc.vw, num.vehicle_aero):
                 return Status.WIND_OUT_OF_RECORD, s, it_max
             _expand(wind.points, q, sc.hw0, sc.pw0, sc.aw0)
@@ -2416,7 +2457,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         for j in range(omega.size):
             sc.rhs_b[j] = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j] + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
             sc.q_new[j] = q[j] + dt * qd[j] + 0.25 * dt * dt * qdd[j]
-        if wind.mode != 0 and wind.unsteady:
+        if unsteady_deck is not None and wind.mode != 0 and wind.unsteady:
             for j in range(omega.size):
                 inertia = a0 * q[j] + 4.0 / dt * qd[j] + qdd[j]
                 sc.rhs_b[j] = (1.0 - wind.M_se[j, j]) * inertia + 2.0 * zeta[j] * omega[j] * (a1 * q[j] + qd[j])
@@ -2433,9 +2474,9 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
                 pass  # the deck's aerodynamic loads are in ds.rhs_direct and S
             elif wind.mode != 0 and wind.multirate:
                 _multirate_deck_forces(wind, sc, ds, q, qd, a1)
-                if wind.unsteady:
+                if unsteady_deck is not None and wind.unsteady:
                     unsteady_pass_loads(wind, sc, ds, bridge_st, a0, a1, dt)
-            elif wind.mode != 0:
+            elif substep_deck is not None and wind.mode != 0:
                 substep_deck_forces(wind, wind_in, sc, sc.q_new, a1, with_vehicle_loads)
             if n_active > 0:
                 _expand(bridge.stations, sc.q_new, sc.H, sc.G, sc.A)
@@ -2485,7 +2526,7 @@ def advance(t_start, num, bridge, bridge_st, wind, wind_in, veh, veh_in, veh_st,
         if not converged:
             return Status.NOT_CONVERGED, s, it_max
         # 5. accept the step
-        if wind.mode != 0 and wind.unsteady:
+        if unsteady_deck is not None and wind.mode != 0 and wind.unsteady:
             unsteady_accept(wind, ds, bridge_st, sc.q_new, dt)
         if not _accept_bridge(bridge_st, sc, a0, a1, dt, num.q_limit):
             return Status.DIVERGED, s, it_max
