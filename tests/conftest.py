@@ -7,8 +7,8 @@ notebooks). Both run on two pytest-xdist workers. The session fixtures that run 
 (``smoke_study``, ``smoke_search``, ``smoke_attribution``) run once per test session
 whichever worker asks first (:func:`_once_per_session`), and before the workers start the
 controller compiles the kernels into numba's cache (:func:`pytest_sessionstart`), the
-coupled step's specialisation for each of the deck's paths included, so the workers load
-them instead of compiling them twice at once.
+coupled step's specialisation for each of the deck's paths, so the workers load them
+instead of compiling them twice at once.
 """
 
 from __future__ import annotations
@@ -35,21 +35,28 @@ TINY = ROOT / "tests" / "data" / "tiny.toml"
 #: ten runs, a local Dask cluster's start): 20-25 s with both cores busy and coverage on.
 TEST_TIER_BUDGET_S = 30.0
 
-#: what the controller runs before the workers start when the kernels are not yet in numba's
-#: cache: the WT realisation of make test's short scenario (about 40 vehicles on the deck),
-#: which compiles the coupled step and the start's kernels for the default model's layouts,
-#: with ``overrides`` (a dict) on the scenario
+#: what the controller runs before the workers start for what numba's cache lacks: the WT
+#: realisation of make test's short scenario (about 40 vehicles on the deck) with each of
+#: ``overrides`` (a list of dicts) on the scenario in turn, which compiles the coupled step
+#: and the start's kernels for the default model's layouts
 _WARM_KERNELS = """
 from bridgesim.config import load_scenario
 from bridgesim.studies.realisation import run_realisation
-run_realisation(load_scenario({tiny!r}, overrides={overrides!r}), "WT", 0)
+for overrides in {overrides!r}:
+    run_realisation(load_scenario({tiny!r}, overrides=overrides), "WT", 0)
 """
 
-#: the deck's paths that the default run does not take, each a specialisation of the coupled
-#: step of its own (bridgesim.solver.kernel.deck_paths): the tests of both tiers run them,
-#: so the controller compiles them after the default's, side by side, the steps they share
-#: with it then in the cache
-_OTHER_DECK_PATHS = ({"aero": {"model": "unsteady"}}, {"solver": {"deck_aero_step": "substep"}})
+#: the scenario overrides that take each of the deck's paths (kernel.deck_paths:
+#: (unsteady_deck, substep_deck)), each a specialisation of the coupled step of its own: the
+#: tests of both tiers run all three. The default first: the others share its steps, and
+#: one process compiles them one after the other, since numba's cache index of a function
+#: is read, extended and written back by each process that saves a new specialisation, so
+#: two saving different ones at once could lose one or point its key at the other's data.
+_DECK_PATH_OVERRIDES = {
+    (None, None): {},
+    (True, None): {"aero": {"model": "unsteady"}},
+    (None, True): {"solver": {"deck_aero_step": "substep"}},
+}
 
 
 def _xdist_controller(config) -> bool:
@@ -62,29 +69,25 @@ def pytest_sessionstart(session):
     """Compile the kernels once before pytest-xdist starts its workers.
 
     numba writes its cache files under a temporary name and renames them, so workers that
-    compile the same function at once cannot damage the cache, but each would spend the
+    compile the same specialisation of a function at once cannot damage the cache, but each would spend the
     whole compile (a minute or two on two cores) on it. The controller compiles first, in a
-    child process (it imports no simulation itself), only when the cache is cold.
+    child process (it imports no simulation itself), the specialisations of the coupled
+    step that the cache lacks (:data:`_DECK_PATH_OVERRIDES`).
     """
     if not _xdist_controller(session.config) or session.config.option.collectonly:
         return
-    from bridgesim.studies.progress import kernels_cold
+    from bridgesim.studies.progress import cached_deck_paths
 
-    if not kernels_cold():
+    cached = cached_deck_paths()
+    missing = [o for paths, o in _DECK_PATH_OVERRIDES.items() if cached is not None and paths not in cached]
+    if not missing:
         return
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     say = reporter.write_line if reporter is not None else print
-    say("conftest: compiling the kernels into numba's cache before the workers start")
+    say(f"conftest: compiling the kernels into numba's cache before the workers start ({len(missing)} deck paths)")
     start = time.perf_counter()
-    warm = [sys.executable, "-c", _WARM_KERNELS.format(tiny=str(TINY), overrides={})]
-    subprocess.run(warm, check=True, cwd=ROOT)
-    others = [
-        subprocess.Popen([sys.executable, "-c", _WARM_KERNELS.format(tiny=str(TINY), overrides=o)], cwd=ROOT)
-        for o in _OTHER_DECK_PATHS
-    ]
-    failed = [o for o, p in zip(_OTHER_DECK_PATHS, others, strict=True) if p.wait() != 0]
-    if failed:
-        raise RuntimeError(f"conftest: compiling the kernels with {failed} failed (its output is above)")
+    warm = _WARM_KERNELS.format(tiny=str(TINY), overrides=missing)
+    subprocess.run([sys.executable, "-c", warm], check=True, cwd=ROOT)
     say(f"conftest: the first compile took {time.perf_counter() - start:.0f} s")
 
 

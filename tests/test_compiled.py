@@ -9,14 +9,22 @@ and a copy it must keep (a variable assigned on two paths) is kept; values carri
 a loop by copies keep their values. The whole kernel's results before and after the
 change that brought the pass in are compared by ``benchmarks/bench_solver.py --against``
 (docs/performance-log.md).
+
+The deck's paths a run does not take are compiled out of its specialisation of the
+coupled step: a default run on an empty cache compiles none of their steps (``verify``:
+it compiles the kernels from nothing).
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from typing import NamedTuple
 
 import numba
 import numpy as np
+import pytest
 from numba.core import ir, types
 
 from bridgesim.compiled import KernelCompiler, called_only
@@ -145,3 +153,63 @@ def test_called_only_function_runs_from_compiled_code_without_wrappers():
     assert options["no_cpython_wrapper"] and options["no_cfunc_wrapper"]
     assert options["forceinline"] is False
     assert _doubled._compiler.pipeline_class is KernelCompiler
+
+
+def test_deck_paths_name_the_paths_a_run_takes():
+    """kernel.deck_paths: True for the unsteady model and the substep deck step where a run
+    takes them, None otherwise (a T run takes neither: no wind)."""
+    from types import SimpleNamespace
+
+    from bridgesim.solver.kernel import AeroMode, deck_paths
+
+    def wind(mode, unsteady, multirate):
+        return SimpleNamespace(mode=mode, unsteady=unsteady, multirate=multirate)
+
+    with_wind = int(AeroMode.FULL)
+    assert deck_paths(wind(with_wind, False, True)) == (None, None)  # the default
+    assert deck_paths(wind(with_wind, True, True)) == (True, None)
+    assert deck_paths(wind(with_wind, False, False)) == (None, True)
+    assert deck_paths(wind(0, True, False)) == (None, None)
+
+
+#: a default WT run on an empty numba cache, then which of the deck paths' steps it compiled
+#: and which specialisations of the coupled step the cache then holds
+_DEFAULT_RUN_COMPILES = """
+from bridgesim.config import load_scenario
+from bridgesim.solver import kernel
+from bridgesim.studies import progress
+from bridgesim.studies.realisation import run_realisation
+import tempfile
+short = {{"duration_s": 0.2, "solver": {{"run_up_s": 0.2}}}}
+with tempfile.TemporaryDirectory() as out:
+    run_realisation(load_scenario({tiny!r}, overrides=short), "WT", 0, out)
+steps = ("unsteady_still_loads", "unsteady_pass_loads", "unsteady_accept", "substep_deck_forces")
+steps += ("multirate_still_loads",)
+print({{name: len(getattr(kernel, name).signatures) for name in steps}})
+print(sorted(progress.cached_deck_paths(), key=str))
+"""
+
+
+@pytest.mark.verify
+def test_a_default_run_compiles_neither_the_unsteady_nor_the_substep_deck_steps(tmp_path):
+    """The deck's paths a run does not take are pruned out of its specialisation of
+    ``advance`` before typing (kernel.deck_paths), so a default run on a new machine
+    compiles none of their steps (the first compile 0.64x of holding every path,
+    docs/performance-log.md). The multi-rate step's own, which it takes, is the control."""
+    from conftest import TINY
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    code = _DEFAULT_RUN_COMPILES.format(tiny=str(TINY))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    compiled, cached = done.stdout.strip().splitlines()[-2:]
+    assert compiled == str(
+        {
+            "unsteady_still_loads": 0,
+            "unsteady_pass_loads": 0,
+            "unsteady_accept": 0,
+            "substep_deck_forces": 0,
+            "multirate_still_loads": 1,
+        }
+    )
+    assert cached == "[(None, None)]"

@@ -31,6 +31,7 @@ __all__ = [
     "compile_notice",
     "in_worker",
     "init_worker",
+    "cached_deck_paths",
     "kernels_cold",
     "step_bar",
 ]
@@ -66,6 +67,23 @@ def kernels_cold() -> bool:
         return not cache_file._load_index()
     except Exception:  # numba's cache internals moved: say nothing rather than guess
         return False
+
+
+def cached_deck_paths() -> set | None:
+    """The deck paths whose specialisation of :func:`bridgesim.solver.kernel.advance` is at
+    hand, compiled in this process or in numba's cache for this machine and these sources:
+    a set of ``(unsteady_deck, substep_deck)`` pairs as :func:`bridgesim.solver.kernel.deck_paths`
+    gives them (each True or None). None when it cannot tell."""
+    try:
+        from numba.core import types
+
+        from ..solver import kernel
+
+        index = kernel.advance._cache._cache_file._load_index()
+        signatures = [key[0] for key in index] + list(kernel.advance.signatures)
+        return {tuple(None if isinstance(t, types.NoneType) else True for t in sig[-2:]) for sig in signatures}
+    except Exception:  # numba's cache internals moved: say nothing rather than guess
+        return None
 
 
 def compile_notice(file=None) -> bool:
