@@ -76,14 +76,21 @@ def pytest_sessionstart(session):
     """
     if not _xdist_controller(session.config) or session.config.option.collectonly:
         return
+    from bridgesim.cache import numba_cache_read_only
     from bridgesim.studies.progress import cached_deck_paths
 
-    cached = cached_deck_paths()
-    missing = [o for paths, o in _DECK_PATH_OVERRIDES.items() if cached is not None and paths not in cached]
-    if not missing:
-        return
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     say = reporter.write_line if reporter is not None else print
+    if numba_cache_read_only():  # nothing a warm-up compiles would be kept for the workers
+        say("conftest: numba's cache is read-only: each worker compiles what it lacks in memory")
+        return
+    cached = cached_deck_paths()
+    if cached is None:  # numba's internals moved: warm all (a short run each where cached)
+        say("conftest: cannot tell which kernels numba's cache holds; running the warm-up for every deck path")
+        cached = set()
+    missing = [o for paths, o in _DECK_PATH_OVERRIDES.items() if paths not in cached]
+    if not missing:
+        return
     say(f"conftest: compiling the kernels into numba's cache before the workers start ({len(missing)} deck paths)")
     start = time.perf_counter()
     warm = _WARM_KERNELS.format(tiny=str(TINY), overrides=missing)

@@ -173,7 +173,6 @@ def test_deck_paths_name_the_paths_a_run_takes():
 
 
 #: a default WT run on an empty numba cache, then which of the deck paths' steps it compiled
-#: and which specialisations of the coupled step the cache then holds
 _DEFAULT_RUN_COMPILES = """
 from bridgesim.config import load_scenario
 from bridgesim.solver import kernel
@@ -186,23 +185,27 @@ with tempfile.TemporaryDirectory() as out:
 steps = ("unsteady_still_loads", "unsteady_pass_loads", "unsteady_accept", "substep_deck_forces")
 steps += ("multirate_still_loads",)
 print({{name: len(getattr(kernel, name).signatures) for name in steps}})
-print(sorted(progress.cached_deck_paths(), key=str))
 """
+
+#: what a fresh process reads from that cache (without compiling)
+_CACHED_PATHS = "from bridgesim.studies import progress; print(sorted(progress.cached_deck_paths(), key=str))"
 
 
 @pytest.mark.verify
+@pytest.mark.timeout(900)  # a cold compile with both cores busy: 150 s on the slower machine
 def test_a_default_run_compiles_neither_the_unsteady_nor_the_substep_deck_steps(tmp_path):
     """The deck's paths a run does not take are pruned out of its specialisation of
     ``advance`` before typing (kernel.deck_paths), so a default run on a new machine
     compiles none of their steps (the first compile 0.64x of holding every path,
-    docs/performance-log.md). The multi-rate step's own, which it takes, is the control."""
+    docs/performance-log.md), and a fresh process then reads the default's specialisation
+    alone from the cache. The multi-rate step's own, which it takes, is the control."""
     from conftest import TINY
 
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     code = _DEFAULT_RUN_COMPILES.format(tiny=str(TINY))
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    compiled, cached = done.stdout.strip().splitlines()[-2:]
+    compiled = done.stdout.strip().splitlines()[-1]
     assert compiled == str(
         {
             "unsteady_still_loads": 0,
@@ -212,4 +215,5 @@ def test_a_default_run_compiles_neither_the_unsteady_nor_the_substep_deck_steps(
             "multirate_still_loads": 1,
         }
     )
-    assert cached == "[(None, None)]"
+    cached = subprocess.run([sys.executable, "-c", _CACHED_PATHS], env=env, capture_output=True, text=True, timeout=120)
+    assert cached.stdout.strip() == "[(None, None)]", cached.stderr

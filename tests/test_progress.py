@@ -30,6 +30,15 @@ def test_kernels_cold_in_an_empty_numba_cache(tmp_path):
     assert done.stdout.strip() == "True", done.stderr
 
 
+def test_no_deck_path_cached_in_an_empty_numba_cache(tmp_path):
+    """An empty numba cache holds no specialisation of the coupled step, read without
+    compiling anything (the conftest's warm-up compiles what it lacks)."""
+    code = "from bridgesim.studies import progress; print(progress.cached_deck_paths())"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert done.stdout.strip() == "set()", done.stderr
+
+
 def test_compile_notice_once_per_process(monkeypatch):
     monkeypatch.setattr(progress, "_noticed", False)
     monkeypatch.setattr(progress, "kernels_cold", lambda: True)

@@ -2,7 +2,8 @@
 
 - :func:`compile_notice`: on a machine whose numba cache holds no compiled kernel yet
   (:func:`kernels_cold`), one line on stderr says the first run compiles them, once per
-  process.
+  process. :func:`cached_deck_paths` says which of the coupled step's specialisations
+  (one per deck path) are at hand (``make test``'s warm-up compiles the others).
 - :class:`StepBar`: a tqdm bar over a realisation's traffic steps that shows neither rate
   nor ETA until the first step is done: that step compiles the kernel (a minute or two on a
   new machine), and an ETA from it would read hours.
@@ -28,10 +29,10 @@ __all__ = [
     "READ_ONLY_COMPILE_NOTICE",
     "StepBar",
     "StudyBars",
+    "cached_deck_paths",
     "compile_notice",
     "in_worker",
     "init_worker",
-    "cached_deck_paths",
     "kernels_cold",
     "step_bar",
 ]
@@ -53,18 +54,29 @@ _noticed = False
 _worker_queue = None  # set in a pool worker by init_worker
 
 
+def _advance_signatures() -> list:
+    """The signatures of :func:`bridgesim.solver.kernel.advance` at hand without compiling:
+    compiled in this process, or in numba's cache (``NUMBA_CACHE_DIR``, set by
+    ``bridgesim``'s ``__init__``) under a key this process would load (these sources, this
+    machine's processor and numba: one index holds the entries of every processor that
+    saved into it). Raises whatever numba's internals raise if they moved."""
+    from ..solver import kernel
+
+    dispatcher = kernel.advance
+    cache = dispatcher._cache
+    codegen = dispatcher.targetctx.codegen()
+    # the index as numba reads it: empty when missing, or written for other sources
+    index = cache._cache_file._load_index()
+    loadable = [key[0] for key in index if cache._index_key(key[0], codegen) == key]
+    return list(dispatcher.signatures) + loadable
+
+
 def kernels_cold() -> bool:
     """True when no compiled :func:`bridgesim.solver.kernel.advance` is at hand: not compiled in
-    this process and not in numba's cache (``NUMBA_CACHE_DIR``, set by ``bridgesim``'s
-    ``__init__``) for this machine and these sources. False when it cannot tell."""
+    this process and not in numba's cache for this machine and these sources. False when it
+    cannot tell."""
     try:
-        from ..solver import kernel
-
-        if kernel.advance.signatures:
-            return False
-        cache_file = kernel.advance._cache._cache_file
-        # the index as numba reads it: empty when missing, or written for other sources
-        return not cache_file._load_index()
+        return not _advance_signatures()
     except Exception:  # numba's cache internals moved: say nothing rather than guess
         return False
 
@@ -73,17 +85,15 @@ def cached_deck_paths() -> set | None:
     """The deck paths whose specialisation of :func:`bridgesim.solver.kernel.advance` is at
     hand, compiled in this process or in numba's cache for this machine and these sources:
     a set of ``(unsteady_deck, substep_deck)`` pairs as :func:`bridgesim.solver.kernel.deck_paths`
-    gives them (each True or None). None when it cannot tell."""
+    gives them (each True or None; read from the last two argument types, whatever the
+    others). None when it cannot tell."""
     try:
         from numba.core import types
 
-        from ..solver import kernel
-
-        index = kernel.advance._cache._cache_file._load_index()
-        signatures = [key[0] for key in index] + list(kernel.advance.signatures)
-        return {tuple(None if isinstance(t, types.NoneType) else True for t in sig[-2:]) for sig in signatures}
+        signatures = _advance_signatures()
     except Exception:  # numba's cache internals moved: say nothing rather than guess
         return None
+    return {tuple(None if isinstance(t, types.NoneType) else True for t in sig[-2:]) for sig in signatures}
 
 
 def compile_notice(file=None) -> bool:
