@@ -547,9 +547,10 @@ class DeckAerodynamics:
         tuple of ndarray
             (D [N/m] along +y, L [N/m] along +z, M [N m/m] nose-up), shaped like ``u``.
         """
+        # writable contiguous copies (a broadcast view is read-only): the compiled forces then
+        # take the one signature the kernel compiles them for, not one more per layout
         arrays = [
-            np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), np.shape(u)))
-            for a in (u, w, h_dot, p_dot, alpha, alpha_dot)
+            np.array(np.broadcast_to(a, np.shape(u)), dtype=float) for a in (u, w, h_dot, p_dot, alpha, alpha_dot)
         ]
         out = [np.empty(np.size(u)) for _ in range(3)]
         flat = [a.ravel() for a in arrays]

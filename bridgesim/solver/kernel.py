@@ -1909,7 +1909,7 @@ def _release_lifted_wheels(veh, sc, ws, i, a1):
     eps = 1e-12 * scale
     for _pivot in range(2**nw):
         # releasing forces of the wheels in the set: (I - S Zw)_LL c_L = -F0_L
-        n_set = 0
+        n_set = np.int64(0)  # not the literal 0: numba would compile _solve_dense for that type too
         for w in range(nw):
             c[w] = 0.0
             if in_set[w]:
