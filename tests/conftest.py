@@ -38,8 +38,24 @@ TEST_TIER_BUDGET_S = 30.0
 #: what the controller runs before the workers start for what numba's cache lacks: the WT
 #: realisation of make test's short scenario (about 40 vehicles on the deck) with each of
 #: ``overrides`` (a list of dicts) on the scenario in turn, which compiles the coupled step
-#: and the start's kernels for the default model's layouts
+#: and the start's kernels for the default model's layouts. numba's cache index of a
+#: function is read, extended and written back by each process that saves a new
+#: specialisation, so two processes saving different ones at once could lose one or point
+#: its key at the other's data file: here each save holds a lock on the index, so that
+#: warm-ups of different deck paths can run side by side (this process only: the library
+#: leaves numba's cache as it is).
 _WARM_KERNELS = """
+import filelock
+from numba.core import caching
+
+_save = caching.IndexDataCacheFile.save
+
+def _save_holding_the_index(self, key, data):
+    with filelock.FileLock(self._index_path + ".lock"):
+        _save(self, key, data)  # reads the index afresh inside the lock
+
+caching.IndexDataCacheFile.save = _save_holding_the_index
+
 from bridgesim.config import load_scenario
 from bridgesim.studies.realisation import run_realisation
 for overrides in {overrides!r}:
@@ -48,12 +64,11 @@ for overrides in {overrides!r}:
 
 #: the scenario overrides that take each of the deck's paths (kernel.deck_paths:
 #: (unsteady_deck, substep_deck)), each a specialisation of the coupled step of its own: the
-#: tests of both tiers run all three. The default first: the others share its steps, and
-#: one process compiles them one after the other, since numba's cache index of a function
-#: is read, extended and written back by each process that saves a new specialisation, so
-#: two saving different ones at once could lose one or point its key at the other's data.
+#: tests of both tiers run all three. The default first, alone: the others share its steps
+#: (then loaded from the cache), and compile side by side after it.
+_DEFAULT_DECK_PATHS = (None, None)
 _DECK_PATH_OVERRIDES = {
-    (None, None): {},
+    _DEFAULT_DECK_PATHS: {},
     (True, None): {"aero": {"model": "unsteady"}},
     (None, True): {"solver": {"deck_aero_step": "substep"}},
 }
@@ -69,10 +84,12 @@ def pytest_sessionstart(session):
     """Compile the kernels once before pytest-xdist starts its workers.
 
     numba writes its cache files under a temporary name and renames them, so workers that
-    compile the same specialisation of a function at once cannot damage the cache, but each would spend the
-    whole compile (a minute or two on two cores) on it. The controller compiles first, in a
-    child process (it imports no simulation itself), the specialisations of the coupled
-    step that the cache lacks (:data:`_DECK_PATH_OVERRIDES`).
+    compile the same specialisation of a function at once cannot damage the cache, but each
+    would spend the whole compile (a minute or two on two cores) on it. The controller
+    compiles first, in child processes (it imports no simulation itself), the
+    specialisations of the coupled step that the cache lacks (:data:`_DECK_PATH_OVERRIDES`):
+    the default's, then the others side by side (:data:`_WARM_KERNELS` holds a lock on the
+    cache index while it saves).
     """
     if not _xdist_controller(session.config) or session.config.option.collectonly:
         return
@@ -88,13 +105,29 @@ def pytest_sessionstart(session):
     if cached is None:  # numba's internals moved: warm all (a short run each where cached)
         say("conftest: cannot tell which kernels numba's cache holds; running the warm-up for every deck path")
         cached = set()
-    missing = [o for paths, o in _DECK_PATH_OVERRIDES.items() if paths not in cached]
+    missing = [paths for paths in _DECK_PATH_OVERRIDES if paths not in cached]
     if not missing:
         return
     say(f"conftest: compiling the kernels into numba's cache before the workers start ({len(missing)} deck paths)")
     start = time.perf_counter()
-    warm = _WARM_KERNELS.format(tiny=str(TINY), overrides=missing)
-    subprocess.run([sys.executable, "-c", warm], check=True, cwd=ROOT)
+
+    def warm(paths_list):
+        code = _WARM_KERNELS.format(tiny=str(TINY), overrides=[_DECK_PATH_OVERRIDES[p] for p in paths_list])
+        return subprocess.Popen([sys.executable, "-c", code], cwd=ROOT)
+
+    if _DEFAULT_DECK_PATHS in missing:
+        missing.remove(_DEFAULT_DECK_PATHS)
+        if warm([_DEFAULT_DECK_PATHS]).wait() != 0:
+            pytest.exit("conftest: the warm-up run failed (its output is above)", returncode=1)
+    children = [warm([paths]) for paths in missing]
+    try:
+        failed = [p for p, child in zip(missing, children, strict=True) if child.wait() != 0]
+    finally:
+        for child in children:
+            if child.poll() is None:
+                child.kill()
+    if failed:
+        pytest.exit(f"conftest: the warm-up of deck paths {failed} failed (its output is above)", returncode=1)
     say(f"conftest: the first compile took {time.perf_counter() - start:.0f} s")
 
 
