@@ -41,26 +41,47 @@ TEST_TIER_BUDGET_S = 30.0
 #: and the start's kernels for the default model's layouts. numba's cache index of a
 #: function is read, extended and written back by each process that saves a new
 #: specialisation, so two processes saving different ones at once could lose one or point
-#: its key at the other's data file: here each save holds a lock on the index, so that
-#: warm-ups of different deck paths can run side by side (this process only: the library
-#: leaves numba's cache as it is).
+#: its key at the other's data file: with ``locked`` each save and load holds a lock on the
+#: index (the save re-reads it inside), so that warm-ups of different deck paths can run
+#: side by side (this process only: the library leaves numba's cache as it is). bridgesim
+#: first: it points numba's cache at the user cache before numba reads its configuration.
 _WARM_KERNELS = """
+import bridgesim
 import filelock
 from numba.core import caching
 
-_save = caching.IndexDataCacheFile.save
+if {locked!r}:
+    _index_file = caching.IndexDataCacheFile
+    _save, _load = _index_file.save, _index_file.load
 
-def _save_holding_the_index(self, key, data):
-    with filelock.FileLock(self._index_path + ".lock"):
-        _save(self, key, data)  # reads the index afresh inside the lock
+    def _save_holding_the_index(self, key, data):
+        with filelock.FileLock(self._index_path + ".lock"):
+            _save(self, key, data)
 
-caching.IndexDataCacheFile.save = _save_holding_the_index
+    def _load_holding_the_index(self, key):
+        with filelock.FileLock(self._index_path + ".lock"):
+            return _load(self, key)
+
+    _index_file.save, _index_file.load = _save_holding_the_index, _load_holding_the_index
 
 from bridgesim.config import load_scenario
 from bridgesim.studies.realisation import run_realisation
 for overrides in {overrides!r}:
     run_realisation(load_scenario({tiny!r}, overrides=overrides), "WT", 0)
 """
+
+
+def _index_lockable() -> bool:
+    """numba's cache file class still has what :data:`_WARM_KERNELS` wraps (its ``save`` and
+    ``load``, an ``_index_path``); otherwise the warm-ups run one after the other, unlocked."""
+    try:
+        from numba.core import caching
+
+        index_file = caching.IndexDataCacheFile(ROOT, "probe", None)  # makes no file
+        return callable(index_file.save) and callable(index_file.load) and isinstance(index_file._index_path, str)
+    except Exception:
+        return False
+
 
 #: the scenario overrides that take each of the deck's paths (kernel.deck_paths:
 #: (unsteady_deck, substep_deck)), each a specialisation of the coupled step of its own: the
@@ -102,7 +123,8 @@ def pytest_sessionstart(session):
         say("conftest: numba's cache is read-only: each worker compiles what it lacks in memory")
         return
     cached = cached_deck_paths()
-    if cached is None:  # numba's internals moved: warm all (a short run each where cached)
+    known = cached is not None
+    if not known:  # numba's internals moved: warm all (a short run each where cached), unlocked
         say("conftest: cannot tell which kernels numba's cache holds; running the warm-up for every deck path")
         cached = set()
     missing = [paths for paths in _DECK_PATH_OVERRIDES if paths not in cached]
@@ -111,23 +133,35 @@ def pytest_sessionstart(session):
     say(f"conftest: compiling the kernels into numba's cache before the workers start ({len(missing)} deck paths)")
     start = time.perf_counter()
 
-    def warm(paths_list):
-        code = _WARM_KERNELS.format(tiny=str(TINY), overrides=[_DECK_PATH_OVERRIDES[p] for p in paths_list])
-        return subprocess.Popen([sys.executable, "-c", code], cwd=ROOT)
+    locked = known and _index_lockable()
 
-    if _DEFAULT_DECK_PATHS in missing:
-        missing.remove(_DEFAULT_DECK_PATHS)
-        if warm([_DEFAULT_DECK_PATHS]).wait() != 0:
-            pytest.exit("conftest: the warm-up run failed (its output is above)", returncode=1)
-    children = [warm([paths]) for paths in missing]
-    try:
-        failed = [p for p, child in zip(missing, children, strict=True) if child.wait() != 0]
-    finally:
-        for child in children:
-            if child.poll() is None:
-                child.kill()
-    if failed:
-        pytest.exit(f"conftest: the warm-up of deck paths {failed} failed (its output is above)", returncode=1)
+    def warm(paths_list):
+        overrides = [_DECK_PATH_OVERRIDES[p] for p in paths_list]
+        code = _WARM_KERNELS.format(tiny=str(TINY), overrides=overrides, locked=locked)
+        return overrides, subprocess.Popen([sys.executable, "-c", code], cwd=ROOT)
+
+    # batches run one after the other, each a list of children's path lists run side by side
+    if locked:  # the default alone (the others share its steps), then the others side by side
+        batches = [[[p]] for p in missing if p == _DEFAULT_DECK_PATHS]
+        others = [[p] for p in missing if p != _DEFAULT_DECK_PATHS]
+        batches += [others] if others else []
+    else:  # one process, one after the other
+        batches = [[missing]]
+    for batch in batches:
+        children = []
+        try:
+            children = [warm(paths_list) for paths_list in batch]
+            failed = [overrides for overrides, child in children if child.wait() != 0]
+        finally:
+            for _, child in children:
+                if child.poll() is None:
+                    child.kill()
+                    child.wait()
+        if failed:
+            pytest.exit(
+                f"conftest: the warm-up with the scenario overrides {failed} failed (its output is above)",
+                returncode=pytest.ExitCode.INTERNAL_ERROR,
+            )
     say(f"conftest: the first compile took {time.perf_counter() - start:.0f} s")
 
 
