@@ -14,6 +14,13 @@ Measures, each in a fresh process (so peak memory is the run's own):
 5. the T and WT runs of the realisation together on one SUMO session, in line, as a study
    runs them (``run_realisations_together``): their CPU against SUMO alone's (target 2).
 
+``--against REV[,REV...]`` compares codes instead: the in-line WT realisation (3) and the
+pair (5) of each revision (a temporary git worktree) and of this tree, in turns, with SUMO
+alone (1) measured again each turn, and prints each code's CPU and its ratios to SUMO turn
+by turn, and each code's CPU over the one before it (median and range of the turns): how a
+change to the set-up or the run's Python is measured, where the machine's speed drifts by
+more than the change between runs minutes apart.
+
 Every new mechanism is on (``--mechanisms all``, the performance targets' condition:
 vehicle aerodynamics and traffic in the deck's wind); ``--mechanisms scenario`` keeps the
 scenario's own switches.
@@ -29,6 +36,7 @@ Usage::
 
     python benchmarks/bench_realisation.py [--scenario scenarios/case3.toml] [--duration 600]
         [--mechanisms all|scenario]
+    python benchmarks/bench_realisation.py --against REV [--repeat 2] [--duration 600]
 """
 
 from __future__ import annotations
@@ -41,7 +49,7 @@ import sys
 import time
 from pathlib import Path
 
-from targets import every_mechanism, target_line
+from targets import every_mechanism, revision_trees, target_line
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -92,7 +100,8 @@ def child(mode: str, scenario: str, duration: float, out: str, mechanisms: str) 
     }
 
 
-def spawn(mode, args, out):
+def spawn(mode, args, out, root: Path = ROOT):
+    """One child run of ``mode`` in a fresh process, with the code of ``root``."""
     cmd = [
         sys.executable,
         __file__,
@@ -106,11 +115,54 @@ def spawn(mode, args, out):
         out,
         "--mechanisms",
         args.mechanisms,
+        "--root",
+        str(root),
     ]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=root)
     if proc.returncode != 0:
         raise SystemExit(f"{mode} run failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def against(args, revisions: list[str]) -> None:
+    """The in-line WT realisation and the pair of each revision and of this tree, in turns
+    (see the module's doc)."""
+    import tempfile
+
+    import numpy as np
+
+    rows = {}
+    with tempfile.TemporaryDirectory(prefix="bridgesim-bench-") as tmp, revision_trees(revisions, tmp) as trees:
+        warm = argparse.Namespace(scenario=args.scenario, duration=5.0, mechanisms=args.mechanisms)
+        for code, tree in trees.items():  # each code compiles into its own numba cache entries
+            spawn("WT", warm, f"{tmp}/warm", tree)
+            rows[code] = {"inline": [], "pair": []}
+        sumo = []
+        for turn in range(args.repeat):
+            sumo.append(spawn("sumo", args, f"{tmp}/s{turn}")["cpu_s"])
+            for code, tree in trees.items():
+                rows[code]["inline"].append(spawn("WT-inline", args, f"{tmp}/i{turn}", tree)["cpu_s"])
+                rows[code]["pair"].append(spawn("pair", args, f"{tmp}/p{turn}", tree)["cpu_s"])
+    print(
+        f"CPU of a {args.duration:.0f} s realisation ({Path(args.scenario).name}, "
+        + ("every new mechanism on" if args.mechanisms == "all" else "the scenario's mechanisms")
+        + f"), {args.repeat} turns; SUMO alone "
+        + ", ".join(f"{x:.1f}" for x in sumo)
+        + " s"
+    )
+    for code, row in rows.items():
+        for part, name in (("inline", "WT in line"), ("pair", "T and WT")):
+            ratios = np.array(row[part]) / np.array(sumo)
+            print(
+                f"  {code:>12s} {name:>10s}: CPU " + ", ".join(f"{x:5.1f}" for x in row[part]) + " s, "
+                "x SUMO alone " + ", ".join(f"{x:.2f}" for x in ratios)
+            )
+    codes = list(rows)
+    for before, after in zip(codes[:-1], codes[1:]):
+        for part, name in (("inline", "WT in line"), ("pair", "T and WT")):
+            r = np.array(rows[after][part]) / np.array(rows[before][part])
+            spread = f"{r.min():.3f}-{r.max():.3f}, turn by turn"
+            print(f"  {before} -> {after}, {name}: {np.median(r):.3f}x the CPU ({spread})")
 
 
 def main() -> None:
@@ -119,14 +171,22 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=600.0)
     ap.add_argument("--out", default=None)
     ap.add_argument("--mechanisms", choices=("all", "scenario"), default="all")
+    ap.add_argument("--against", default=None, help="REV[,REV...]: compare with these revisions, in turns")
+    ap.add_argument("--repeat", type=int, default=2, help="turns with --against")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--root", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
+        if args.root is not None:  # another revision's code (its worktree), ahead of the installed one
+            sys.path.insert(0, args.root)
         res = child(args.child, args.scenario, args.duration, args.out, args.mechanisms)
         usage = resource.getrusage(resource.RUSAGE_SELF)
         res["peak_rss_mb"] = usage.ru_maxrss / 1024
         res["cpu_s"] = usage.ru_utime + usage.ru_stime  # the whole process, start-up included
         print(json.dumps(res))
+        return
+    if args.against:
+        against(args, args.against.split(","))
         return
     import tempfile
 

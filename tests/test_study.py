@@ -323,6 +323,26 @@ def test_only_runs_of_equal_traffic_share_a_session(monkeypatch):
     assert "traffic_shared_by" not in results[1].timing
 
 
+def test_runs_of_one_road_build_it_once(monkeypatch):
+    """The T and WT of a realisation share their road (the same arrays, built once in the
+    group); another realisation, another road class or a run without traffic does not."""
+    from bridgesim.studies import inputs
+
+    built = []
+    original = inputs.road_surface
+    monkeypatch.setattr(inputs, "road_surface", lambda pl: built.append(pl.name) or original(pl))
+    sc = load_scenario(TINY)
+    shared: dict = {}
+    t, wt = (inputs.build_inputs(plan(sc, name, 0), shared) for name in ("T", "WT"))
+    assert built == ["T"] and wt.road is t.road and t.road.height.any()
+    other = inputs.build_inputs(plan(sc, "WT", 1), shared)
+    rougher = load_scenario(TINY, overrides={"road": {"road_class": "C"}})
+    assert inputs.road_key(plan(rougher, "WT", 0)) != inputs.road_key(plan(sc, "WT", 0))
+    w = inputs.build_inputs(plan(sc, "W", 0), shared)
+    assert built == ["T", "WT", "W"] and other.road is not t.road and not np.any(other.road.height == t.road.height)
+    assert not w.road.height.any()
+
+
 def test_a_pair_that_would_not_fit_in_memory_together_runs_apart(monkeypatch):
     """The T and WT of a realisation are held at once when they share SUMO: with less
     memory available (or a lower worker limit) than their two estimates together, but

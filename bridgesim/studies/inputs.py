@@ -362,6 +362,19 @@ def stationary_start(pl: Plan, aero, unsteady=None):
     return stationary_state(result, pl.streams.rng("start"))
 
 
+def road_key(pl: Plan) -> tuple:
+    """What :func:`road_surface` reads: runs with equal keys have the same road (the T and
+    WT of a realisation, an attribution step that changes no road input)."""
+    sc = pl.scenario
+    return (
+        pl.has_traffic,
+        sc.road.model_dump_json(),
+        sc.traffic.entry_margin_m,
+        pl.streams.seed,
+        pl.streams.realisation,
+    )
+
+
 def road_surface(pl: Plan):
     """The road under the wheels: ISO 8608 profiles with traffic and roughness, else flat."""
     from ..vehicles.roughness import RoadSurface, default_track_lines, generate
@@ -425,13 +438,17 @@ def operation_schedule(pl: Plan, wind=None):
     return decisions, initial_bans(bans, pl.mean_speed)
 
 
-def build_inputs(pl: Plan) -> RealisationInputs:
+def build_inputs(pl: Plan, shared: dict | None = None) -> RealisationInputs:
     """The inputs of a planned realisation (step 1 of bridgesim.studies.realisation, after ``plan``).
 
     Parameters
     ----------
     pl : Plan
         From :func:`bridgesim.studies.realisation.plan`.
+    shared : dict, optional
+        Inputs already built for other runs of one group, filled here: a run whose road
+        inputs equal an earlier run's (:func:`road_key`) takes that run's road, the same
+        arrays, which no run writes. Its seconds are in the timing of the run that built it.
 
     Returns
     -------
@@ -442,7 +459,11 @@ def build_inputs(pl: Plan) -> RealisationInputs:
     wind = wind_record(pl) if pl.has_wind else None
     aero = aerodynamics(sc) if pl.has_wind else None
     t1 = time.perf_counter()
-    road = road_surface(pl)
+    if shared is None:
+        road = road_surface(pl)
+    else:
+        key = ("road", road_key(pl))
+        road = shared[key] if key in shared else shared.setdefault(key, road_surface(pl))
     t2 = time.perf_counter()
     unsteady = unsteady_setup(sc, aero)
     start = stationary_start(pl, aero, unsteady) if pl.has_wind and sc.solver.start == "stationary" else None

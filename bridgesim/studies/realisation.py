@@ -756,7 +756,8 @@ def _run_group(plans, out_dir, extra, progress, threaded, wall0: float, frames_d
     """Steps 1-4 for the planned runs of one traffic (one run, or several fed by one SUMO
     session): with ``out_dir`` each run's tables are committed, its ``runs`` row last; on
     failure nothing of a run not yet committed is left (:func:`_abort`)."""
-    inputs = [build_inputs(pl) for pl in plans]
+    shared: dict = {}  # the road of runs with equal road inputs, built once
+    inputs = [build_inputs(pl, shared) for pl in plans]
     opened = [_Opened(extra=extra) for _ in plans]
     source = _Source()
     try:
