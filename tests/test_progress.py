@@ -52,6 +52,30 @@ def test_compile_notice_once_per_process(monkeypatch):
     assert err.getvalue() == ""
 
 
+def test_a_run_on_a_deck_path_not_yet_compiled_is_told(monkeypatch):
+    """With the default's specialisation of the coupled step at hand and no other, a run of
+    the unsteady model or the substep deck step is cold (it compiles its own), a default
+    run is not; a run's bar gives the notice for its own paths."""
+    from numba.core import types
+
+    default = (types.float64, types.none, types.none)
+    monkeypatch.setattr(progress, "_advance_signatures", lambda: [default])
+    assert progress.cached_deck_paths() == {(None, None)}
+    assert not progress.kernels_cold() and not progress.kernels_cold((None, None))
+    assert progress.kernels_cold((True, None)) and progress.kernels_cold((None, True))
+    monkeypatch.setattr(progress, "_noticed", False)
+    seen = []
+    monkeypatch.setattr(progress, "StepBar", lambda total, desc, note="": seen.append(note))
+    err = io.StringIO()
+    monkeypatch.setattr(progress.sys, "stderr", err)
+    progress.step_bar(10, "default", (None, None))
+    assert seen == [""] and err.getvalue() == ""
+    progress.step_bar(10, "unsteady", (True, None))
+    assert seen == ["", "compiling the kernels"] and err.getvalue() == progress.COMPILE_NOTICE + "\n"
+    monkeypatch.setattr(progress, "_advance_signatures", lambda: 1 / 0)  # numba moved: say nothing
+    assert progress.cached_deck_paths() is None and not progress.kernels_cold((True, None))
+
+
 def test_step_bar_shows_no_rate_or_eta_until_the_first_step_is_done():
     out = io.StringIO()
     bar = progress.StepBar(100, "case 3 WT r0", note="compiling the kernels", file=out)

@@ -844,6 +844,12 @@ class CoupledRun:
         self._veh, self._veh_in, self._veh_st = self.fleet.bundles()
 
     @property
+    def deck_paths(self) -> tuple:
+        """The deck paths this run's coupled step takes, ``(unsteady_deck, substep_deck)``
+        (:func:`bridgesim.solver.kernel.deck_paths`): which specialisation it compiles or loads."""
+        return self._deck_paths
+
+    @property
     def env_min(self) -> np.ndarray:
         """Running minima of (h, p, alpha) at the envelope grid [m, m, rad], (3, grid)."""
         return self.envelopes.lo

@@ -1,9 +1,10 @@
 """Progress on the terminal: a realisation's step bar, a study's bars, the compile notice.
 
 - :func:`compile_notice`: on a machine whose numba cache holds no compiled kernel yet
-  (:func:`kernels_cold`), one line on stderr says the first run compiles them, once per
-  process. :func:`cached_deck_paths` says which of the coupled step's specialisations
-  (one per deck path) are at hand (``make test``'s warm-up compiles the others).
+  (:func:`kernels_cold`), or none for the deck path a run takes (its unsteady model or
+  substep deck step: a specialisation of its own, compiled once), one line on stderr says
+  the run compiles them, once per process. :func:`cached_deck_paths` says which of the
+  coupled step's specialisations are at hand (``make test``'s warm-up compiles the others).
 - :class:`StepBar`: a tqdm bar over a realisation's traffic steps that shows neither rate
   nor ETA until the first step is done: that step compiles the kernel (a minute or two on a
   new machine), and an ETA from it would read hours.
@@ -71,10 +72,15 @@ def _advance_signatures() -> list:
     return list(dispatcher.signatures) + loadable
 
 
-def kernels_cold() -> bool:
+def kernels_cold(deck_paths: tuple | None = None) -> bool:
     """True when no compiled :func:`bridgesim.solver.kernel.advance` is at hand: not compiled in
-    this process and not in numba's cache for this machine and these sources. False when it
-    cannot tell."""
+    this process and not in numba's cache for this machine and these sources. With
+    ``deck_paths`` (a run's ``(unsteady_deck, substep_deck)``, as
+    :func:`bridgesim.solver.kernel.deck_paths` gives them), True when that path's
+    specialisation is not at hand, whatever others are. False when it cannot tell."""
+    if deck_paths is not None:
+        at_hand = cached_deck_paths()
+        return at_hand is not None and tuple(deck_paths) not in at_hand
     try:
         return not _advance_signatures()
     except Exception:  # numba's cache internals moved: say nothing rather than guess
@@ -96,14 +102,14 @@ def cached_deck_paths() -> set | None:
     return {tuple(None if isinstance(t, types.NoneType) else True for t in sig[-2:]) for sig in signatures}
 
 
-def compile_notice(file=None) -> bool:
+def compile_notice(file=None, deck_paths: tuple | None = None) -> bool:
     """Print :data:`COMPILE_NOTICE` (or, with a read-only cache, :data:`READ_ONLY_COMPILE_NOTICE`)
-    to stderr once per process if :func:`kernels_cold`.
+    to stderr once per process if :func:`kernels_cold` (for ``deck_paths``, a run's).
 
     Returns whether the kernels are cold.
     """
     global _noticed
-    cold = kernels_cold()
+    cold = kernels_cold() if deck_paths is None else kernels_cold(deck_paths)
     if cold and not _noticed:
         _noticed = True
         print(_notice(), file=file or sys.stderr, flush=True)
@@ -201,14 +207,16 @@ def in_worker() -> bool:
     return _worker_queue is not None
 
 
-def step_bar(total: int, desc: str):
+def step_bar(total: int, desc: str, deck_paths: tuple | None = None):
     """The bar of one realisation: drawn here, or reported to the study's main process.
 
-    In the main process the compile notice comes first (once) when the kernels are cold.
+    In the main process the compile notice comes first (once) when the kernels are cold:
+    with ``deck_paths`` (the run's), when its specialisation of the coupled step is not at
+    hand.
     """
     if _worker_queue is not None:
-        return _QueueBar(_worker_queue, total, desc, kernels_cold())
-    cold = compile_notice()
+        return _QueueBar(_worker_queue, total, desc, kernels_cold(deck_paths))
+    cold = compile_notice(deck_paths=deck_paths)
     return StepBar(total, desc, note="compiling the kernels" if cold else "")
 
 

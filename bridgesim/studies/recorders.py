@@ -79,7 +79,7 @@ class ProgressBar(Recorder):
     def start(self, run, n_steps):
         from .progress import step_bar
 
-        self.bar = step_bar(n_steps, self.description)
+        self.bar = step_bar(n_steps, self.description, run.deck_paths)
 
     def frame(self, run, k):
         self.bar.update(1)
