@@ -403,12 +403,15 @@ def test_staggered_coupling_approaches_the_fixed_point_as_the_step_shrinks(great
     motion's aerodynamic forces taken at Newmark's predicted state instead of solved with
     the modes left 1.7e-4 on this case (the scheme before the direct solve; the substep
     deck step's test below measures 1.6e-4), so a staggered run that lost the direct solve fails. And a contraction
-    limit below the case's own stops the run, naming the key."""
+    limit below the case's own stops the run, naming the key and the contraction it read (above that limit and
+    below the default's)."""
     errs, order, end_state = _staggered_against_iterated(greatbelt, "multirate")
     assert 1e-9 < errs[0] < 1e-6
     assert order >= 0.8
-    with pytest.raises(Cp.DivergenceError, match="solver.staggered_max_contraction = 1e-06"):
+    with pytest.raises(Cp.DivergenceError, match=r"was (\S+), above solver.staggered_max_contraction = 1e-06") as stop:
         end_state(0.01, "staggered", limit=1e-6)
+    read = float(str(stop.value).split(" was ")[1].split(",")[0])
+    assert 1e-6 < read < P.STAGGERED_MAX_CONTRACTION
 
 
 def test_staggered_coupling_with_the_substep_deck_step_approaches_the_fixed_point(greatbelt):

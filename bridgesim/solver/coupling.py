@@ -1058,7 +1058,8 @@ class CoupledRun:
         if status == Status.COUPLING_TOO_STIFF:
             raise DivergenceError(
                 f"step at t = {t_fail:.3f} s: the fixed point's contraction (the second pass's change over "
-                f"the first's) exceeded solver.staggered_max_contraction = {s.staggered_max_contraction:g}: "
+                f"the first's) was {self._scratch.guard_contraction[0]:.2e}, above "
+                f"solver.staggered_max_contraction = {s.staggered_max_contraction:g}: "
                 "the deck and the vehicles are coupled too strongly for the staggered coupling (solver.coupling = "
                 '"staggered"); use solver.coupling = "iterated"'
             )

@@ -701,6 +701,8 @@ class Scratch(NamedTuple):
     # the multi-rate step's fixed-point passes: the trial state's rate and its change from q_ref
     qd_new: np.ndarray
     dq: np.ndarray
+    # (1,): the contraction the staggered coupling's guard read where it stopped the run
+    guard_contraction: np.ndarray
 
 
 class DeckStepScratch(NamedTuple):
@@ -856,6 +858,7 @@ def scratch(n_modes: int, n_wind: int, n_stations: int, n_grid: int) -> Scratch:
         tM=np.zeros(n_wind),
         qd_new=np.zeros(n_modes),
         dq=np.zeros(n_modes),
+        guard_contraction=np.zeros(1),
     )
 
 
@@ -1953,13 +1956,7 @@ def _modal_update(bridge, sc):
     change = 0.0
     scale = 0.0
     for j in range(bridge.omega.size):
-        qn = (sc.Q[j] + sc.rhs_b[j]) / sc.kb[j]
-        dlt = abs(qn - sc.q_new[j])
-        if dlt > change:
-            change = dlt
-        if abs(qn) > scale:
-            scale = abs(qn)
-        sc.q_new[j] = qn
+        change, scale = _take_trial(sc, j, (sc.Q[j] + sc.rhs_b[j]) / sc.kb[j], change, scale)
     return change, scale
 
 
@@ -2020,13 +2017,20 @@ def _modal_solve(S_inv, rhs, q, sc):
         d = 0.0
         for k in range(nm):
             d += row[k] * (rhs[k] + sc.Q[k])
-        qn = q[j] + d
-        dlt = abs(qn - sc.q_new[j])
-        if dlt > change:
-            change = dlt
-        if abs(qn) > scale:
-            scale = abs(qn)
-        sc.q_new[j] = qn
+        change, scale = _take_trial(sc, j, q[j] + d, change, scale)
+    return change, scale
+
+
+@numba.njit(cache=True, inline="always")
+def _take_trial(sc, j, qn, change, scale):
+    """Mode j's trial value ``qn`` into ``sc.q_new``; returns the largest change of a trial
+    value and the largest |q| so far, with this mode's: (change, scale)."""
+    dlt = abs(qn - sc.q_new[j])
+    if dlt > change:
+        change = dlt
+    if abs(qn) > scale:
+        scale = abs(qn)
+    sc.q_new[j] = qn
     return change, scale
 
 
@@ -2518,6 +2522,7 @@ def advance(
                 and change_prev > _CONTRACTION_NOISE_FLOOR * scale / num.staggered_max_contraction
                 and change > num.staggered_max_contraction * change_prev
             ):
+                sc.guard_contraction[0] = change / change_prev
                 return Status.COUPLING_TOO_STIFF, s, it_max
             change_prev = change
             if one_pass or remaining <= num.tolerance * scale:
