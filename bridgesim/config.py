@@ -692,12 +692,12 @@ class SolverConfig(_Section):
     #: how the deck's aerodynamic forces are stepped: "substep" (the non-linear forces at
     #: every substep and pass) or "multirate" (the still deck's forces at the wind's samples
     #: and the motion's part linearised at every pass; bridgesim.parameters.DECK_AERO_STEP)
-    deck_aero_step: Literal["substep", "multirate"] = P.DECK_AERO_STEP
+    deck_aero_step: Literal[P.DECK_AERO_STEPS] = P.DECK_AERO_STEP
     #: how a step couples the deck and the vehicles: "iterated" (fixed-point passes until
     #: ``tolerance``) or "staggered" (one pass a substep, the tolerance met only by the
     #: first substep of every traffic step, which iterates and measures the contraction;
     #: bridgesim.parameters.COUPLING_SCHEME, docs/staggered.md)
-    coupling: Literal["iterated", "staggered"] = P.COUPLING_SCHEME
+    coupling: Literal[P.COUPLING_SCHEMES] = P.COUPLING_SCHEME
     #: the staggered coupling stops a run whose fixed point's contraction (the second pass's
     #: change over the first's, on the first substep of every traffic step) exceeds this
     #: (bridgesim.parameters.STAGGERED_MAX_CONTRACTION)

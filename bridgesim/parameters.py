@@ -888,6 +888,8 @@ COUPLING_MAX_ITERATIONS = 50
 #: leaves out only the vehicles' part. docs/staggered.md shows what it does to the default
 #: study's statistics (every RMS and extreme within 4e-5 of its standard error) and time.
 COUPLING_SCHEME = "staggered"
+#: The schemes ``solver.coupling`` allows (bridgesim.config and the solver read them here).
+COUPLING_SCHEMES = ("iterated", "staggered")
 #: Largest contraction of the fixed point the staggered coupling accepts [-]. [A] The
 #: coupling's error per step is the contraction times the step's correction; the first
 #: substep of every traffic step iterates and measures it, and a larger one stops the run
@@ -910,6 +912,8 @@ STAGGERED_MAX_CONTRACTION = 0.01
 #: moved by at most 0.09 of its standard error across realisations (the lateral extremes
 #: by -0.24 %), and the W step costs half the substep one's (20.9 against 41.3 us).
 DECK_AERO_STEP = "multirate"
+#: The steps ``solver.deck_aero_step`` allows (bridgesim.config and the solver read them here).
+DECK_AERO_STEPS = ("substep", "multirate")
 #: The deck's aerodynamic model in the time domain [A, numerics]: "quasi-steady" (the
 #: forces of bridgesim.bridge.aero at the instantaneous relative flow) or "unsteady"
 #: (self-excited forces from flutter derivatives through a rational approximation with

@@ -221,8 +221,8 @@ class SolverSettings:
 
     def __post_init__(self):
         for key, value, allowed in (
-            ("deck_aero_step", self.deck_aero_step, ("substep", "multirate")),
-            ("coupling", self.coupling, ("iterated", "staggered")),
+            ("deck_aero_step", self.deck_aero_step, P.DECK_AERO_STEPS),
+            ("coupling", self.coupling, P.COUPLING_SCHEMES),
         ):
             if value not in allowed:
                 raise ValueError(f"SolverSettings.{key} = {value!r}: allowed {', '.join(map(repr, allowed))}")
