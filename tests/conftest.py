@@ -148,9 +148,10 @@ def pytest_sessionstart(session):
     else:  # one process, one after the other
         batches = [[missing]]
     for batch in batches:
-        children = []
+        children = []  # filled as each starts, so a failure to start the next still stops the first
         try:
-            children = [warm(paths_list) for paths_list in batch]
+            for paths_list in batch:
+                children.append(warm(paths_list))
             failed = [overrides for overrides, child in children if child.wait() != 0]
         finally:
             for _, child in children:
