@@ -72,6 +72,19 @@ def test_a_run_on_a_deck_path_not_yet_compiled_is_told(monkeypatch):
     assert seen == [""] and err.getvalue() == ""
     progress.step_bar(10, "unsteady", (True, None))
     assert seen == ["", "compiling the kernels"] and err.getvalue() == progress.COMPILE_NOTICE + "\n"
+    # in a pool worker the bar reports the run's own paths' state to the main process
+    sent = queue.Queue()
+    monkeypatch.setattr(progress, "_worker_queue", sent)
+    progress.step_bar(10, "unsteady", (True, None))
+    progress.step_bar(10, "default", (None, None))
+    assert [sent.get_nowait()[-1] for _ in range(2)] == [True, False]
+    # and a realisation's bar asks for its run's paths
+    from bridgesim.studies import recorders
+
+    asked = []
+    monkeypatch.setattr(progress, "step_bar", lambda total, desc, deck_paths=None: asked.append(deck_paths))
+    recorders.ProgressBar("run").start(type("Run", (), {"deck_paths": (None, True)})(), 10)
+    assert asked == [(None, True)]
     monkeypatch.setattr(progress, "_advance_signatures", lambda: 1 / 0)  # numba moved: say nothing
     assert progress.cached_deck_paths() is None and not progress.kernels_cold((True, None))
 

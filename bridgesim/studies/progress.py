@@ -38,13 +38,13 @@ __all__ = [
     "step_bar",
 ]
 
-COMPILE_NOTICE = "bridgesim: compiling the numerical kernels for this machine (once, a minute or two)..."
+COMPILE_NOTICE = "bridgesim: compiling the numerical kernels for this machine (once, up to a minute or two)..."
 
 #: the notice when numba's cache cannot be written (``{folder}``: ``NUMBA_CACHE_DIR``): the
 #: kernels it lacks are compiled for this process only, on every run
 READ_ONLY_COMPILE_NOTICE = (
-    "bridgesim: compiling the numerical kernels in memory for this process (a minute or two, on every run): "
-    "the kernel cache {folder} is read-only and holds none for this version and machine; to compile once, "
+    "bridgesim: compiling the numerical kernels in memory for this process (up to a minute or two, on every run): "
+    "the kernel cache {folder} is read-only and lacks them for this version, machine or deck path; to compile once, "
     "set NUMBA_CACHE_DIR (or XDG_CACHE_HOME) to a writable folder"
 )
 
