@@ -9,7 +9,11 @@ and W (aerodynamics) on the same frames, WT with traffic in the deck's wind
 WT/unsteady: flutter derivatives with lag states and the admittance filter), and WT, W and
 WT+all with the other coupling beside the scenario's (``/iterated`` beside the default
 staggered coupling, which takes one fixed-point pass on nine substeps in ten;
-``bench_coupling.py`` measures the saving in many alternating pairs).
+``bench_coupling.py`` measures the saving in many alternating pairs). The variants with
+the other deck step (``/substep`` beside the default multi-rate step) keep the scenario's
+coupling: the staggered one by default, not the iterated one the attribution's
+substep steps run with (``bridgesim.studies.attribution``), so their cost is the deck
+step's alone.
 
 ``--against REV[,REV...]`` replays the same frames with the code of those git revisions as
 well (temporary worktrees, each replayed by its own copy of this script, so each uses its
