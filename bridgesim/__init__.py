@@ -22,7 +22,9 @@ def _numba_cache_dir(package_dir=None) -> str:
 if "NUMBA_CACHE_DIR" not in _os.environ:
     _os.environ["NUMBA_CACHE_DIR"] = _numba_cache_dir()
 if _cache.numba_cache_read_only():  # read its kernels, save none (numba alone would recompile)
-    from bridgesim import numba_cache as _numba_cache  # noqa: F401, E402
+    from bridgesim import numba_cache as _numba_cache  # noqa: E402
+
+    _numba_cache.install()
 
 from bridgesim._version import __version__ as __version__  # noqa: E402  (after the numba cache set-up)
 

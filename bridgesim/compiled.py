@@ -14,6 +14,10 @@
   would crash the interpreter, not raise).
 - :class:`KernelCompiler`: numba's nopython pipeline with :class:`ForwardCopies` before
   lowering, for every function above, ``advance`` and the kernel's steps.
+- On import, where numba's cache can be written, :func:`bridgesim.numba_cache.lock_index`:
+  each save and load of a cache entry holds a lock on the function's index, so that
+  processes compiling different specialisations of ``advance`` at once (its deck paths)
+  keep both. Every module that compiles bridgesim's kernels imports this one first.
 
 Why :class:`ForwardCopies`. A helper inlined at numba's level (``inline="always"``) binds
 each parameter to a new variable, a copy of the caller's argument. For a bundle, a
@@ -33,6 +37,12 @@ from numba.core.compiler import CompilerBase, DefaultPassBuilder
 from numba.core.compiler_machinery import FunctionPass, register_pass
 from numba.core.ir_utils import replace_vars
 from numba.core.typed_passes import PreLowerStripPhis
+
+from . import numba_cache
+from .cache import numba_cache_read_only
+
+if not numba_cache_read_only():  # a read-only cache saves nothing, and its folder takes no lock file
+    numba_cache.lock_index()
 
 __all__ = ["ForwardCopies", "KernelCompiler", "called_only", "plain_njit"]
 

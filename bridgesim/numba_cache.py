@@ -1,5 +1,8 @@
-"""Compiled kernels from a read-only numba cache (an HPC node's read-only home).
+"""How bridgesim uses numba's cache: kernels from a read-only cache (an HPC node's
+read-only home), and its index under a lock where it is written.
 
+Reading a read-only cache
+-------------------------
 numba finds a function's cache folder with the first of its locators that accepts it
 (``numba.core.caching._CacheImpl._locator_classes``). The first,
 ``UserProvidedCacheLocator`` (``NUMBA_CACHE_DIR``), accepts a folder only after writing a
@@ -18,18 +21,46 @@ numba's own locator: nothing changes there.
 
 What is changed in numba: ``FunctionCache._impl_class`` (the class every
 ``@njit(cache=True)`` dispatcher builds its cache from) becomes :class:`_CacheImpl`, a
-subclass of numba's with this locator first. It must happen before the first
-``@njit(cache=True)`` is applied, so ``bridgesim``'s ``__init__`` imports this module when
-its numba folder is read-only (only then: a writable cache keeps numba untouched).
+subclass of numba's with this locator first (:func:`install`). It must happen before the
+first ``@njit(cache=True)`` is applied, so ``bridgesim``'s ``__init__`` calls it when its
+numba folder is read-only (only then).
+
+The index under a lock
+----------------------
+numba keeps a function's compiled specialisations in one index file (``NAME.nbi``: key ->
+data file) beside their data files (``NAME.N.nbc``). A process that saves a new
+specialisation reads the index, picks the first free data file name, writes the index
+back and then the data file (``numba.core.caching.IndexDataCacheFile.save``); each write
+is atomic, the read-extend-write is not. Two processes saving different keys at once
+(a default run and a run of the unsteady deck model on a new machine: two
+specialisations of ``bridgesim.solver.kernel.advance``, ``kernel.deck_paths``) can both
+read the index before either writes it: one key is then lost (compiled again next time)
+or both keys name the same data file, and the one whose data was overwritten loads the
+other's machine code, which numba does not check against the key: a run of one deck
+path would execute the other's code. Processes saving the same key (the workers of one
+study on one machine) write the same entry and are not at risk.
+
+:func:`lock_index` wraps ``IndexDataCacheFile.save`` and ``load`` so that each holds a
+lock on its index (``NAME.nbi.lock``, :mod:`filelock`) for its whole read, extension and
+writes; a load then never sees a key whose data file is not yet written. The locks are
+advisory and released when their process ends. What is changed in numba: those two
+methods, in every process that compiles bridgesim's kernels (``bridgesim.compiled`` calls
+it where numba's cache can be written; a read-only cache saves nothing). Where numba's
+class no longer has what is wrapped, nothing is changed.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 
+import filelock
 from numba.core import caching, config
 
-__all__ = ["ReadOnlyCacheLocator", "install"]
+__all__ = ["ReadOnlyCacheLocator", "index_lockable", "index_locked", "install", "lock_index"]
+
+#: the mark :func:`lock_index` leaves on numba's cache file class
+_LOCKED = "_bridgesim_index_lock"
 
 
 class ReadOnlyCacheLocator(caching.UserProvidedCacheLocator):
@@ -64,4 +95,43 @@ def install() -> None:
     caching.FunctionCache._impl_class = _CacheImpl
 
 
-install()
+def index_lockable() -> bool:
+    """True when numba's cache file class has what :func:`lock_index` wraps: its ``save``
+    and ``load``, and an ``_index_path`` beside the data."""
+    try:
+        probe = caching.IndexDataCacheFile(".", "probe", None)  # makes no file
+        cls = caching.IndexDataCacheFile
+        return callable(cls.save) and callable(cls.load) and isinstance(probe._index_path, str)
+    except Exception:
+        return False
+
+
+def index_locked() -> bool:
+    """True when numba's cache index is read and extended under the lock in this process."""
+    return getattr(caching.IndexDataCacheFile, _LOCKED, False)
+
+
+def lock_index() -> bool:
+    """Hold a file lock on a function's cache index while numba saves or loads an entry
+    (installed once per process; numba's own methods stay at ``__wrapped__``). Returns
+    whether the lock is in place."""
+    if index_locked():
+        return True
+    if not index_lockable():
+        return False
+    cls = caching.IndexDataCacheFile
+    save, load = cls.save, cls.load
+
+    def save_holding_the_index(self, key, data):
+        with filelock.FileLock(self._index_path + ".lock"):
+            save(self, key, data)
+
+    def load_holding_the_index(self, key):
+        with filelock.FileLock(self._index_path + ".lock"):
+            return load(self, key)
+
+    for wrapper, wrapped in ((save_holding_the_index, save), (load_holding_the_index, load)):
+        functools.update_wrapper(wrapper, wrapped)
+    cls.save, cls.load = save_holding_the_index, load_holding_the_index
+    setattr(cls, _LOCKED, True)
+    return True

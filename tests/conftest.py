@@ -38,32 +38,12 @@ TEST_TIER_BUDGET_S = 30.0
 #: what the controller runs before the workers start for what numba's cache lacks: the WT
 #: realisation of make test's short scenario (about 40 vehicles on the deck) with each of
 #: ``overrides`` (a list of dicts) on the scenario in turn, which compiles the coupled step
-#: and the start's kernels for the default model's layouts. numba's cache index of a
-#: function is read, extended and written back by each process that saves a new
-#: specialisation, so two processes saving different ones at once could lose one or point
-#: its key at the other's data file: with ``locked`` each save and load holds a lock on the
-#: index (the save re-reads it inside), so that warm-ups of different deck paths can run
-#: side by side (this process only: the library leaves numba's cache as it is). bridgesim
-#: first: it points numba's cache at the user cache before numba reads its configuration.
+#: and the start's kernels for the default model's layouts. Warm-ups of different deck
+#: paths can run side by side because bridgesim holds a lock on numba's cache index while
+#: an entry is saved or loaded (bridgesim.numba_cache.lock_index). bridgesim first: it points numba's
+#: cache at the user cache before numba reads its configuration.
 _WARM_KERNELS = """
 import bridgesim
-import filelock
-from numba.core import caching
-
-if {locked!r}:
-    _index_file = caching.IndexDataCacheFile
-    _save, _load = _index_file.save, _index_file.load
-
-    def _save_holding_the_index(self, key, data):
-        with filelock.FileLock(self._index_path + ".lock"):
-            _save(self, key, data)
-
-    def _load_holding_the_index(self, key):
-        with filelock.FileLock(self._index_path + ".lock"):
-            return _load(self, key)
-
-    _index_file.save, _index_file.load = _save_holding_the_index, _load_holding_the_index
-
 from bridgesim.config import load_scenario
 from bridgesim.studies.realisation import run_realisation
 for overrides in {overrides!r}:
@@ -72,15 +52,11 @@ for overrides in {overrides!r}:
 
 
 def _index_lockable() -> bool:
-    """numba's cache file class still has what :data:`_WARM_KERNELS` wraps (its ``save`` and
-    ``load``, an ``_index_path``); otherwise the warm-ups run one after the other, unlocked."""
-    try:
-        from numba.core import caching
+    """numba's cache file class still has what bridgesim.numba_cache.lock_index wraps;
+    otherwise the warm-ups run one after the other, unlocked."""
+    from bridgesim.numba_cache import index_lockable
 
-        index_file = caching.IndexDataCacheFile(ROOT, "probe", None)  # makes no file
-        return callable(index_file.save) and callable(index_file.load) and isinstance(index_file._index_path, str)
-    except Exception:
-        return False
+    return index_lockable()
 
 
 #: the scenario overrides that take each of the deck's paths (kernel.deck_paths:
@@ -109,8 +85,8 @@ def pytest_sessionstart(session):
     would spend the whole compile (a minute or two on two cores) on it. The controller
     compiles first, in child processes (it imports no simulation itself), the
     specialisations of the coupled step that the cache lacks (:data:`_DECK_PATH_OVERRIDES`):
-    the default's, then the others side by side (:data:`_WARM_KERNELS` holds a lock on the
-    cache index while it saves).
+    the default's, then the others side by side (bridgesim holds a lock on numba's cache
+    index while it saves: bridgesim.numba_cache.lock_index).
     """
     if not _xdist_controller(session.config) or session.config.option.collectonly:
         return
@@ -137,7 +113,7 @@ def pytest_sessionstart(session):
 
     def warm(paths_list):
         overrides = [_DECK_PATH_OVERRIDES[p] for p in paths_list]
-        code = _WARM_KERNELS.format(tiny=str(TINY), overrides=overrides, locked=locked)
+        code = _WARM_KERNELS.format(tiny=str(TINY), overrides=overrides)
         return overrides, subprocess.Popen([sys.executable, "-c", code], cwd=ROOT)
 
     # batches run one after the other, each a list of children's path lists run side by side
