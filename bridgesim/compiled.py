@@ -17,7 +17,9 @@
 - On import, where numba's cache can be written, :func:`bridgesim.numba_cache.lock_index`:
   each save and load of a cache entry holds a lock on the function's index, so that
   processes compiling different specialisations of ``advance`` at once (its deck paths)
-  keep both. Every module that compiles bridgesim's kernels imports this one first.
+  keep both. The coupled step's module imports this one before it defines ``advance``;
+  the functions compiled without it (the road's lookups) are compiled for one signature,
+  one key, which concurrent saves write alike.
 
 Why :class:`ForwardCopies`. A helper inlined at numba's level (``inline="always"``) binds
 each parameter to a new variable, a copy of the caller's argument. For a bundle, a

@@ -34,19 +34,24 @@ back and then the data file (``numba.core.caching.IndexDataCacheFile.save``); ea
 is atomic, the read-extend-write is not. Two processes saving different keys at once
 (a default run and a run of the unsteady deck model on a new machine: two
 specialisations of ``bridgesim.solver.kernel.advance``, ``kernel.deck_paths``) can both
-read the index before either writes it: one key is then lost (compiled again next time)
-or both keys name the same data file, and the one whose data was overwritten loads the
-other's machine code, which numba does not check against the key: a run of one deck
-path would execute the other's code. Processes saving the same key (the workers of one
-study on one machine) write the same entry and are not at risk.
+read the index before either writes it: both then pick the same data file name, one key
+drops out of the index (compiled again next time), and where their index and data writes
+interleave the data file left holds the other key's machine code under the key that
+stays, which numba does not check on loading: a run of one deck path would execute the
+other's code. Processes saving the same key (the workers of one study on one machine)
+write the same entry and are not at risk.
 
 :func:`lock_index` wraps ``IndexDataCacheFile.save`` and ``load`` so that each holds a
 lock on its index (``NAME.nbi.lock``, :mod:`filelock`) for its whole read, extension and
 writes; a load then never sees a key whose data file is not yet written. The locks are
-advisory and released when their process ends. What is changed in numba: those two
-methods, in every process that compiles bridgesim's kernels (``bridgesim.compiled`` calls
-it where numba's cache can be written; a read-only cache saves nothing). Where numba's
-class no longer has what is wrapped, nothing is changed.
+advisory and released when their process ends. Where the lock cannot be taken (a shared
+folder whose lock file another user owns, NFS without a lock service) or is not free
+within :data:`INDEX_LOCK_TIMEOUT_S` (a lock file left by a file system that emulates
+locks with files), numba's own method runs unlocked, as it did before. What is changed
+in numba: those two methods, in every process that imports ``bridgesim.compiled`` (the
+coupled step's module imports it before it defines ``advance``) where numba's cache can
+be written; a read-only cache saves nothing. Where numba's class no longer has what is
+wrapped, nothing is changed.
 """
 
 from __future__ import annotations
@@ -61,6 +66,10 @@ __all__ = ["ReadOnlyCacheLocator", "index_lockable", "index_locked", "install", 
 
 #: the mark :func:`lock_index` leaves on numba's cache file class
 _LOCKED = "_bridgesim_index_lock"
+#: Longest wait for a cache index's lock before numba's own unlocked method runs [s]. [A]
+#: A holder keeps it for one read and write of the index and one data file (milliseconds;
+#: the coupled step's is a few MB); a lock held longer is a stale one.
+INDEX_LOCK_TIMEOUT_S = 30.0
 
 
 class ReadOnlyCacheLocator(caching.UserProvidedCacheLocator):
@@ -120,18 +129,25 @@ def lock_index() -> bool:
     if not index_lockable():
         return False
     cls = caching.IndexDataCacheFile
-    save, load = cls.save, cls.load
-
-    def save_holding_the_index(self, key, data):
-        with filelock.FileLock(self._index_path + ".lock"):
-            save(self, key, data)
-
-    def load_holding_the_index(self, key):
-        with filelock.FileLock(self._index_path + ".lock"):
-            return load(self, key)
-
-    for wrapper, wrapped in ((save_holding_the_index, save), (load_holding_the_index, load)):
-        functools.update_wrapper(wrapper, wrapped)
-    cls.save, cls.load = save_holding_the_index, load_holding_the_index
+    cls.save, cls.load = _holding_the_index(cls.save), _holding_the_index(cls.load)
     setattr(cls, _LOCKED, True)
     return True
+
+
+def _holding_the_index(method):
+    """``method`` of numba's cache file, run holding its index's lock (numba's own method at
+    ``__wrapped__``); unlocked where the lock cannot be taken in time."""
+
+    @functools.wraps(method)
+    def holding_the_index(self, *args):
+        lock = filelock.FileLock(self._index_path + ".lock", timeout=INDEX_LOCK_TIMEOUT_S)
+        try:
+            lock.acquire()
+        except OSError:  # no lock here (filelock.Timeout is one too): numba's own way, as before
+            return method(self, *args)
+        try:
+            return method(self, *args)
+        finally:
+            lock.release()
+
+    return holding_the_index
