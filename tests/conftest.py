@@ -40,8 +40,8 @@ TEST_TIER_BUDGET_S = 30.0
 #: ``overrides`` (a list of dicts) on the scenario in turn, which compiles the coupled step
 #: and the start's kernels for the default model's layouts. Warm-ups of different deck
 #: paths can run side by side because bridgesim holds a lock on numba's cache index while
-#: an entry is saved or loaded (bridgesim.numba_cache.lock_index). bridgesim first: it points numba's
-#: cache at the user cache before numba reads its configuration.
+#: an entry is saved or loaded (bridgesim.numba_cache.lock_index). bridgesim first: it
+#: points numba's cache at the user cache before numba reads its configuration.
 _WARM_KERNELS = """
 import bridgesim
 from bridgesim.config import load_scenario
@@ -49,14 +49,6 @@ from bridgesim.studies.realisation import run_realisation
 for overrides in {overrides!r}:
     run_realisation(load_scenario({tiny!r}, overrides=overrides), "WT", 0)
 """
-
-
-def _index_lockable() -> bool:
-    """numba's cache file class still has what bridgesim.numba_cache.lock_index wraps;
-    otherwise the warm-ups run one after the other, unlocked."""
-    from bridgesim.numba_cache import index_lockable
-
-    return index_lockable()
 
 
 #: the scenario overrides that take each of the deck's paths (kernel.deck_paths:
@@ -91,6 +83,7 @@ def pytest_sessionstart(session):
     if not _xdist_controller(session.config) or session.config.option.collectonly:
         return
     from bridgesim.cache import numba_cache_read_only
+    from bridgesim.numba_cache import index_lockable
     from bridgesim.studies.progress import cached_deck_paths
 
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
@@ -109,7 +102,9 @@ def pytest_sessionstart(session):
     say(f"conftest: compiling the kernels into numba's cache before the workers start ({len(missing)} deck paths)")
     start = time.perf_counter()
 
-    locked = known and _index_lockable()
+    # side by side only under bridgesim's lock on numba's cache index (where numba moved,
+    # one after the other, unlocked)
+    locked = known and index_lockable()
 
     def warm(paths_list):
         overrides = [_DECK_PATH_OVERRIDES[p] for p in paths_list]

@@ -41,12 +41,12 @@ def test_no_deck_path_cached_in_an_empty_numba_cache(tmp_path):
 
 def test_compile_notice_once_per_process(monkeypatch):
     monkeypatch.setattr(progress, "_noticed", False)
-    monkeypatch.setattr(progress, "kernels_cold", lambda: True)
+    monkeypatch.setattr(progress, "kernels_cold", lambda deck_paths=None: True)
     err = io.StringIO()
     assert progress.compile_notice(err) and progress.compile_notice(err)
     assert err.getvalue() == progress.COMPILE_NOTICE + "\n"
     monkeypatch.setattr(progress, "_noticed", False)
-    monkeypatch.setattr(progress, "kernels_cold", lambda: False)
+    monkeypatch.setattr(progress, "kernels_cold", lambda deck_paths=None: False)
     err = io.StringIO()
     assert not progress.compile_notice(err)
     assert err.getvalue() == ""

@@ -459,11 +459,11 @@ def build_inputs(pl: Plan, shared: dict | None = None) -> RealisationInputs:
     wind = wind_record(pl) if pl.has_wind else None
     aero = aerodynamics(sc) if pl.has_wind else None
     t1 = time.perf_counter()
-    if shared is None:
-        road = road_surface(pl)
-    else:
-        key = ("road", road_key(pl))
-        road = shared[key] if key in shared else shared.setdefault(key, road_surface(pl))
+    shared = {} if shared is None else shared
+    key = ("road", road_key(pl))
+    if key not in shared:
+        shared[key] = road_surface(pl)
+    road = shared[key]
     t2 = time.perf_counter()
     unsteady = unsteady_setup(sc, aero)
     start = stationary_start(pl, aero, unsteady) if pl.has_wind and sc.solver.start == "stationary" else None

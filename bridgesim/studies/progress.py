@@ -109,7 +109,7 @@ def compile_notice(file=None, deck_paths: tuple | None = None) -> bool:
     Returns whether the kernels are cold.
     """
     global _noticed
-    cold = kernels_cold() if deck_paths is None else kernels_cold(deck_paths)
+    cold = kernels_cold(deck_paths)
     if cold and not _noticed:
         _noticed = True
         print(_notice(), file=file or sys.stderr, flush=True)
